@@ -1,0 +1,20 @@
+# Denso VS-6556, as in the paper (Section IV).  Kinematics: denso_vs6556.urdf
+# (see README.md in this folder for where every number comes from).
+name: denso_vs6556
+urdf: denso_vs6556.urdf
+end_effector_frame: flange
+# Vmax of eq (10) [m/s].  Er = V/Vmax sizes D_max.  The planner runs in the
+# paper's pseudo-time (dt = 0.1 s); with the paper's constants the flange moves
+# at up to ~0.15 m/s, so Vmax = 0.3 m/s lets Er span about 0..0.5.  The arm's
+# real top speed (several m/s) would keep Er near 0 and D_max on D_min.
+vmax: 0.15
+# The paper covers the arm with 3 ellipsoids, Kp = 1.05, 1.15, 1.15.  Foci are
+# in the named link frame [m]; they extend past the joints so that the slender
+# Kp = 1.05 ellipsoid is wide enough around the upper arm.
+ellipsoids:
+  - {name: upper_arm, frame: link2, p1: [0, 0, -0.06], p2: [0, 0, 0.33], kp: 1.05}
+  - {name: forearm, frame: link3, p1: [-0.07, 0, -0.03], p2: [-0.09, 0, 0.31], kp: 1.15}
+  - {name: wrist, frame: link5, p1: [0, 0, -0.08], p2: [0, 0, 0.13], kp: 1.15}
+# Pairs (robot link, obstacle name) that may touch: the base stands on the bench.
+allowed_contacts:
+  - [base_link, bench]

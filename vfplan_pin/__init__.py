@@ -1,0 +1,55 @@
+"""vfplan-pin: collision-free trajectory planning for manipulators with virtual forces.
+
+The method is Chotiprayanakul et al., "Collision-Free Trajectory Planning for
+Manipulator Using Virtual Force based Approach": an attractive force on the
+end-effector (eqs 1-4), the 3D-F2 ellipsoid field on the links (eqs 10-14, 24),
+forces to torques by Jacobians (eqs 17-21) and a spring-damper arm (eq 15).
+"""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+from .api import make_planner, plan
+from .collision import Clearance, CollisionChecker
+from .config import AttractionParams, DynamicsParams, FieldParams, PlannerConfig, TerminationParams
+from .errors import InputError, RobotError, ScenarioError, VfplanError
+from .obstacles import Obstacle, ObstacleSpec, Pose, build_obstacle
+from .planner import StepForces, VirtualForcePlanner
+from .result import PlanResult, Status, Target
+from .robot import EllipsoidSpec, Robot, load_robot
+from .scenario import Problem, Scenario, build_problem, load_scenario, parse_scenario
+
+__all__ = [
+    "__version__",
+    "plan",
+    "make_planner",
+    "AttractionParams",
+    "FieldParams",
+    "DynamicsParams",
+    "TerminationParams",
+    "PlannerConfig",
+    "VfplanError",
+    "InputError",
+    "ScenarioError",
+    "RobotError",
+    "Robot",
+    "EllipsoidSpec",
+    "load_robot",
+    "Obstacle",
+    "ObstacleSpec",
+    "Pose",
+    "build_obstacle",
+    "Clearance",
+    "CollisionChecker",
+    "VirtualForcePlanner",
+    "StepForces",
+    "PlanResult",
+    "Status",
+    "Target",
+    "Scenario",
+    "Problem",
+    "load_scenario",
+    "parse_scenario",
+    "build_problem",
+]

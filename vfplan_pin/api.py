@@ -1,0 +1,29 @@
+"""One-call entry points over the parts (the ``SimpleSetup`` of vfplan)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .planner import VirtualForcePlanner
+from .result import PlanResult
+from .scenario import Problem, Scenario, build_problem, load_scenario
+
+__all__ = ["make_planner", "plan"]
+
+
+def make_planner(problem: Problem) -> VirtualForcePlanner:
+    """The planner a problem's ``planner.method`` asks for."""
+    sc = problem.scenario
+    return VirtualForcePlanner(problem.robot, problem.obstacles, sc.planner, sc.allowed_contacts)
+
+
+def plan(scenario: Scenario | Problem | str | Path) -> PlanResult:
+    """Load (if needed), check and solve a scenario.
+
+    >>> res = plan("scenarios/paper_task1.yaml")  # doctest: +SKIP
+    >>> res.status, res.iterations                 # doctest: +SKIP
+    """
+    if isinstance(scenario, (str, Path)):
+        scenario = load_scenario(scenario)
+    problem = scenario if isinstance(scenario, Problem) else build_problem(scenario)
+    return make_planner(problem).plan(problem.start, problem.targets)

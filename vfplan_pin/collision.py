@@ -1,0 +1,117 @@
+"""Exact robot-vs-scene distances with Coal, through Pinocchio's GeometryModel.
+
+The robot's collision geometry (URDF primitives, meshes as convex hulls) and
+every obstacle part are put in one :class:`pinocchio.GeometryModel`, with one
+collision pair per (robot geometry, obstacle part) except the pairs a robot or
+scenario file allows to touch (e.g. the base on the bench).  Pinocchio then
+loops over the pairs in C++.
+
+Signed distances: negative values are penetration depths (Coal's EPA for
+convex shapes).  Point-cloud obstacles are Coal octrees of voxel size
+:data:`~vfplan_pin.obstacles.POINTS_OCTREE_RESOLUTION`, so their distances are
+exact to the voxel, not to the point.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .obstacles import Obstacle
+from .robot import Robot
+
+__all__ = ["Clearance", "CollisionChecker"]
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """The closest (robot link, obstacle) pair at one configuration.
+
+    Attributes:
+        distance: Signed distance [m]; negative when they penetrate.
+        link: Robot link name.
+        obstacle: Obstacle name.
+    """
+
+    distance: float
+    link: str
+    obstacle: str
+
+
+class CollisionChecker:
+    """Exact clearance between a robot and a fixed scene.
+
+    Args:
+        robot: The robot (its model is shared; this checker owns its Data).
+        obstacles: The scene.
+        allowed_contacts: Extra (link, obstacle) pairs that may touch; the
+            robot's own ``allowed_contacts`` are always included.
+    """
+
+    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle],
+                 allowed_contacts: Iterable[tuple[str, str]] = ()):
+        self.robot = robot
+        self.obstacles = list(obstacles)
+        allowed = set(robot.allowed_contacts) | set(allowed_contacts)
+        gm = pin.GeometryModel()
+        self._links: list[str] = []
+        for g, link in zip(robot.collision_model.geometryObjects, robot.geometry_link):
+            gm.addGeometryObject(pin.GeometryObject(g))
+            self._links.append(link)
+        n_robot = len(self._links)
+        self._obstacle_of: list[str] = []
+        for ob in self.obstacles:
+            for k, (shape, pl) in enumerate(zip(ob.shapes, ob.placements)):
+                go = pin.GeometryObject(f"obstacle:{ob.name}:{k}", 0, 0, pl, shape)
+                gm.addGeometryObject(go)
+                self._obstacle_of.append(ob.name)
+        self._pair_names: list[tuple[str, str]] = []
+        for i in range(n_robot):
+            for j, oname in enumerate(self._obstacle_of):
+                if (self._links[i], oname) in allowed:
+                    continue
+                gm.addCollisionPair(pin.CollisionPair(i, n_robot + j))
+                self._pair_names.append((self._links[i], oname))
+        self.geometry_model = gm
+        self.data = robot.model.createData()
+        self.geometry_data = pin.GeometryData(gm)
+        for req in self.geometry_data.distanceRequests:
+            req.enable_nearest_points = True
+        for req in self.geometry_data.collisionRequests:
+            req.enable_contact = False
+
+    @property
+    def n_pairs(self) -> int:
+        return len(self._pair_names)
+
+    def clearance(self, q: np.ndarray) -> Clearance:
+        """Minimum signed distance over all checked pairs at ``q``."""
+        if not self._pair_names:
+            return Clearance(float("inf"), "", "")
+        pin.computeDistances(self.robot.model, self.data, self.geometry_model, self.geometry_data,
+                             np.asarray(q, float))
+        dists = [r.min_distance for r in self.geometry_data.distanceResults]
+        k = int(np.argmin(dists))
+        link, ob = self._pair_names[k]
+        return Clearance(float(dists[k]), link, ob)
+
+    def pair_distances(self, q: np.ndarray) -> list[tuple[str, str, float]]:
+        """Signed distance of every checked (link, obstacle) pair at ``q``."""
+        pin.computeDistances(self.robot.model, self.data, self.geometry_model, self.geometry_data,
+                             np.asarray(q, float))
+        return [(a, b, float(r.min_distance))
+                for (a, b), r in zip(self._pair_names, self.geometry_data.distanceResults)]
+
+    def in_collision(self, q: np.ndarray) -> bool:
+        """True when any checked pair touches or penetrates at ``q``."""
+        if not self._pair_names:
+            return False
+        return bool(pin.computeCollisions(self.robot.model, self.data, self.geometry_model,
+                                          self.geometry_data, np.asarray(q, float), True))
+
+    def path_clearance(self, path: np.ndarray) -> np.ndarray:
+        """Minimum signed distance [m] at every configuration of ``path`` (N, nq)."""
+        return np.array([self.clearance(q).distance for q in np.asarray(path, float)])

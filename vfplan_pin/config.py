@@ -1,0 +1,267 @@
+"""Frozen parameter objects of the planner, one per algorithm piece.
+
+The scenario YAML (``planner:`` block) loads into exactly these objects, so every
+default lives here and nowhere else.  All values are SI: metres, seconds,
+newtons, radians.
+
+The ``paper`` preset reproduces the constants of Section IV of the paper
+(dt = 0.1 s, Kf = 100, I = [200 200 200 100 100 1], k_sp = [.5 .5 .5 .001 .001
+.001], Ks = 10, Kzero = 0.001, Katt = 200).  Two readings were needed:
+
+* **Ks is per millimetre.**  Eq (2) with S_t in metres and Ks = 10 gives half
+  force at S_t = ln(1/Kzero)/Ks = 0.69 m, so the joint springs win long before
+  the target and the arm stalls (we measured about 0.2 m short on a UR5).  With
+  S_t in millimetres the half-force distance is 0.69 mm and the arm converges.
+  We keep SI inside and store ``k_s = 10 / 1 mm = 1e4 1/m``.
+* **beta is not given.**  We pick ``damping = 400 N m s/rad`` for every joint
+  (see :data:`PAPER_DAMPING`); the spring-damper part is integrated implicitly,
+  so any beta >= 0 is stable (see :mod:`vfplan_pin.dynamics`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from dataclasses import field as dc_field
+from typing import Literal
+
+from .errors import InputError
+from .schema import Node
+
+__all__ = [
+    "AttractionParams",
+    "FieldParams",
+    "DynamicsParams",
+    "TerminationParams",
+    "PlannerConfig",
+    "METHODS",
+    "PRESETS",
+    "PAPER_DAMPING",
+    "paper_joint_vector",
+]
+
+METHODS: tuple[str, ...] = ("vf",)
+PRESETS: tuple[str, ...] = ("paper",)
+
+#: The paper's beta is not given.  400 N m s/rad makes the paper's heavy joints
+#: (I = 200 kg m^2) settle in I/beta = 0.5 s = 5 steps of dt = 0.1 s and keeps
+#: the end-effector near the paper's pace (Task 1: ~1.5 m in ~160 iterations).
+PAPER_DAMPING = 400.0
+
+
+def paper_joint_vector(n: int, arm: float, wrist: float, last: float) -> tuple[float, ...]:
+    """Extend a paper per-joint constant to ``n`` joints.
+
+    The paper gives 6-vectors shaped ``[arm, arm, arm, wrist, wrist, last]``
+    (I = [200 200 200 100 100 1], k_sp = [.5 .5 .5 .001 .001 .001]).  For any
+    ``n >= 3`` we keep the last three as the wrist and fill the rest with the arm
+    value, e.g. a 7-DOF Panda gets I = [200 200 200 200 100 100 1].
+    """
+    if n < 3:
+        return tuple([arm] * n)
+    return tuple([arm] * (n - 3) + [wrist, wrist, last])
+
+
+@dataclass(frozen=True, kw_only=True)
+class AttractionParams:
+    """Attractive force, eqs (1)-(4).
+
+    Attributes:
+        k_att: Force limit Katt [N].
+        k_s: Shape constant Ks [1/m] (paper: 10 per mm = 1e4 per m).
+        k_zero: Small positive constant Kzero [-].
+    """
+
+    k_att: float = 200.0
+    k_s: float = 1.0e4
+    k_zero: float = 1.0e-3
+
+    def __post_init__(self) -> None:
+        _check_positive(self, ("k_att", "k_s", "k_zero"))
+
+
+@dataclass(frozen=True, kw_only=True)
+class FieldParams:
+    """3D-F2 ellipsoid force field, eqs (10)-(14), (24).
+
+    Attributes:
+        k_f: Maximum repulsive force Kf [N] (paper: 100 for each ellipsoid).
+        er_epsilon: Below this speed ratio Er [-] eq (12) is replaced by its
+            Er -> 0 limit, a step at Cx = Kp (Kf inside, Kf/2 on, 0 outside).
+        cancel_attraction: Apply the second case of eq (24) (subtract F_att on a
+            link whose D_min is hit).
+    """
+
+    k_f: float = 100.0
+    er_epsilon: float = 1.0e-6
+    cancel_attraction: bool = True
+
+    def __post_init__(self) -> None:
+        _check_positive(self, ("k_f", "er_epsilon"))
+
+
+@dataclass(frozen=True, kw_only=True)
+class DynamicsParams:
+    """Spring-damper joint dynamics, eq (15): tau = I qdd + beta qd + k_sp (q - q_rest).
+
+    Attributes:
+        mode: ``"paper"`` uses the diagonal ``inertia``; ``"rigid_body"`` uses
+            Pinocchio's joint-space inertia M(q) (CRBA), with no gravity.
+        dt: Integration step [s] (pseudo-time; paper 0.1 s).
+        inertia: Diagonal I [kg m^2] per joint; ``None`` = the paper's values
+            extended by :func:`paper_joint_vector`.
+        stiffness: k_sp [N m/rad] per joint; ``None`` = the paper's values.
+        damping: beta [N m s/rad], one value or one per joint.
+    """
+
+    mode: Literal["paper", "rigid_body"] = "paper"
+    dt: float = 0.1
+    inertia: tuple[float, ...] | None = None
+    stiffness: tuple[float, ...] | None = None
+    damping: float | tuple[float, ...] = PAPER_DAMPING
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("paper", "rigid_body"):
+            raise ValueError(f"DynamicsParams.mode: expected 'paper' or 'rigid_body', got {self.mode!r}")
+        _check_positive(self, ("dt",))
+        for name in ("inertia", "stiffness"):
+            v = getattr(self, name)
+            if v is not None:
+                object.__setattr__(self, name, tuple(float(x) for x in v))
+                if any(not x >= 0 for x in getattr(self, name)):
+                    raise ValueError(f"DynamicsParams.{name}: expected non-negative values, got {v!r}")
+        d = self.damping
+        if isinstance(d, (list, tuple)):
+            object.__setattr__(self, "damping", tuple(float(x) for x in d))
+            if any(not x >= 0 for x in self.damping):  # type: ignore[union-attr]
+                raise ValueError(f"DynamicsParams.damping: expected values >= 0, got {d!r}")
+        elif not float(d) >= 0:
+            raise ValueError(f"DynamicsParams.damping: expected a value >= 0, got {d!r}")
+
+    def inertia_vector(self, n: int) -> tuple[float, ...]:
+        return self.inertia if self.inertia is not None else paper_joint_vector(n, 200.0, 100.0, 1.0)
+
+    def stiffness_vector(self, n: int) -> tuple[float, ...]:
+        return self.stiffness if self.stiffness is not None else paper_joint_vector(n, 0.5, 0.001, 0.001)
+
+    def damping_vector(self, n: int) -> tuple[float, ...]:
+        if isinstance(self.damping, tuple):
+            return self.damping
+        return tuple([float(self.damping)] * n)
+
+
+@dataclass(frozen=True, kw_only=True)
+class TerminationParams:
+    """When a run stops.
+
+    Attributes:
+        max_iterations: Hard cap on integration steps [-].
+        stall_window: A run is ``stalled`` when the best end-effector error has
+            not improved by ``stall_tolerance`` over this many steps [-].
+        stall_tolerance: Progress that counts [m].
+        max_time_s: Wall-clock budget [s] (``None``: none).
+    """
+
+    max_iterations: int = 2000
+    stall_window: int = 60
+    stall_tolerance: float = 1.0e-3
+    max_time_s: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.max_iterations < 1 or self.stall_window < 2:
+            raise ValueError("TerminationParams: max_iterations >= 1 and stall_window >= 2 expected")
+        _check_positive(self, ("stall_tolerance",))
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlannerConfig:
+    """Everything that configures one planning run (the scenario's ``planner:``)."""
+
+    method: str = "vf"
+    preset: str = "paper"
+    attraction: AttractionParams = dc_field(default_factory=AttractionParams)
+    field: FieldParams = dc_field(default_factory=FieldParams)
+    dynamics: DynamicsParams = dc_field(default_factory=DynamicsParams)
+    termination: TerminationParams = dc_field(default_factory=TerminationParams)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"PlannerConfig.method: expected one of {METHODS}, got {self.method!r}")
+        if self.preset not in PRESETS:
+            raise ValueError(f"PlannerConfig.preset: expected one of {PRESETS}, got {self.preset!r}")
+
+    def replace(self, **changes) -> PlannerConfig:
+        return dataclasses.replace(self, **changes)
+
+    # ------------------------------------------------------------------
+    @classmethod
+    def from_node(cls, node: Node | None) -> PlannerConfig:
+        """Build from a scenario's ``planner:`` mapping (``None`` = defaults)."""
+        if node is None:
+            return cls()
+        node.mapping({"method", "preset", "max_iterations", "stall_window", "stall_tolerance",
+                      "max_time_s", "seed", "attraction", "field", "dynamics"})
+        method = node["method"].string(METHODS) if node.get("method") else "vf"
+        preset = node["preset"].string(PRESETS) if node.get("preset") else "paper"
+        term = {}
+        if (n := node.get("max_iterations")) is not None:
+            term["max_iterations"] = n.integer(min_value=1, max_value=10_000_000)
+        if (n := node.get("stall_window")) is not None:
+            term["stall_window"] = n.integer(min_value=2, max_value=10_000_000)
+        if (n := node.get("stall_tolerance")) is not None:
+            term["stall_tolerance"] = n.number(positive=True)
+        if (n := node.get("max_time_s")) is not None:
+            term["max_time_s"] = n.number(positive=True)
+        seed = node["seed"].integer(min_value=0) if node.get("seed") else 0
+        att = _dataclass_from_node(AttractionParams, node.get("attraction"))
+        fld = _dataclass_from_node(FieldParams, node.get("field"))
+        dyn = _dynamics_from_node(node.get("dynamics"))
+        return cls(method=method, preset=preset, attraction=att, field=fld, dynamics=dyn,
+                   termination=TerminationParams(**term), seed=seed)
+
+
+def _check_positive(obj: object, names: tuple[str, ...]) -> None:
+    for name in names:
+        v = getattr(obj, name)
+        if not (isinstance(v, (int, float)) and v > 0 and v < float("inf")):
+            raise ValueError(f"{type(obj).__name__}.{name}: expected a finite number > 0, got {v!r}")
+
+
+def _dataclass_from_node(cls, node: Node | None):
+    if node is None:
+        return cls()
+    names = {f.name for f in dataclasses.fields(cls)}
+    node.mapping(names)
+    kwargs = {}
+    for key, child in node.items():
+        default = getattr(cls(), key)
+        if isinstance(default, bool):
+            kwargs[key] = child.boolean()
+        else:
+            kwargs[key] = child.number(positive=True)
+    return _build(cls, node, kwargs)
+
+
+def _dynamics_from_node(node: Node | None) -> DynamicsParams:
+    if node is None:
+        return DynamicsParams()
+    node.mapping({"mode", "dt", "inertia", "stiffness", "damping"})
+    kwargs: dict = {}
+    if (n := node.get("mode")) is not None:
+        kwargs["mode"] = n.string(("paper", "rigid_body"))
+    if (n := node.get("dt")) is not None:
+        kwargs["dt"] = n.number(positive=True, max_value=10.0)
+    for key in ("inertia", "stiffness"):
+        if (n := node.get(key)) is not None:
+            kwargs[key] = n.vector(nonnegative=True)
+    if (n := node.get("damping")) is not None:
+        kwargs["damping"] = n.vector(nonnegative=True) if isinstance(n.value, list) else n.number(min_value=0.0)
+    return _build(DynamicsParams, node, kwargs)
+
+
+def _build(cls, node: Node, kwargs: dict):
+    try:
+        return cls(**kwargs)
+    except ValueError as exc:
+        raise InputError(node.file, node.path, str(exc)) from None

@@ -1,0 +1,166 @@
+"""The force family: every virtual force is a list of :class:`PointForce`.
+
+Each family has one contract, ``compute(state) -> list[PointForce]``: the
+forces and their application points for one robot state.  The equations live in
+:mod:`vfplan_pin.attraction` (eqs 1-4) and :mod:`vfplan_pin.ellipsoid_field`
+(eqs 10-14, 24); :mod:`vfplan_pin.torque` maps the result to joint torques.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from .attraction import attraction_magnitude
+from .config import AttractionParams, FieldParams
+from .ellipsoid_field import repulsion_direction, repulsion_magnitude, speed_ratio
+from .obstacles import Obstacle
+from .proximity import ObstacleProximity
+from .robot import Robot
+from .torque import PointForce
+
+__all__ = ["RobotState", "EllipsoidActivity", "AttractiveForce", "EllipsoidFieldForce", "robot_state"]
+
+
+@dataclass
+class RobotState:
+    """Kinematic state of one step, computed once and shared by every force.
+
+    Attributes:
+        q, v: Joint positions [rad] and velocities [rad/s].
+        data: Pinocchio data with ``computeJointJacobians`` done at ``q``.
+        ee: End-effector position [m].
+        ee_velocity: End-effector linear velocity [m/s].
+        er: Speed ratio Er of eq (10) [-].
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    data: pin.Data
+    ee: np.ndarray
+    ee_velocity: np.ndarray
+    er: float
+
+
+def robot_state(robot: Robot, data: pin.Data, q: np.ndarray, v: np.ndarray) -> RobotState:
+    """Kinematics and Jacobians at ``q`` (one ``computeJointJacobians`` call)."""
+    pin.computeJointJacobians(robot.model, data, q)
+    oMi = data.oMi[robot.ee_joint]
+    r = oMi.rotation @ robot.ee_offset
+    ee = oMi.translation + r
+    tw = pin.getJointJacobian(robot.model, data, robot.ee_joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED) @ v
+    w = tw[3:]
+    ee_vel = tw[:3] + np.array([w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2], w[0] * r[1] - w[1] * r[0]])
+    speed = math.sqrt(float(ee_vel @ ee_vel))
+    return RobotState(q=q, v=v, data=data, ee=ee, ee_velocity=ee_vel, er=speed_ratio(speed, robot.vmax))
+
+
+class AttractiveForce:
+    """Eqs (1)-(4) and (16): the pull on the end-effector towards a target point."""
+
+    def __init__(self, robot: Robot, params: AttractionParams):
+        self.robot = robot
+        self.params = params
+
+    def force(self, state: RobotState, target: np.ndarray) -> np.ndarray:
+        d = target - state.ee
+        s_t = math.sqrt(float(d @ d))
+        if s_t <= 1e-12:
+            return np.zeros(3)
+        return d * (attraction_magnitude(s_t, self.params) / s_t)
+
+    def compute(self, state: RobotState, target: np.ndarray) -> list[PointForce]:
+        return [PointForce(self.robot.ee_joint, state.ee, self.force(state, target), "attraction")]
+
+
+@dataclass
+class EllipsoidActivity:
+    """What the field did on one ellipsoid in one step.
+
+    Attributes:
+        min_cx: Smallest Cx over the obstacles near it (``inf`` if none) [-].
+        force: Norm of the summed repulsive force on it [N].
+        in_dmax: Some obstacle point is inside D_max.
+        in_dmin: Some obstacle point is inside D_min (eq (24) second case).
+    """
+
+    min_cx: float = math.inf
+    force: float = 0.0
+    in_dmax: bool = False
+    in_dmin: bool = False
+    contributions: list[tuple[str, float, float]] = field(default_factory=list)
+
+
+class EllipsoidFieldForce:
+    """Eqs (10)-(14) and (24): repulsion of the 3D-F2 field on every covered link.
+
+    One force per (ellipsoid, obstacle), from the obstacle's most-penetrating
+    point (see :mod:`vfplan_pin.proximity`).  When an obstacle is inside an
+    ellipsoid's D_min, eq (24) subtracts F_att once for that link, applied at
+    the same point as the deepest repulsion.
+    """
+
+    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], params: FieldParams):
+        self.robot = robot
+        self.params = params
+        self.obstacles = list(obstacles)
+        self.kp = np.array([e.kp for e in robot.ellipsoids], dtype=float)
+        self.lengths = np.linalg.norm(robot.ellipsoid_foci[:, 1] - robot.ellipsoid_foci[:, 0], axis=1)
+        self.proximity = ObstacleProximity(self.obstacles, self.lengths)
+        self._centres = [
+            np.mean([pl.translation for pl in ob.placements], axis=0) if ob.points is None
+            else ob.points.mean(axis=0) for ob in self.obstacles
+        ]
+
+    def world_foci(self, data: pin.Data, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Eqs (8)-(9): the foci of ellipsoid ``k`` in the world [m]."""
+        oMi = data.oMi[self.robot.ellipsoid_joint[k]]
+        R, t = oMi.rotation, oMi.translation
+        f = self.robot.ellipsoid_foci[k]
+        return R @ f[0] + t, R @ f[1] + t
+
+    def compute(self, state: RobotState, f_att: np.ndarray,
+                activity: list[EllipsoidActivity] | None = None) -> list[PointForce]:
+        out: list[PointForce] = []
+        p = self.params
+        er = state.er
+        for k, joint in enumerate(self.robot.ellipsoid_joint):
+            p1, p2 = self.world_foci(state.data, k)
+            kp = float(self.kp[k])
+            L = float(self.lengths[k])
+            reach = 0.5 * L * (kp + er)
+            act = EllipsoidActivity() if activity is not None else None
+            deepest: tuple[float, np.ndarray] | None = None
+            total = np.zeros(3)
+            for oi, p_ob, cx, push in self.proximity.nearest(k, p1, p2, reach):
+                if act is not None and cx < act.min_cx:
+                    act.min_cx = cx
+                mag = repulsion_magnitude(cx, kp, er, p.k_f, p.er_epsilon)
+                if mag <= 0.0:
+                    continue
+                direction = push if push is not None else repulsion_direction(p_ob, p1, p2, self._centres[oi])
+                # application point: foot of the perpendicular on the segment
+                d = p2 - p1
+                t = min(max(float((p_ob - p1) @ d) / (L * L), 0.0), 1.0)
+                point = p1 + t * d
+                f = direction * mag
+                total += f
+                out.append(PointForce(joint, point, f, f"field:{k}:{oi}"))
+                if deepest is None or cx < deepest[0]:
+                    deepest = (cx, point)
+                if act is not None:
+                    act.in_dmax = True
+                    act.contributions.append((self.obstacles[oi].name, cx, mag))
+            if deepest is not None and deepest[0] <= kp:
+                if act is not None:
+                    act.in_dmin = True
+                if p.cancel_attraction:
+                    out.append(PointForce(joint, deepest[1], -f_att, f"cancel:{k}"))
+            if act is not None:
+                act.force = float(np.linalg.norm(total))
+                activity.append(act)
+        return out

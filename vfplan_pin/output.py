@@ -1,0 +1,110 @@
+"""Result files: ``metrics.json`` and ``trajectory.csv``, written atomically.
+
+The whole result folder is first written next to its destination under a
+temporary name, then renamed into place, so an interrupted run leaves either
+the complete previous folder, the complete new one, or none.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .result import PlanResult
+from .robot import Robot
+
+__all__ = ["metrics_dict", "trajectory_csv", "write_result_dir", "atomic_write_text"]
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def metrics_dict(scenario_name: str, robot: Robot, result: PlanResult,
+                 paper_reference: dict | None = None) -> dict:
+    """The ``metrics.json`` content of one run (JSON-safe: no NaN or inf)."""
+    m = {
+        "scenario": scenario_name,
+        "robot": robot.name,
+        "method": result.method,
+        "status": str(result.status),
+        "success": result.success,
+        "message": result.message,
+        "iterations": int(result.iterations),
+        "targets_reached": int(result.targets_reached),
+        "targets": int(result.n_targets),
+        "target_iterations": [int(s) for s in result.target_steps],
+        "compute_time_s": float(result.compute_time_s),
+        "time_per_iteration_us": float(result.time_per_iteration_us),
+        "check_time_per_iteration_us": float(result.check_time_s / max(result.iterations, 1) * 1e6),
+        "travel_distance_m": float(result.travel_distance_m),
+        "final_error_m": float(result.final_error_m),
+        "min_clearance_m": _finite(result.min_clearance_m),
+        "collision_free": bool(result.collision_free),
+        "collision_iteration": result.collision_step,
+        "max_er": float(np.max(result.er)) if len(result.er) else 0.0,
+        "field_active_iterations": int(np.sum(np.any(result.ellipsoid_force_n > 0, axis=1)))
+        if result.ellipsoid_force_n.size else 0,
+    }
+    if paper_reference:
+        m["paper_reference"] = dict(paper_reference)
+    return m
+
+
+def trajectory_csv(robot: Robot, result: PlanResult) -> str:
+    """``step``, one column per joint [rad], ``ee_x, ee_y, ee_z`` [m]; one row per step."""
+    buf = io.StringIO()
+    buf.write(",".join(["step", *robot.joint_names, "ee_x", "ee_y", "ee_z"]) + "\n")
+    for k, (q, ee) in enumerate(zip(result.path, result.ee_path)):
+        buf.write(",".join([str(k), *(f"{x:.10g}" for x in q), *(f"{x:.10g}" for x in ee)]) + "\n")
+    return buf.getvalue()
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write a file through a temporary file in the same folder and rename it into place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_result_dir(out_dir: Path, files: dict[str, str | bytes]) -> None:
+    """Write a whole result folder atomically (temp folder, then rename)."""
+    out_dir = Path(out_dir)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
+    old = None
+    try:
+        for name, content in files.items():
+            mode = "wb" if isinstance(content, bytes) else "w"
+            with open(tmp / name, mode, **({} if mode == "wb" else {"encoding": "utf-8"})) as fh:
+                fh.write(content)
+        if out_dir.exists():
+            old = out_dir.with_name(f".{out_dir.name}.old-{os.getpid()}")
+            os.replace(out_dir, old)
+        os.replace(tmp, out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if old is not None and old.exists() and not out_dir.exists():
+            os.replace(old, out_dir)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def metrics_json(metrics: dict) -> str:
+    return json.dumps(metrics, indent=2, allow_nan=False) + "\n"

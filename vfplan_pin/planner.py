@@ -1,0 +1,239 @@
+"""The virtual-force planner loop (paper Fig. 4): it only assembles the pieces.
+
+Per iteration:
+
+1. kinematics and Jacobians at q (:func:`~vfplan_pin.forces.robot_state`);
+2. F_att on the end-effector, eqs (1)-(4);
+3. the 3D-F2 repulsion on every covered link, eqs (10)-(14), (24);
+4. tau = sum J^T F, eqs (17)-(21) (:mod:`vfplan_pin.torque`);
+5. one implicit step of eq (15) (:mod:`vfplan_pin.dynamics`);
+6. an exact Coal collision check of the new configuration;
+7. termination: target reached (next target), stalled, max iterations.
+
+Use :meth:`VirtualForcePlanner.step_forces` to inspect the forces of one state
+without running a plan.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .collision import CollisionChecker
+from .config import PlannerConfig
+from .dynamics import SpringDamperDynamics
+from .errors import InputError
+from .forces import AttractiveForce, EllipsoidActivity, EllipsoidFieldForce, robot_state
+from .obstacles import Obstacle
+from .result import PlanResult, Status, Target
+from .robot import Robot
+from .torque import PointForce, joint_torques
+
+__all__ = ["StepForces", "VirtualForcePlanner"]
+
+
+@dataclass
+class StepForces:
+    """All forces of one state, and the torque they make.
+
+    Attributes:
+        attraction: F_att [N] on the end-effector.
+        forces: Every point force (attraction, repulsions, eq (24) cancellations).
+        tau: Joint torques [N m], eq (21).
+        er: Speed ratio Er.
+        ee: End-effector position [m].
+        activity: Field activity per ellipsoid.
+    """
+
+    attraction: np.ndarray
+    forces: list[PointForce]
+    tau: np.ndarray
+    er: float
+    ee: np.ndarray
+    activity: list[EllipsoidActivity]
+
+    @property
+    def repulsion(self) -> np.ndarray:
+        """Sum of the repulsive forces (without eq (24) cancellations) [N]."""
+        fs = [f.force for f in self.forces if f.source.startswith("field:")]
+        return np.sum(fs, axis=0) if fs else np.zeros(3)
+
+
+class VirtualForcePlanner:
+    """The paper's planner for one robot in one static scene.
+
+    Args:
+        robot: The manipulator.
+        obstacles: The scene.
+        config: Planner parameters (``None``: the paper preset).
+        allowed_contacts: (link, obstacle) pairs allowed to touch, beyond the robot's own.
+    """
+
+    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], config: PlannerConfig | None = None,
+                 allowed_contacts: Sequence[tuple[str, str]] = ()):
+        self.robot = robot
+        self.obstacles = list(obstacles)
+        self.config = config or PlannerConfig()
+        self.data = robot.model.createData()
+        self.attraction = AttractiveForce(robot, self.config.attraction)
+        self.field = EllipsoidFieldForce(robot, self.obstacles, self.config.field)
+        self.checker = CollisionChecker(robot, self.obstacles, allowed_contacts)
+
+    # ------------------------------------------------------------------
+    def step_forces(self, q: np.ndarray, v: np.ndarray, target: np.ndarray) -> StepForces:
+        """Build step: every force and the joint torque at state (q, v)."""
+        q = np.asarray(q, float)
+        v = np.asarray(v, float)
+        state = robot_state(self.robot, self.data, q, v)
+        f_att = self.attraction.force(state, np.asarray(target, float))
+        activity: list[EllipsoidActivity] = []
+        forces = [PointForce(self.robot.ee_joint, state.ee, f_att, "attraction")]
+        forces += self.field.compute(state, f_att, activity)
+        tau = joint_torques(self.robot.model, state.data, forces)
+        return StepForces(attraction=f_att, forces=forces, tau=tau, er=state.er, ee=state.ee, activity=activity)
+
+    def check_start(self, q: np.ndarray, source: str = "<api>", key_path: str = "start") -> None:
+        """Raise :class:`InputError` for a start outside the limits or in collision."""
+        q = np.asarray(q, float)
+        r = self.robot
+        if q.shape != (r.nq,):
+            raise InputError(source, key_path, f"{r.nq} joint values for {r.name} ({', '.join(r.joint_names)})",
+                             f"{q.size} values")
+        if not np.all(np.isfinite(q)):
+            raise InputError(source, key_path, "finite joint values")
+        for i, name in enumerate(r.joint_names):
+            if not (r.lower[i] - 1e-9 <= q[i] <= r.upper[i] + 1e-9):
+                raise InputError(source, f"{key_path}[{i}]",
+                                 f"{name} within its limits [{math.degrees(r.lower[i]):.1f}, "
+                                 f"{math.degrees(r.upper[i]):.1f}] deg", f"{math.degrees(q[i]):.1f} deg")
+        c = self.checker.clearance(q)
+        if c.distance <= 0.0:
+            raise InputError(source, key_path, "a start configuration free of collision",
+                             f"{c.link} penetrates {c.obstacle} by {-c.distance * 1000:.1f} mm")
+
+    # ------------------------------------------------------------------
+    def plan(self, start: np.ndarray, targets: Sequence[Target]) -> PlanResult:
+        """Solve step: integrate from ``start`` through ``targets`` in order."""
+        cfg = self.config
+        term = cfg.termination
+        robot = self.robot
+        q = np.array(start, dtype=float)
+        self.check_start(q)
+        if not targets:
+            raise InputError("<api>", "targets", "at least one target")
+        v = np.zeros(robot.nq)
+        dyn = SpringDamperDynamics(robot.model, cfg.dynamics, q, robot.lower, robot.upper)
+        goals = [np.asarray(t.position, float) for t in targets]
+        tols = [float(t.tolerance) for t in targets]
+        n_ell = len(robot.ellipsoids)
+
+        path = [q.copy()]
+        ee_path = []
+        step_times: list[float] = []
+        att_n: list[float] = []
+        rep_n: list[float] = []
+        ers: list[float] = []
+        ell_f: list[list[float]] = []
+        ell_cx: list[list[float]] = []
+        target_steps: list[int] = []
+        clearances = [self.checker.clearance(q).distance]
+        check_time = 0.0
+        ti = 0
+        best = math.inf
+        last_improve = 0
+        status = Status.MAX_ITERATIONS
+        collision_step = None
+        err = math.inf
+        it = 0
+        t_start = time.perf_counter()
+        while True:
+            t0 = time.perf_counter()
+            state = robot_state(robot, self.data, q, v)
+            if it == 0:
+                ee_path.append(state.ee.copy())
+            d = goals[ti] - state.ee
+            err = math.sqrt(float(d @ d))
+            while err <= tols[ti]:
+                target_steps.append(it)
+                ti += 1
+                best, last_improve = math.inf, it
+                if ti == len(goals):
+                    break
+                d = goals[ti] - state.ee
+                err = math.sqrt(float(d @ d))
+            if ti == len(goals):
+                ti -= 1
+                status = Status.REACHED
+                break
+            if err < best - term.stall_tolerance:
+                best, last_improve = err, it
+            elif it - last_improve >= term.stall_window:
+                status = Status.STALLED
+                break
+            if it >= term.max_iterations:
+                status = Status.MAX_ITERATIONS
+                break
+            if term.max_time_s is not None and t0 - t_start > term.max_time_s:
+                status = Status.TIME_LIMIT
+                break
+            f_att = self.attraction.force(state, goals[ti])
+            activity: list[EllipsoidActivity] = []
+            forces = [PointForce(robot.ee_joint, state.ee, f_att, "attraction")]
+            forces += self.field.compute(state, f_att, activity)
+            tau = joint_torques(robot.model, state.data, forces)
+            q, v = dyn.step(q, v, tau)
+            t1 = time.perf_counter()
+            it += 1
+            # exact check of the new configuration (Coal)
+            c = self.checker.clearance(q).distance
+            t2 = time.perf_counter()
+            check_time += t2 - t1
+            step_times.append(t1 - t0)
+            clearances.append(c)
+            path.append(q.copy())
+            ee_path.append(robot.ee_position(q, self.data).copy())
+            att_n.append(math.sqrt(float(f_att @ f_att)))
+            rep_n.append(sum(a.force for a in activity))
+            ers.append(state.er)
+            ell_f.append([a.force for a in activity])
+            ell_cx.append([a.min_cx for a in activity])
+            if c <= 0.0:
+                status = Status.COLLISION
+                collision_step = it
+                break
+        compute_time = time.perf_counter() - t_start
+        ee = np.array(ee_path)
+        final_err = float(np.linalg.norm(goals[ti] - ee[-1]))
+        msg = {
+            Status.REACHED: f"reached {len(goals)} target(s) in {it} iterations",
+            Status.STALLED: f"stalled {final_err * 1000:.1f} mm from target {ti + 1} (local minimum)",
+            Status.COLLISION: f"collision at iteration {collision_step}",
+            Status.MAX_ITERATIONS: f"stopped at the iteration cap, {final_err * 1000:.1f} mm from target {ti + 1}",
+            Status.TIME_LIMIT: f"stopped at the time limit, {final_err * 1000:.1f} mm from target {ti + 1}",
+        }[status]
+        return PlanResult(
+            status=status,
+            path=np.array(path),
+            ee_path=ee,
+            iterations=it,
+            targets_reached=len(target_steps),
+            n_targets=len(goals),
+            compute_time_s=compute_time,
+            step_times_s=np.array(step_times),
+            final_error_m=final_err,
+            clearance_m=np.array(clearances),
+            collision_step=collision_step,
+            attraction_n=np.array(att_n),
+            repulsion_n=np.array(rep_n),
+            er=np.array(ers),
+            ellipsoid_force_n=np.array(ell_f).reshape(-1, n_ell),
+            ellipsoid_min_cx=np.array(ell_cx).reshape(-1, n_ell),
+            target_steps=target_steps,
+            method=cfg.method,
+            message=msg,
+            check_time_s=check_time,
+        )

@@ -1,0 +1,114 @@
+"""Plan results: a status and everything measured, never an exception.
+
+A run that does not reach its target is a result with a status
+(``stalled``, ``collision``, ``max_iterations``, ``time_limit``), not an error.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Status", "Target", "PlanResult"]
+
+
+class Status(str, enum.Enum):
+    """How a run ended."""
+
+    REACHED = "reached"  #: every target reached within its tolerance
+    STALLED = "stalled"  #: local minimum: no progress over the stall window
+    COLLISION = "collision"  #: the exact check found a penetration; the run stopped there
+    MAX_ITERATIONS = "max_iterations"  #: the iteration cap was hit
+    TIME_LIMIT = "time_limit"  #: the wall-clock budget was hit
+
+    def __str__(self) -> str:
+        return self.value
+
+
+@dataclass(frozen=True, kw_only=True)
+class Target:
+    """An end-effector position target [m], reached when within ``tolerance`` [m]."""
+
+    position: tuple[float, float, float]
+    tolerance: float = 0.005
+
+    def __post_init__(self) -> None:
+        p = tuple(float(x) for x in self.position)
+        if len(p) != 3 or not all(math.isfinite(x) for x in p):
+            raise ValueError(f"Target.position: expected 3 finite numbers, got {self.position!r}")
+        if not (self.tolerance > 0 and math.isfinite(self.tolerance)):
+            raise ValueError(f"Target.tolerance: expected a finite number > 0, got {self.tolerance!r}")
+        object.__setattr__(self, "position", p)
+
+
+@dataclass
+class PlanResult:
+    """The outcome of one planning run.
+
+    Attributes:
+        status: How it ended.
+        path: Joint positions per step, shape (iterations + 1, nq) [rad].
+        ee_path: End-effector positions per step, shape (iterations + 1, 3) [m].
+        iterations: Integration steps taken.
+        targets_reached: How many targets were reached, in order.
+        n_targets: How many there were.
+        compute_time_s: Wall time of the planning loop [s].
+        step_times_s: Wall time of every iteration [s].
+        final_error_m: Distance from the end-effector to the last target it
+            was driving to [m].
+        clearance_m: Exact Coal clearance at every step [m] (negative: penetration).
+        collision_step: First step whose exact clearance is negative, if any.
+        attraction_n, repulsion_n: |F_att| and total |F_rep| per iteration [N].
+        er: Er per iteration.
+        ellipsoid_force_n: Per iteration and ellipsoid, |F_rep| on it [N], shape (iterations, n_ell).
+        ellipsoid_min_cx: Per iteration and ellipsoid, the smallest Cx nearby, shape (iterations, n_ell).
+        method: Planner name.
+        message: One human line on the outcome.
+    """
+
+    status: Status
+    path: np.ndarray
+    ee_path: np.ndarray
+    iterations: int
+    targets_reached: int
+    n_targets: int
+    compute_time_s: float
+    step_times_s: np.ndarray
+    final_error_m: float
+    clearance_m: np.ndarray
+    collision_step: int | None = None
+    attraction_n: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    repulsion_n: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    er: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    ellipsoid_force_n: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    ellipsoid_min_cx: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    target_steps: list[int] = field(default_factory=list)
+    method: str = "vf"
+    message: str = ""
+    check_time_s: float = 0.0
+
+    @property
+    def min_clearance_m(self) -> float:
+        return float(np.min(self.clearance_m)) if len(self.clearance_m) else math.inf
+
+    @property
+    def collision_free(self) -> bool:
+        return bool(len(self.clearance_m)) and self.min_clearance_m > 0.0
+
+    @property
+    def success(self) -> bool:
+        return self.status is Status.REACHED and self.targets_reached == self.n_targets and self.collision_free
+
+    @property
+    def travel_distance_m(self) -> float:
+        if len(self.ee_path) < 2:
+            return 0.0
+        return float(np.sum(np.linalg.norm(np.diff(self.ee_path, axis=0), axis=1)))
+
+    @property
+    def time_per_iteration_us(self) -> float:
+        """Median wall time of one iteration [us]."""
+        return float(np.median(self.step_times_s) * 1e6) if len(self.step_times_s) else 0.0

@@ -1,0 +1,282 @@
+"""Robots: a URDF (kinematics, inertias, collision geometry) plus a robot file.
+
+A robot file (``robots/<name>/robot.yaml``) names the URDF and declares what the
+paper needs beyond it: the end-effector frame, Vmax of eq (10), and the link
+ellipsoids of the 3D-F2 field (foci P1, P2 in a link frame, and Kp).
+
+URDFs come either from this repository (a path relative to the robot file) or
+from the installed ``example-robot-data`` (``urdf: example-robot-data:<path>``),
+whose files live under ``<site-packages>/cmeel.prefix/share`` (version 6 has no
+Python module).  Nothing is fetched from the network.
+
+Robot collision meshes are replaced by their convex hulls (Coal BVH meshes are
+about 50x slower in distance queries); a hull contains its mesh, so distances
+are conservative.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import RobotError
+from .schema import Node, load_yaml
+
+__all__ = ["EllipsoidSpec", "Robot", "load_robot", "robot_names", "robots_dir", "erd_share_dir"]
+
+_NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
+
+
+def robots_dir() -> Path:
+    """The folder of shipped robots: ``$VFPLAN_ROBOTS`` or ``<repo>/robots``."""
+    env = os.environ.get("VFPLAN_ROBOTS")
+    if env:
+        return Path(env)
+    return Path(__file__).resolve().parent.parent / "robots"
+
+
+def robot_names() -> list[str]:
+    d = robots_dir()
+    if not d.is_dir():
+        return []
+    return sorted(p.parent.name for p in d.glob("*/robot.yaml"))
+
+
+def erd_share_dir() -> Path:
+    """``cmeel.prefix/share`` of the installed example-robot-data (contains ``example-robot-data/``)."""
+    candidates = []
+    for base in {sys.prefix, *sys.path}:
+        candidates.append(Path(base) / "cmeel.prefix" / "share")
+        candidates.append(Path(base) / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}"
+                          / "site-packages" / "cmeel.prefix" / "share")
+    for c in candidates:
+        if (c / "example-robot-data" / "robots").is_dir():
+            return c
+    raise RobotError("<install>", "urdf", "an installed example-robot-data>=6 (pip install example-robot-data)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class EllipsoidSpec:
+    """A D_min ellipsoid on a link (paper Fig. 2, eqs (8)-(11)).
+
+    Attributes:
+        name: Label for reports.
+        frame: Pinocchio frame (usually a URDF link) the foci are given in.
+        p1, p2: The foci P1, P2 in that frame [m].
+        kp: Kp > 1; the major axis of D_min is Kp * |P1 P2| [-].
+    """
+
+    name: str
+    frame: str
+    p1: tuple[float, float, float]
+    p2: tuple[float, float, float]
+    kp: float
+
+
+class Robot:
+    """A manipulator ready for planning.
+
+    One :class:`pinocchio.Model` is shared; every consumer creates its own
+    ``Data`` (``robot.model.createData()``).
+
+    Attributes:
+        name: Robot name.
+        model: Pinocchio model of the planned joints (locked joints removed).
+        collision_model, visual_model: Pinocchio geometry models (meshes as convex hulls).
+        ee_frame: End-effector frame name; ``ee_frame_id`` its id.
+        vmax: Maximum end-effector linear speed Vmax [m/s], eq (10).
+        ellipsoids: The 3D-F2 covers.
+        ellipsoid_joint: Parent joint id per ellipsoid.
+        ellipsoid_foci: Foci in the parent joint frame, shape (n_ell, 2, 3) [m].
+        lower, upper: Joint position limits [rad].
+        velocity_limit: Joint speed limits [rad/s] (from the URDF).
+        allowed_contacts: Pairs (robot link, obstacle name) allowed to touch.
+        source: The robot file it was loaded from.
+    """
+
+    def __init__(self, *, name: str, model: pin.Model, collision_model: pin.GeometryModel,
+                 visual_model: pin.GeometryModel, ee_frame: str, vmax: float,
+                 ellipsoids: tuple[EllipsoidSpec, ...], allowed_contacts: frozenset[tuple[str, str]],
+                 source: str, extra: dict | None = None):
+        self.name = name
+        self.model = model
+        self.collision_model = collision_model
+        self.visual_model = visual_model
+        self.ee_frame = ee_frame
+        self.vmax = float(vmax)
+        self.ellipsoids = ellipsoids
+        self.allowed_contacts = allowed_contacts
+        self.source = source
+        self.extra = extra or {}
+        self.ee_frame_id = model.getFrameId(ee_frame)
+        fr = model.frames[self.ee_frame_id]
+        self.ee_joint = int(fr.parentJoint)
+        self.ee_offset = np.array(fr.placement.translation)
+        joints, foci = [], []
+        for e in ellipsoids:
+            f = model.frames[model.getFrameId(e.frame)]
+            joints.append(int(f.parentJoint))
+            foci.append([f.placement.act(np.asarray(e.p1, float)), f.placement.act(np.asarray(e.p2, float))])
+        self.ellipsoid_joint = tuple(joints)
+        self.ellipsoid_foci = np.array(foci, dtype=float).reshape(len(ellipsoids), 2, 3)
+        self.lower = np.array(model.lowerPositionLimit, dtype=float)
+        self.upper = np.array(model.upperPositionLimit, dtype=float)
+        self.velocity_limit = np.array(model.velocityLimit, dtype=float)
+        self.joint_names = tuple(model.names[1:])
+        # the link (body frame) name of each collision geometry
+        self.geometry_link = tuple(
+            _geometry_link(model, g) for g in collision_model.geometryObjects
+        )
+
+    @property
+    def nq(self) -> int:
+        return self.model.nq
+
+    def ee_position(self, q: np.ndarray, data: pin.Data | None = None) -> np.ndarray:
+        """End-effector position [m] in the world, eq (23)."""
+        data = data or self.model.createData()
+        pin.forwardKinematics(self.model, data, np.asarray(q, float))
+        return data.oMi[self.ee_joint].act(self.ee_offset)
+
+    def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
+        q = np.asarray(q, float)
+        return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, nq={self.nq}, ee={self.ee_frame!r}, ellipsoids={len(self.ellipsoids)})"
+
+
+def _geometry_link(model: pin.Model, g: pin.GeometryObject) -> str:
+    pf = int(g.parentFrame)
+    if 0 <= pf < len(model.frames):
+        fr = model.frames[pf]
+        # walk fixed frames up to their body
+        while fr.type != pin.FrameType.BODY and fr.parentFrame != pf and fr.parentFrame < len(model.frames):
+            pf = int(fr.parentFrame)
+            fr = model.frames[pf]
+        return fr.name
+    return model.names[int(g.parentJoint)]
+
+
+def _hull_geometries(gm: pin.GeometryModel) -> None:
+    """Replace every BVH mesh by its convex hull (in place)."""
+    for g in gm.geometryObjects:
+        geom = g.geometry
+        if hasattr(geom, "buildConvexHull") and hasattr(geom, "num_tris"):
+            geom.buildConvexHull(True, "Qt")
+            g.geometry = geom.convex
+
+
+def resolve_robot_file(name_or_path: str, source: str = "<api>", key_path: str = "robot") -> Path:
+    """A shipped robot name (``robots/<name>/robot.yaml``) or an explicit path to a robot file."""
+    p = Path(name_or_path)
+    if name_or_path.endswith((".yaml", ".yml")) or os.sep in name_or_path or "/" in name_or_path:
+        if not p.is_file():
+            raise RobotError(source, key_path, "a readable robot file", name_or_path)
+        return p.resolve()
+    if not _NAME_RE.match(name_or_path):
+        raise RobotError(source, key_path, f"a robot name; known robots: {', '.join(robot_names())}", name_or_path)
+    f = robots_dir() / name_or_path / "robot.yaml"
+    if not f.is_file():
+        raise RobotError(source, key_path, f"a known robot; known robots: {', '.join(robot_names())}", name_or_path)
+    return f.resolve()
+
+
+def load_robot(name_or_path: str, source: str = "<api>", key_path: str = "robot") -> Robot:
+    """Load a robot by shipped name (``denso_vs6556``, ``ur5``, ``panda``) or robot-file path.
+
+    Raises:
+        RobotError: unknown name, malformed robot file, unknown frame.
+    """
+    f = resolve_robot_file(name_or_path, source, key_path)
+    return _load_robot_cached(str(f), f.stat().st_mtime_ns)
+
+
+@lru_cache(maxsize=16)
+def _load_robot_cached(file: str, _mtime: int) -> Robot:
+    return _load_robot_file(Path(file))
+
+
+def _load_robot_file(f: Path) -> Robot:
+    src = str(f)
+    root = Node(load_yaml(f, RobotError), src, "", RobotError)
+    root.mapping({"name", "urdf", "end_effector_frame", "vmax", "ellipsoids", "locked_joints",
+                  "allowed_contacts", "acceleration_limits", "jerk_limits", "notes"})
+    name = root["name"].string()
+    urdf_node = root["urdf"]
+    urdf_s = urdf_node.string()
+    if urdf_s.startswith("example-robot-data:"):
+        share = erd_share_dir()
+        rel = urdf_s.split(":", 1)[1]
+        urdf = (share / "example-robot-data" / "robots" / rel).resolve()
+        if share.resolve() not in urdf.parents:
+            raise urdf_node.fail("a path inside example-robot-data's robots folder", urdf_s)
+        package_dirs = [str(share)]
+    else:
+        urdf = (f.parent / urdf_s).resolve()
+        if f.parent.resolve() not in urdf.parents:
+            raise urdf_node.fail("a URDF path inside the robot file's folder", urdf_s)
+        package_dirs = [str(f.parent)]
+    if not urdf.is_file():
+        raise urdf_node.fail("a readable URDF file", str(urdf))
+    try:
+        model, cmodel, vmodel = pin.buildModelsFromUrdf(str(urdf), package_dirs=package_dirs)
+    except Exception as exc:  # pinocchio raises ValueError/RuntimeError with long texts
+        raise urdf_node.fail(f"a URDF Pinocchio can parse ({str(exc).splitlines()[0][:120]})") from None
+
+    locked: dict[str, float] = {}
+    if (ln := root.get("locked_joints")) is not None:
+        for jn, v in ln.mapping().items():
+            if not model.existJointName(jn):
+                raise v.fail(f"a joint of the URDF; joints: {', '.join(model.names[1:])}")
+            locked[jn] = v.number()
+    if locked:
+        q_ref = pin.neutral(model)
+        ids = []
+        for jn, v in locked.items():
+            jid = model.getJointId(jn)
+            q_ref[model.joints[jid].idx_q] = v
+            ids.append(jid)
+        model, (cmodel, vmodel) = pin.buildReducedModel(model, [cmodel, vmodel], ids, q_ref)
+    _hull_geometries(cmodel)
+
+    frames = [fr.name for fr in model.frames]
+    ee_node = root["end_effector_frame"]
+    ee = ee_node.string()
+    if not model.existFrame(ee):
+        raise ee_node.fail(f"a frame of the URDF; e.g. {', '.join(frames[-5:])}", ee)
+    vmax = root["vmax"].number(positive=True)
+
+    ellipsoids = []
+    if (en := root.get("ellipsoids")) is not None:
+        for i, e in enumerate(en.sequence()):
+            e.mapping({"name", "frame", "p1", "p2", "kp"})
+            fr = e["frame"].string()
+            if not model.existFrame(fr):
+                raise e["frame"].fail("a frame of the URDF", fr)
+            p1, p2 = e["p1"].vector(3, max_abs=100.0), e["p2"].vector(3, max_abs=100.0)
+            if np.linalg.norm(np.subtract(p1, p2)) < 1e-6:
+                raise e.fail("distinct foci p1 and p2")
+            kp = e["kp"].number(min_value=1.0 + 1e-9, max_value=100.0, what="a number Kp")
+            ename = e["name"].string() if e.get("name") else f"{fr}_{i}"
+            ellipsoids.append(EllipsoidSpec(name=ename, frame=fr, p1=p1, p2=p2, kp=kp))
+
+    allowed = set()
+    if (an := root.get("allowed_contacts")) is not None:
+        for pair in an.sequence():
+            a, b = pair.sequence(2, 2)
+            allowed.add((a.string(), b.string()))
+    extra = {}
+    for key in ("acceleration_limits", "jerk_limits"):
+        if (n := root.get(key)) is not None:
+            extra[key] = n.vector(model.nq, positive=True)
+    return Robot(name=name, model=model, collision_model=cmodel, visual_model=vmodel, ee_frame=ee,
+                 vmax=vmax, ellipsoids=tuple(ellipsoids), allowed_contacts=frozenset(allowed),
+                 source=src, extra=extra)
