@@ -13,9 +13,14 @@ The ``paper`` preset reproduces the constants of Section IV of the paper
   the target and the arm stalls (we measured about 0.2 m short on a UR5).  With
   S_t in millimetres the half-force distance is 0.69 mm and the arm converges.
   We keep SI inside and store ``k_s = 10 / 1 mm = 1e4 1/m``.
-* **beta is not given.**  We pick ``damping = 400 N m s/rad`` for every joint
-  (see :data:`PAPER_DAMPING`); the spring-damper part is integrated implicitly,
-  so any beta >= 0 is stable (see :mod:`vfplan_pin.dynamics`).
+* **beta is not given.**  We take beta proportional to I, ``beta_i = I_i /
+  tau_beta`` with ``tau_beta = 1 s`` (:data:`PAPER_DAMPING_TIME`), i.e. beta =
+  [200 200 200 100 100 1] N m s/rad: every joint's velocity relaxes in 1 s =
+  10 steps.  One shared beta cannot work: the wrist torques are ~10x smaller
+  than the shoulder's, so a beta that keeps the shoulder calm freezes the
+  wrist, and the arm cannot turn its tool into a hole.  The spring-damper part
+  is integrated implicitly, so any beta >= 0 is stable (see
+  :mod:`vfplan_pin.dynamics`).
 """
 
 from __future__ import annotations
@@ -36,17 +41,18 @@ __all__ = [
     "PlannerConfig",
     "METHODS",
     "PRESETS",
-    "PAPER_DAMPING",
+    "PAPER_DAMPING_TIME",
     "paper_joint_vector",
 ]
 
 METHODS: tuple[str, ...] = ("vf",)
 PRESETS: tuple[str, ...] = ("paper",)
 
-#: The paper's beta is not given.  400 N m s/rad makes the paper's heavy joints
-#: (I = 200 kg m^2) settle in I/beta = 0.5 s = 5 steps of dt = 0.1 s and keeps
-#: the end-effector near the paper's pace (Task 1: ~1.5 m in ~160 iterations).
-PAPER_DAMPING = 400.0
+#: The paper's beta is not given: beta_i = I_i / PAPER_DAMPING_TIME [s].
+#: Measured on Task 1 (J1 = 120 deg start): tau_beta = 2 s overshoots into the
+#: plate for some Vmax, 0.5 s freezes the wrist longer; 1 s reached the target
+#: for every Vmax in {0.1, 0.2, 0.4} m/s.
+PAPER_DAMPING_TIME = 1.0
 
 
 def paper_joint_vector(n: int, arm: float, wrist: float, last: float) -> tuple[float, ...]:
@@ -111,14 +117,15 @@ class DynamicsParams:
         inertia: Diagonal I [kg m^2] per joint; ``None`` = the paper's values
             extended by :func:`paper_joint_vector`.
         stiffness: k_sp [N m/rad] per joint; ``None`` = the paper's values.
-        damping: beta [N m s/rad], one value or one per joint.
+        damping: beta [N m s/rad], one value or one per joint; ``None`` =
+            ``inertia / PAPER_DAMPING_TIME`` (in ``rigid_body`` mode too).
     """
 
     mode: Literal["paper", "rigid_body"] = "paper"
     dt: float = 0.1
     inertia: tuple[float, ...] | None = None
     stiffness: tuple[float, ...] | None = None
-    damping: float | tuple[float, ...] = PAPER_DAMPING
+    damping: float | tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in ("paper", "rigid_body"):
@@ -135,7 +142,7 @@ class DynamicsParams:
             object.__setattr__(self, "damping", tuple(float(x) for x in d))
             if any(not x >= 0 for x in self.damping):  # type: ignore[union-attr]
                 raise ValueError(f"DynamicsParams.damping: expected values >= 0, got {d!r}")
-        elif not float(d) >= 0:
+        elif d is not None and not float(d) >= 0:
             raise ValueError(f"DynamicsParams.damping: expected a value >= 0, got {d!r}")
 
     def inertia_vector(self, n: int) -> tuple[float, ...]:
@@ -147,6 +154,8 @@ class DynamicsParams:
     def damping_vector(self, n: int) -> tuple[float, ...]:
         if isinstance(self.damping, tuple):
             return self.damping
+        if self.damping is None:
+            return tuple(x / PAPER_DAMPING_TIME for x in self.inertia_vector(n))
         return tuple([float(self.damping)] * n)
 
 

@@ -110,7 +110,7 @@ class EllipsoidFieldForce:
         self.obstacles = list(obstacles)
         self.kp = np.array([e.kp for e in robot.ellipsoids], dtype=float)
         self.lengths = np.linalg.norm(robot.ellipsoid_foci[:, 1] - robot.ellipsoid_foci[:, 0], axis=1)
-        self.proximity = ObstacleProximity(self.obstacles, self.lengths)
+        self.proximity = ObstacleProximity(self.obstacles, self.lengths, self.kp)
         self._centres = [
             np.mean([pl.translation for pl in ob.placements], axis=0) if ob.points is None
             else ob.points.mean(axis=0) for ob in self.obstacles

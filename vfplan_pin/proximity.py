@@ -3,15 +3,17 @@
 The force on an ellipsoid comes from each obstacle's most-penetrating point, so
 that sampling an obstacle more finely does not multiply the force:
 
-* **Primitives and meshes**: Coal's exact nearest point between the link
-  segment P1P2 and each convex part; the part whose point has the smallest Cx
-  (eq (11)) represents the obstacle.  The Euclidean nearest point to the segment
-  is not always the point of smallest Cx (they coincide for points abeam the
-  segment); we accept this, it is exact where the field is strongest.
-  When the segment itself penetrates a part, Coal's witness lies on the exit
-  face, on the far side of the segment, where eq (13) would point the wrong
-  way; we then also return Coal's separating direction (``-normal``) and the
-  field pushes along it.
+* **Primitives and meshes**: Coal's witness point on each convex part for its
+  distance to the ellipsoid D_min itself (GJK outside, EPA's deepest point when
+  they overlap); the part whose witness has the smallest Cx (eq (11)) stands
+  for the obstacle.  The Euclidean nearest point to D_min is not always the
+  point of smallest Cx, but it is close (D_min is a level set of Cx), and
+  inside D_min only Cx < Kp matters (the force is then within 0.7 % of Kf).
+  We first used the nearest point to the *segment* P1P2: it misjudged oblique
+  approaches so badly that a wrist hit the plate at Cx = 1.19 > Kp = 1.15.
+  When the obstacle reaches across the link axis, the direction of eq (13)
+  would pull the link into it; we then also return Coal's separating
+  direction (``-normal``) and the field pushes along it.
 * **Point clouds**: a KD-tree ball query around the ellipsoid centre, then the
   point of smallest Cx.
 
@@ -42,9 +44,10 @@ class ObstacleProximity:
     Args:
         obstacles: The scene's obstacles (their Coal shapes stay referenced here).
         segment_lengths: |L| of each ellipsoid [m].
+        kps: Kp of each ellipsoid [-].
     """
 
-    def __init__(self, obstacles: Sequence[Obstacle], segment_lengths: Sequence[float]):
+    def __init__(self, obstacles: Sequence[Obstacle], segment_lengths: Sequence[float], kps: Sequence[float]):
         self.obstacles = list(obstacles)
         self._shape_parts: list[tuple[int, object, coal.Transform3s, np.ndarray]] = []
         lo, hi, owner = [], [], []
@@ -61,7 +64,12 @@ class ObstacleProximity:
         self._lo = np.vstack(lo) if lo else np.zeros((0, 3))
         self._hi = np.vstack(hi) if hi else np.zeros((0, 3))
         self._owner = np.array(owner, dtype=int)
-        self._segments = [coal.Capsule(0.0, float(L)) for L in segment_lengths]
+        # D_min as a Coal ellipsoid, major axis along local z: a = Kp L / 2, b = sqrt(a^2 - (L/2)^2)
+        self._ellipsoids = []
+        for L, kp in zip(segment_lengths, kps):
+            a = 0.5 * float(kp) * float(L)
+            b = math.sqrt(max(a * a - 0.25 * float(L) ** 2, 1e-12))
+            self._ellipsoids.append(coal.Ellipsoid(b, b, a))
         self._req = coal.DistanceRequest()
         self._res = coal.DistanceResult()
 
@@ -87,19 +95,26 @@ class ObstacleProximity:
             near = np.flatnonzero(np.einsum("ij,ij->i", gap, gap) <= reach * reach)
             if len(near):
                 rot = pin.Quaternion.FromTwoVectors(_EZ, axis / L).matrix()
-                tf_seg = coal.Transform3s(rot, mid)
-                seg = self._segments[k]
+                tf_ell = coal.Transform3s(rot, mid)
+                ell = self._ellipsoids[k]
+                u = axis / L
                 best: dict[int, tuple[np.ndarray, float, np.ndarray | None]] = {}
                 req, res = self._req, self._res
                 for i in near:
                     oi, shape, tf, _ = self._shape_parts[i]
                     res.clear()
-                    d = coal.distance(seg, tf_seg, shape, tf, req, res)
+                    d = coal.distance(ell, tf_ell, shape, tf, req, res)
                     p_ob = np.array(res.getNearestPoint2())
                     cx = (math.dist(p_ob, p1) + math.dist(p_ob, p2)) / L
-                    push = -np.array(res.normal) if d < 0.0 else None
-                    if push is not None:
-                        cx = 1.0  # the segment itself is inside: deepest possible
+                    push = None
+                    if d < 0.0:
+                        # eq (13) points from P_ob to the axis; if Coal's separating
+                        # direction disagrees, P_ob is across the axis: push along it
+                        sep = -np.array(res.normal)
+                        r1 = p1 - p_ob
+                        perp = r1 - float(r1 @ u) * u
+                        if float(perp @ sep) <= 0.0:
+                            push = sep
                     if oi not in best or cx < best[oi][1]:
                         best[oi] = (p_ob, cx, push)
                 out.extend((oi, p, cx, push) for oi, (p, cx, push) in best.items())

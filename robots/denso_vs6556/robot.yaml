@@ -7,13 +7,13 @@ end_effector_frame: flange
 # paper's pseudo-time (dt = 0.1 s); with the paper's constants the flange moves
 # at up to ~0.15 m/s, so Vmax = 0.3 m/s lets Er span about 0..0.5.  The arm's
 # real top speed (several m/s) would keep Er near 0 and D_max on D_min.
-vmax: 0.15
+vmax: 0.2
 # The paper covers the arm with 3 ellipsoids, Kp = 1.05, 1.15, 1.15.  Foci are
 # in the named link frame [m]; they extend past the joints so that the slender
 # Kp = 1.05 ellipsoid is wide enough around the upper arm.
 ellipsoids:
   - {name: upper_arm, frame: link2, p1: [0, 0, -0.06], p2: [0, 0, 0.33], kp: 1.05}
-  - {name: forearm, frame: link3, p1: [-0.07, 0, -0.03], p2: [-0.09, 0, 0.31], kp: 1.15}
+  - {name: forearm, frame: link4, p1: [0, 0, -0.03], p2: [0, 0, 0.18], kp: 1.15}
   - {name: wrist, frame: link5, p1: [0, 0, -0.08], p2: [0, 0, 0.13], kp: 1.15}
 # Pairs (robot link, obstacle name) that may touch: the base stands on the bench.
 allowed_contacts:

@@ -3,7 +3,7 @@
 name: panda
 urdf: example-robot-data:panda_description/urdf/panda.urdf
 end_effector_frame: panda_hand_tcp
-vmax: 0.3
+vmax: 0.2
 locked_joints: {panda_finger_joint1: 0.035, panda_finger_joint2: 0.035}
 ellipsoids:
   - {name: upper_arm, frame: panda_link2, p1: [0, 0.08, 0], p2: [0, -0.40, 0], kp: 1.12}

@@ -2,7 +2,7 @@
 name: ur5
 urdf: example-robot-data:ur_description/urdf/ur5_robot.urdf
 end_effector_frame: tool0
-vmax: 0.3
+vmax: 0.2
 # Hand-placed covers along each link's main axis, sized from the collision
 # meshes' bounds in the link frames.
 ellipsoids:
