@@ -20,8 +20,6 @@ targets:
   # as in Task 1: the J2 axis is 0.335 m high, so to reach down to z = 0.2 the
   # forearm hangs nearly vertical and its D_min meets the plate face above the
   # hole; from every start we tried the arm stalled with the flange at
-  # x = 0.49 m.  An exact IK check agrees that a flange 0.1 m behind this hole
-  # leaves the forearm grazing the hole's top edge.  So the target is 20 mm
   # behind the plate's back face (x = 0.47), the least change that is reached.
   - {position: [0.49, 0, 0.20], tolerance: 0.005}
   # The hand-placed intermediate goal, in front of the bar between the holes.

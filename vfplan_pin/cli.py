@@ -55,11 +55,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
             f"status     {result.status}: {result.message}" + ("" if result.success else "  [not a success]"),
             _row("iterations", f"{result.iterations}", ref.get("iterations"), "{:.0f}"),
             _row("compute time", f"{result.compute_time_s * 1e3:.1f} ms", ref.get("compute_time_s"), "{:.0f} s"),
-            f"time/iter  {result.time_per_iteration_us:.0f} us median (+ {metrics['check_time_per_iteration_us']:.0f}"
-            f" us exact Coal check)",
+            f"time/iter  {result.time_per_iteration_us:.0f} us median (collision test included)",
             _row("travel", f"{result.travel_distance_m * 1e3:.0f} mm", ref.get("travel_distance_mm"), "{:.0f} mm"),
             f"final err  {result.final_error_m * 1e3:.2f} mm",
-            f"clearance  {_fmt(metrics['min_clearance_m'], ' mm', 1e3)} minimum (exact, Coal)",
+            f"clearance  {_fmt(metrics['min_clearance_m'], ' mm', 1e3)} minimum over every step (exact, Coal;"
+            f" {result.check_time_s * 1e3:.0f} ms)",
             f"written    {out}/metrics.json, trajectory.csv",
         ]
         print("\n".join(lines))

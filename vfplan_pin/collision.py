@@ -91,12 +91,10 @@ class CollisionChecker:
         """Minimum signed distance over all checked pairs at ``q``."""
         if not self._pair_names:
             return Clearance(float("inf"), "", "")
-        pin.computeDistances(self.robot.model, self.data, self.geometry_model, self.geometry_data,
-                             np.asarray(q, float))
-        dists = [r.min_distance for r in self.geometry_data.distanceResults]
-        k = int(np.argmin(dists))
+        k = pin.computeDistances(self.robot.model, self.data, self.geometry_model, self.geometry_data,
+                                 np.asarray(q, float))
         link, ob = self._pair_names[k]
-        return Clearance(float(dists[k]), link, ob)
+        return Clearance(float(self.geometry_data.distanceResults[k].min_distance), link, ob)
 
     def pair_distances(self, q: np.ndarray) -> list[tuple[str, str, float]]:
         """Signed distance of every checked (link, obstacle) pair at ``q``."""

@@ -47,8 +47,9 @@ class RobotState:
 
 
 def robot_state(robot: Robot, data: pin.Data, q: np.ndarray, v: np.ndarray) -> RobotState:
-    """Kinematics and Jacobians at ``q`` (one ``computeJointJacobians`` call)."""
+    """Kinematics, frame placements and Jacobians at ``q``."""
     pin.computeJointJacobians(robot.model, data, q)
+    pin.updateFramePlacements(robot.model, data)
     oMi = data.oMi[robot.ee_joint]
     r = oMi.rotation @ robot.ee_offset
     ee = oMi.translation + r
@@ -117,26 +118,31 @@ class EllipsoidFieldForce:
         ]
 
     def world_foci(self, data: pin.Data, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """Eqs (8)-(9): the foci of ellipsoid ``k`` in the world [m]."""
-        oMi = data.oMi[self.robot.ellipsoid_joint[k]]
-        R, t = oMi.rotation, oMi.translation
-        f = self.robot.ellipsoid_foci[k]
-        return R @ f[0] + t, R @ f[1] + t
+        """Eqs (8)-(9): the foci of ellipsoid ``k`` in the world [m] (frames placed)."""
+        a, b = self.robot.ellipsoid_frame_ids[k]
+        return data.oMf[a].translation.copy(), data.oMf[b].translation.copy()
+
+    def all_world_foci(self, data: pin.Data) -> np.ndarray:
+        """Eqs (8)-(9) for every ellipsoid: world foci, shape (n_ell, 2, 3) [m]."""
+        oMf = data.oMf
+        return np.array([[oMf[a].translation, oMf[b].translation] for a, b in self.robot.ellipsoid_frame_ids])
 
     def compute(self, state: RobotState, f_att: np.ndarray,
                 activity: list[EllipsoidActivity] | None = None) -> list[PointForce]:
         out: list[PointForce] = []
         p = self.params
         er = state.er
+        foci = self.all_world_foci(state.data)
+        reaches = 0.5 * self.lengths * (self.kp + er)
+        candidates = self.proximity.nearest_all(foci, reaches)
         for k, joint in enumerate(self.robot.ellipsoid_joint):
-            p1, p2 = self.world_foci(state.data, k)
+            p1, p2 = foci[k, 0], foci[k, 1]
             kp = float(self.kp[k])
             L = float(self.lengths[k])
-            reach = 0.5 * L * (kp + er)
             act = EllipsoidActivity() if activity is not None else None
             deepest: tuple[float, np.ndarray] | None = None
             total = np.zeros(3)
-            for oi, p_ob, cx, push in self.proximity.nearest(k, p1, p2, reach):
+            for oi, p_ob, cx, push in candidates[k]:
                 if act is not None and cx < act.min_cx:
                     act.min_cx = cx
                 mag = repulsion_magnitude(cx, kp, er, p.k_f, p.er_epsilon)
@@ -161,6 +167,6 @@ class EllipsoidFieldForce:
                 if p.cancel_attraction:
                     out.append(PointForce(joint, deepest[1], -f_att, f"cancel:{k}"))
             if act is not None:
-                act.force = float(np.linalg.norm(total))
+                act.force = math.sqrt(float(total @ total))
                 activity.append(act)
         return out

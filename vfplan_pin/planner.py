@@ -7,8 +7,12 @@ Per iteration:
 3. the 3D-F2 repulsion on every covered link, eqs (10)-(14), (24);
 4. tau = sum J^T F, eqs (17)-(21) (:mod:`vfplan_pin.torque`);
 5. one implicit step of eq (15) (:mod:`vfplan_pin.dynamics`);
-6. an exact Coal collision check of the new configuration;
+6. an exact Coal collision test of the new configuration (stops the run);
 7. termination: target reached (next target), stalled, max iterations.
+
+After the loop, the exact Coal clearance of every step is computed for the
+metrics (:meth:`CollisionChecker.path_clearance`); its cost is reported apart
+(``check_time_s``), not in the time per iteration.
 
 Use :meth:`VirtualForcePlanner.step_forces` to inspect the forces of one state
 without running a plan.
@@ -140,7 +144,6 @@ class VirtualForcePlanner:
         ell_f: list[list[float]] = []
         ell_cx: list[list[float]] = []
         target_steps: list[int] = []
-        clearances = [self.checker.clearance(q).distance]
         check_time = 0.0
         ti = 0
         best = math.inf
@@ -153,8 +156,7 @@ class VirtualForcePlanner:
         while True:
             t0 = time.perf_counter()
             state = robot_state(robot, self.data, q, v)
-            if it == 0:
-                ee_path.append(state.ee.copy())
+            ee_path.append(state.ee.copy())
             d = goals[ti] - state.ee
             err = math.sqrt(float(d @ d))
             while err <= tols[ti]:
@@ -186,26 +188,24 @@ class VirtualForcePlanner:
             forces += self.field.compute(state, f_att, activity)
             tau = joint_torques(robot.model, state.data, forces)
             q, v = dyn.step(q, v, tau)
-            t1 = time.perf_counter()
             it += 1
-            # exact check of the new configuration (Coal)
-            c = self.checker.clearance(q).distance
-            t2 = time.perf_counter()
-            check_time += t2 - t1
-            step_times.append(t1 - t0)
-            clearances.append(c)
+            hit = self.checker.in_collision(q)  # exact Coal test of the new configuration
+            step_times.append(time.perf_counter() - t0)
             path.append(q.copy())
-            ee_path.append(robot.ee_position(q, self.data).copy())
             att_n.append(math.sqrt(float(f_att @ f_att)))
             rep_n.append(sum(a.force for a in activity))
             ers.append(state.er)
             ell_f.append([a.force for a in activity])
             ell_cx.append([a.min_cx for a in activity])
-            if c <= 0.0:
+            if hit:
                 status = Status.COLLISION
                 collision_step = it
+                ee_path.append(robot.ee_position(q, self.data).copy())
                 break
         compute_time = time.perf_counter() - t_start
+        t_check = time.perf_counter()
+        clearances = self.checker.path_clearance(np.array(path))
+        check_time = time.perf_counter() - t_check
         ee = np.array(ee_path)
         final_err = float(np.linalg.norm(goals[ti] - ee[-1]))
         msg = {

@@ -61,8 +61,10 @@ class ObstacleProximity:
             lo.append(ob.aabb_min)
             hi.append(ob.aabb_max)
             owner.extend([oi] * ob.n_parts)
-        self._lo = np.vstack(lo) if lo else np.zeros((0, 3))
-        self._hi = np.vstack(hi) if hi else np.zeros((0, 3))
+        lo_a = np.vstack(lo) if lo else np.zeros((0, 3))
+        hi_a = np.vstack(hi) if hi else np.zeros((0, 3))
+        self._centre = 0.5 * (lo_a + hi_a)
+        self._half = 0.5 * (hi_a - lo_a)
         self._owner = np.array(owner, dtype=int)
         # D_min as a Coal ellipsoid, major axis along local z: a = Kp L / 2, b = sqrt(a^2 - (L/2)^2)
         self._ellipsoids = []
@@ -70,61 +72,87 @@ class ObstacleProximity:
             a = 0.5 * float(kp) * float(L)
             b = math.sqrt(max(a * a - 0.25 * float(L) ** 2, 1e-12))
             self._ellipsoids.append(coal.Ellipsoid(b, b, a))
+        self._tf = coal.Transform3s()
         self._req = coal.DistanceRequest()
         self._res = coal.DistanceResult()
 
-    def nearest(self, k: int, p1: np.ndarray, p2: np.ndarray, reach: float) -> list[tuple[int, np.ndarray, float, np.ndarray | None]]:
-        """The most-penetrating point of every obstacle within ``reach`` of the segment centre.
+    def nearest_all(self, foci: np.ndarray, reaches: np.ndarray) -> list[list[tuple[int, np.ndarray, float, np.ndarray | None]]]:
+        """The most-penetrating point of every obstacle near every ellipsoid.
 
         Args:
-            k: Ellipsoid index (selects the pre-built Coal segment).
-            p1, p2: World foci [m].
-            reach: Bounding radius of D_max about the centre [m].
+            foci: World foci, shape (n_ell, 2, 3) [m].
+            reaches: Bounding radius of each D_max about its centre, shape (n_ell,) [m].
 
         Returns:
-            ``(obstacle_index, P_ob, Cx, push)`` per obstacle that may be inside
-            D_max; ``push`` is a unit separating direction when the segment
-            penetrates the obstacle, else ``None``.
+            Per ellipsoid, ``(obstacle_index, P_ob, Cx, push)`` for every
+            obstacle that may be inside its D_max; ``push`` is a unit separating
+            direction when the obstacle reaches across the link axis, else ``None``.
         """
-        mid = 0.5 * (p1 + p2)
-        axis = p2 - p1
-        L = math.sqrt(float(axis @ axis))
-        out: list[tuple[int, np.ndarray, float, np.ndarray | None]] = []
+        n_ell = len(foci)
+        mids = 0.5 * (foci[:, 0] + foci[:, 1])
+        out: list[list[tuple[int, np.ndarray, float, np.ndarray | None]]] = [[] for _ in range(n_ell)]
         if len(self._owner):
-            gap = np.maximum(np.maximum(self._lo - mid, mid - self._hi), 0.0)
-            near = np.flatnonzero(np.einsum("ij,ij->i", gap, gap) <= reach * reach)
-            if len(near):
-                rot = pin.Quaternion.FromTwoVectors(_EZ, axis / L).matrix()
-                tf_ell = coal.Transform3s(rot, mid)
-                ell = self._ellipsoids[k]
-                u = axis / L
-                best: dict[int, tuple[np.ndarray, float, np.ndarray | None]] = {}
-                req, res = self._req, self._res
-                for i in near:
-                    oi, shape, tf, _ = self._shape_parts[i]
-                    res.clear()
-                    d = coal.distance(ell, tf_ell, shape, tf, req, res)
-                    p_ob = np.array(res.getNearestPoint2())
-                    cx = (math.dist(p_ob, p1) + math.dist(p_ob, p2)) / L
-                    push = None
-                    if d < 0.0:
-                        # eq (13) points from P_ob to the axis; if Coal's separating
-                        # direction disagrees, P_ob is across the axis: push along it
-                        sep = -np.array(res.normal)
-                        r1 = p1 - p_ob
-                        perp = r1 - float(r1 @ u) * u
-                        if float(perp @ sep) <= 0.0:
-                            push = sep
-                    if oi not in best or cx < best[oi][1]:
-                        best[oi] = (p_ob, cx, push)
-                out.extend((oi, p, cx, push) for oi, (p, cx, push) in best.items())
+            # one vectorised AABB cull for all (ellipsoid, part) pairs
+            gap = np.abs(mids[:, None] - self._centre[None])
+            gap -= self._half[None]
+            np.maximum(gap, 0.0, out=gap)
+            near = np.einsum("kij,kij->ki", gap, gap) <= (reaches * reaches)[:, None]
+            for k, i in zip(*np.nonzero(near)):
+                out[k].append(int(i))  # type: ignore[arg-type]
+            for k in range(n_ell):
+                parts = out[k]
+                if not parts:
+                    continue
+                out[k] = self._shape_candidates(k, foci[k, 0], foci[k, 1], mids[k], parts)  # type: ignore[arg-type]
         for oi in self._clouds:
             ob = self.obstacles[oi]
-            idx = ob.kdtree.query_ball_point(mid, reach)
-            if not idx:
-                continue
-            pts = ob.points[idx]
-            cx = (np.linalg.norm(pts - p1, axis=1) + np.linalg.norm(pts - p2, axis=1)) / L
-            j = int(np.argmin(cx))
-            out.append((oi, pts[j].copy(), float(cx[j]), None))
+            for k in range(n_ell):
+                p1, p2 = foci[k, 0], foci[k, 1]
+                idx = ob.kdtree.query_ball_point(mids[k], reaches[k])
+                if not idx:
+                    continue
+                pts = ob.points[idx]
+                L = math.dist(p1, p2)
+                cx = (np.linalg.norm(pts - p1, axis=1) + np.linalg.norm(pts - p2, axis=1)) / L
+                j = int(np.argmin(cx))
+                out[k].append((oi, pts[j].copy(), float(cx[j]), None))
         return out
+
+    def nearest(self, k: int, p1: np.ndarray, p2: np.ndarray, reach: float) -> list[tuple[int, np.ndarray, float, np.ndarray | None]]:
+        """:meth:`nearest_all` for one ellipsoid ``k`` (for inspection and tests)."""
+        foci = np.zeros((len(self._ellipsoids), 2, 3))
+        foci[:] = 1e9  # far away: nothing near the other ellipsoids
+        foci[k, 0], foci[k, 1] = p1, p2
+        reaches = np.zeros(len(self._ellipsoids))
+        reaches[k] = reach
+        return self.nearest_all(foci, reaches)[k]
+
+    def _shape_candidates(self, k: int, p1: np.ndarray, p2: np.ndarray, mid: np.ndarray,
+                          parts: list[int]) -> list[tuple[int, np.ndarray, float, np.ndarray | None]]:
+        axis = p2 - p1
+        L = math.sqrt(float(axis @ axis))
+        u = axis / L
+        tf_ell = self._tf
+        tf_ell.setTranslation(mid)
+        tf_ell.setRotation(pin.Quaternion.FromTwoVectors(_EZ, u).matrix())
+        ell = self._ellipsoids[k]
+        req, res = self._req, self._res
+        best: dict[int, tuple[np.ndarray, float, np.ndarray | None]] = {}
+        for i in parts:
+            oi, shape, tf, _ = self._shape_parts[i]
+            res.clear()
+            d = coal.distance(ell, tf_ell, shape, tf, req, res)
+            p_ob = res.getNearestPoint2()
+            cx = (math.dist(p_ob, p1) + math.dist(p_ob, p2)) / L
+            push = None
+            if d < 0.0:
+                # eq (13) points from P_ob to the axis; if Coal's separating
+                # direction disagrees, P_ob is across the axis: push along it
+                sep = -res.normal
+                r1 = p1 - p_ob
+                perp = r1 - float(r1 @ u) * u
+                if float(perp @ sep) <= 0.0:
+                    push = sep
+            if oi not in best or cx < best[oi][1]:
+                best[oi] = (p_ob, cx, push)
+        return [(oi, p, cx, push) for oi, (p, cx, push) in best.items()]

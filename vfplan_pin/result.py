@@ -55,7 +55,7 @@ class PlanResult:
         iterations: Integration steps taken.
         targets_reached: How many targets were reached, in order.
         n_targets: How many there were.
-        compute_time_s: Wall time of the planning loop [s].
+        compute_time_s: Wall time of the planning loop [s] (with its collision tests).
         step_times_s: Wall time of every iteration [s].
         final_error_m: Distance from the end-effector to the last target it
             was driving to [m].
@@ -88,7 +88,7 @@ class PlanResult:
     target_steps: list[int] = field(default_factory=list)
     method: str = "vf"
     message: str = ""
-    check_time_s: float = 0.0
+    check_time_s: float = 0.0  #: wall time of the exact clearance pass over the path [s]
 
     @property
     def min_clearance_m(self) -> float:

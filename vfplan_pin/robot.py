@@ -126,6 +126,17 @@ class Robot:
             foci.append([f.placement.act(np.asarray(e.p1, float)), f.placement.act(np.asarray(e.p2, float))])
         self.ellipsoid_joint = tuple(joints)
         self.ellipsoid_foci = np.array(foci, dtype=float).reshape(len(ellipsoids), 2, 3)
+        # the foci as operational frames, so one updateFramePlacements places them all
+        ids = []
+        for k, (j, (f1, f2)) in enumerate(zip(joints, self.ellipsoid_foci)):
+            pair = []
+            for n, f in ((1, f1), (2, f2)):
+                name = f"vfplan_ellipsoid{k}_p{n}"
+                if not model.existFrame(name):
+                    model.addFrame(pin.Frame(name, j, pin.SE3(np.eye(3), f), pin.FrameType.OP_FRAME))
+                pair.append(model.getFrameId(name))
+            ids.append(tuple(pair))
+        self.ellipsoid_frame_ids = tuple(ids)
         self.lower = np.array(model.lowerPositionLimit, dtype=float)
         self.upper = np.array(model.upperPositionLimit, dtype=float)
         self.velocity_limit = np.array(model.velocityLimit, dtype=float)

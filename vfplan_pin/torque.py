@@ -53,22 +53,23 @@ def point_jacobian(model: pin.Model, data: pin.Data, joint: int, point: np.ndarr
 
 def joint_torques(model: pin.Model, data: pin.Data, forces: Iterable[PointForce]) -> np.ndarray:
     """Eq (20)/(21): ``tau = sum_k J_k(q)^T F_k`` [N m] over point forces."""
-    wrenches: dict[int, np.ndarray] = {}
+    # plain floats: for a handful of 3-vectors this is several times faster than numpy
+    wrenches: dict[int, list[float]] = {}
     for pf in forces:
-        r = pf.point - data.oMi[pf.joint].translation
-        f = pf.force
+        if pf.joint <= 0:
+            continue  # a force on the fixed base produces no joint torque
+        px, py, pz = (pf.point - data.oMi[pf.joint].translation).tolist()
+        fx, fy, fz = pf.force.tolist()
         w = wrenches.get(pf.joint)
         if w is None:
-            w = wrenches[pf.joint] = np.zeros(6)
-        w[0] += f[0]
-        w[1] += f[1]
-        w[2] += f[2]
-        w[3] += r[1] * f[2] - r[2] * f[1]
-        w[4] += r[2] * f[0] - r[0] * f[2]
-        w[5] += r[0] * f[1] - r[1] * f[0]
+            w = wrenches[pf.joint] = [0.0] * 6
+        w[0] += fx
+        w[1] += fy
+        w[2] += fz
+        w[3] += py * fz - pz * fy
+        w[4] += pz * fx - px * fz
+        w[5] += px * fy - py * fx
     tau = np.zeros(model.nv)
     for j, w in wrenches.items():
-        if j <= 0:
-            continue  # a force on the fixed base produces no joint torque
-        tau += pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).T @ w
+        tau += pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).T @ np.array(w)
     return tau
