@@ -172,7 +172,7 @@ class TerminationParams:
     """
 
     max_iterations: int = 2000
-    stall_window: int = 60
+    stall_window: int = 150
     stall_tolerance: float = 1.0e-3
     max_time_s: float | None = None
 
