@@ -99,6 +99,9 @@ def test_rigid_body_mode_step_matches_backward_euler(name):
                             damping=tuple(damping))
     q_rest = rng.uniform(-0.5, 0.5, n)
     dyn = SpringDamperDynamics(model, params, q_rest, *wide_limits(n))
+    # M(q) is rescaled once so that trace(s M(q_rest)) = sum(inertia) (= n here)
+    scale = n / np.trace(mass_matrix_by_rnea(model, q_rest))
+    assert dyn.inertia_scale == pytest.approx(scale, rel=1e-9)
     for _ in range(4):
         q = rng.uniform(-1.5, 1.5, n)
         v, tau = rng.normal(size=n), rng.normal(size=n) * 10
@@ -109,7 +112,7 @@ def test_rigid_body_mode_step_matches_backward_euler(name):
         M_crba = np.triu(M_crba) + np.triu(M_crba, 1).T
         np.testing.assert_allclose(M_crba, M, rtol=1e-9, atol=1e-10)
         q_new, v_new = dyn.step(q, v, tau)
-        q_ref, v_ref = reference_step(M, damping, stiffness, 0.1, q, v, tau, q_rest)
+        q_ref, v_ref = reference_step(scale * M, damping, stiffness, 0.1, q, v, tau, q_rest)
         np.testing.assert_allclose(v_new, v_ref, rtol=1e-8, atol=1e-9)
         np.testing.assert_allclose(q_new, q_ref, rtol=1e-8, atol=1e-9)
         # not the diagonal 'inertia' vector

@@ -5,8 +5,14 @@
 ``tau`` holds the virtual-force torques of eq (21).  Two modes:
 
 * ``paper``: I is the diagonal of :class:`~vfplan_pin.config.DynamicsParams`.
-* ``rigid_body``: I is Pinocchio's joint-space inertia M(q) (CRBA); there is no
-  gravity (the virtual arm floats; gravity is the real controller's job).
+* ``rigid_body``: I is Pinocchio's joint-space inertia M(q) (CRBA), scaled by
+  one constant ``s = trace(I_paper) / trace(M(q_start))``; there is no gravity
+  (the virtual arm floats; gravity is the real controller's job).  The scale
+  keeps the paper's force constants meaningful: a real arm's M(q) is ~100x
+  smaller than the paper's I = [200 ... 1], and unscaled it turned the arm into
+  a first-order system that chattered +-2 cm around the target of Task 1
+  without ever settling within 5 mm.  M(q)'s shape (coupling, and how it
+  changes with q) is kept; only its units are rescaled.
 
 **Integration.**  With the paper's dt = 0.1 s and I6 = 1, explicit Euler is
 unstable once beta > 2 I6 / dt = 20.  We integrate the linear spring-damper
@@ -66,6 +72,10 @@ class SpringDamperDynamics:
         dt = self.dt
         self._lhs_diag = self.inertia + dt * self.damping + dt * dt * self.stiffness
         self._extra_diag = dt * self.damping + dt * dt * self.stiffness
+        self.inertia_scale = 1.0
+        if params.mode == "rigid_body":
+            M0 = pin.crba(model, self.data, self.q_rest)
+            self.inertia_scale = float(np.sum(self.inertia) / np.trace(M0))
 
     def set_rest(self, q_rest: np.ndarray) -> None:
         self.q_rest = np.array(q_rest, dtype=float)
@@ -83,7 +93,7 @@ class SpringDamperDynamics:
             v_new = (self.inertia * v + dt * rhs_force) / self._lhs_diag
         else:
             M = pin.crba(self.model, self.data, q)
-            M = np.triu(M) + np.triu(M, 1).T
+            M = (np.triu(M) + np.triu(M, 1).T) * self.inertia_scale
             A = M.copy()
             A[np.diag_indices_from(A)] += self._extra_diag
             v_new = np.linalg.solve(A, M @ v + dt * rhs_force)
