@@ -79,7 +79,7 @@ class CollisionChecker:
         self.data = robot.model.createData()
         self.geometry_data = pin.GeometryData(gm)
         for req in self.geometry_data.distanceRequests:
-            req.enable_nearest_points = True
+            req.enable_signed_distance = True  # negative distances are penetration depths
         for req in self.geometry_data.collisionRequests:
             req.enable_contact = False
 
