@@ -1,0 +1,324 @@
+"""Cost of one planner iteration on the paper's Task 1, and how it grows with point-cloud size.
+
+Run from the repository root (no ``PYTHONPATH`` needed)::
+
+    .venv/bin/python benchmarks/iteration_cost.py            # full run, about 1-2 min
+    .venv/bin/python benchmarks/iteration_cost.py --quick    # 3 repeats, clouds up to 1e4 points
+    .venv/bin/python benchmarks/iteration_cost.py --json results/iteration_cost.json
+
+Cases, all on ``scenarios/paper_task1.yaml`` (Denso VS-6556):
+
+* ``task1 paper``: the scenario as shipped (diagonal inertia I of eq (15));
+* ``task1 rigid_body``: the same with Pinocchio's M(q) as inertia;
+* ``cloud N=...``: paper mode, the partition plate replaced by N points sampled
+  uniformly (seeded) on its two big faces (x = 0.46 m and 0.47 m) outside the
+  two holes; the bench box is kept.  The exact checker sees the cloud as a Coal
+  octree of 5 mm voxels, so these plans may end differently from the solid plate.
+
+What is measured, per run:
+
+* ``iteration``: :attr:`PlanResult.time_per_iteration_us`, the median wall time
+  of one loop iteration (kinematics, forces, torques, dynamics step and the
+  in-loop Coal collision test; not the exact clearance pass after the loop).
+* ``forces+torques``, ``dynamics``, ``collision``: the loop replayed with the
+  public pieces at the same states: :meth:`VirtualForcePlanner.step_forces`
+  (kinematics + eqs (1)-(4), (10)-(14), (24) + eq (21)),
+  :meth:`SpringDamperDynamics.step` (eq (15)) and
+  :meth:`CollisionChecker.in_collision`, each timed alone; medians over the steps.
+
+Every case is run ``--repeats`` times, interleaved (case A, B, C, A, B, C, ...),
+so that machine noise hits all cases alike.  The table shows the median of the
+per-run medians, and ratios are formed within each run and then their median
+taken.  Everything runs on one thread (BLAS/OpenMP threads are set to 1).
+"""
+
+from __future__ import annotations
+
+import os
+
+# One core: keep BLAS / OpenMP single-threaded (must be set before numpy is imported).
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import dataclasses  # noqa: E402
+import gc  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import platform  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:  # works without the editable install too
+    sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+
+from vfplan_pin import ObstacleSpec, Pose, build_problem, load_scenario, make_planner  # noqa: E402
+from vfplan_pin.dynamics import SpringDamperDynamics  # noqa: E402
+
+TASK1 = ROOT / "scenarios" / "paper_task1.yaml"
+
+#: The paper's reported cost: "approximately 0.1 sec per iteration" (MATLAB 7.1,
+#: Pentium 4 2.8 GHz; Task 1: 16 s in 164 iterations).
+PAPER_US_PER_ITERATION = 100_000.0
+#: The issue's target for one iteration on one core.
+TARGET_US = 100.0
+
+FULL_SIZES = (100, 1_000, 10_000, 100_000)
+QUICK_SIZES = (100, 1_000, 10_000)
+
+# Task 1 partition plate: 0.01 x 0.9 x 0.8 m centred at (0.465, 0, 0.4);
+# holes 0.22 x 0.22 centred at y = 0, z = 0.5 and z = 0.2.
+PLATE_FACES_X = (0.46, 0.47)
+PLATE_Y = (-0.45, 0.45)
+PLATE_Z = (0.0, 0.8)
+HOLES_YZ = (((0.0, 0.5), (0.22, 0.22)), ((0.0, 0.2), (0.22, 0.22)))
+
+
+# ----------------------------------------------------------------------------
+def plate_face_points(n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` points uniform on the plate's two big faces, outside the holes, shape (n, 3) [m]."""
+    chunks, have = [], 0
+    while have < n:
+        m = 2 * (n - have) + 16
+        y = rng.uniform(*PLATE_Y, m)
+        z = rng.uniform(*PLATE_Z, m)
+        in_hole = np.zeros(m, dtype=bool)
+        for (cy, cz), (w, h) in HOLES_YZ:
+            in_hole |= (np.abs(y - cy) < w / 2) & (np.abs(z - cz) < h / 2)
+        y, z = y[~in_hole], z[~in_hole]
+        x = np.where(rng.random(len(y)) < 0.5, *PLATE_FACES_X)  # both faces have the same area
+        chunks.append(np.column_stack([x, y, z]))
+        have += len(y)
+    return np.vstack(chunks)[:n]
+
+
+def with_mode(sc, mode: str):
+    dyn = dataclasses.replace(sc.planner.dynamics, mode=mode)
+    return dataclasses.replace(sc, planner=sc.planner.replace(dynamics=dyn))
+
+
+def with_cloud(sc, cloud_file: Path, max_iterations: int | None):
+    obstacles = tuple(o for o in sc.obstacles if o.name != "partition")
+    obstacles += (ObstacleSpec(name="cloud", type="points", file=str(cloud_file), pose=Pose()),)
+    planner = sc.planner
+    if max_iterations is not None:
+        planner = planner.replace(termination=dataclasses.replace(planner.termination, max_iterations=max_iterations))
+    return dataclasses.replace(sc, name=f"{sc.name}_cloud", obstacles=obstacles, planner=planner)
+
+
+@dataclasses.dataclass
+class Case:
+    label: str
+    problem: object
+    planner: object
+    n_points: int | None = None
+    runs: list[dict] = dataclasses.field(default_factory=list)
+
+
+def replay_pieces(case: Case, res) -> dict:
+    """Replay the plan with the public pieces and time each one alone, per step [us]."""
+    pb, pl = case.problem, case.planner
+    robot = pb.robot
+    dyn = SpringDamperDynamics(robot.model, pl.config.dynamics, pb.start, robot.lower, robot.upper)
+    goals = [np.asarray(t.position, float) for t in pb.targets]
+    q = np.array(pb.start, dtype=float)
+    v = np.zeros(robot.nq)
+    t_forces, t_dyn, t_coll = [], [], []
+    deviation = 0.0
+    clock = time.perf_counter
+    for k in range(res.iterations):
+        ti = min(sum(1 for s in res.target_steps if s <= k), len(goals) - 1)
+        t0 = clock()
+        sf = pl.step_forces(q, v, goals[ti])
+        t1 = clock()
+        q, v = dyn.step(q, v, sf.tau)
+        t2 = clock()
+        pl.checker.in_collision(q)
+        t3 = clock()
+        t_forces.append(t1 - t0)
+        t_dyn.append(t2 - t1)
+        t_coll.append(t3 - t2)
+        deviation = max(deviation, float(np.max(np.abs(q - res.path[k + 1]))))
+    med = (lambda xs: float(np.median(xs)) * 1e6 if xs else math.nan)
+    return {"forces_us": med(t_forces), "dynamics_us": med(t_dyn), "collision_us": med(t_coll),
+            "replay_max_deviation_rad": deviation}
+
+
+def run_once(case: Case) -> dict:
+    pb, pl = case.problem, case.planner
+    gc.collect()
+    res = pl.plan(pb.start, pb.targets)
+    out = {"iteration_us": res.time_per_iteration_us, "iterations": int(res.iterations),
+           "status": str(res.status), "compute_time_s": res.compute_time_s, "check_time_s": res.check_time_s,
+           "min_clearance_m": res.min_clearance_m}
+    gc.collect()
+    out.update(replay_pieces(case, res))
+    return out
+
+
+def median(xs) -> float:
+    xs = [x for x in xs if not math.isnan(x)]
+    return float(np.median(xs)) if xs else math.nan
+
+
+def summarise(cases: list[Case]) -> dict:
+    base = cases[0]  # task1 paper
+    n_rep = len(base.runs)
+    rows = {}
+    for c in cases:
+        it = [r["iteration_us"] for r in c.runs]
+        fo = [r["forces_us"] for r in c.runs]
+        rows[c.label] = {
+            "n_points": c.n_points,
+            "iteration_us": median(it),
+            "iteration_spread_pct": 100.0 * (max(it) - min(it)) / median(it) if median(it) > 0 else math.nan,
+            "forces_us": median(fo),
+            "dynamics_us": median([r["dynamics_us"] for r in c.runs]),
+            "collision_us": median([r["collision_us"] for r in c.runs]),
+            # ratios within each run, then the median over runs
+            "iteration_ratio": median([c.runs[i]["iteration_us"] / base.runs[i]["iteration_us"] for i in range(n_rep)]),
+            "forces_ratio": median([c.runs[i]["forces_us"] / base.runs[i]["forces_us"] for i in range(n_rep)]),
+            "iterations": sorted({r["iterations"] for r in c.runs}),
+            "status": sorted({r["status"] for r in c.runs}),
+            "min_clearance_mm": 1000.0 * median([r["min_clearance_m"] for r in c.runs]),
+            "replay_max_deviation_rad": max(r["replay_max_deviation_rad"] for r in c.runs),
+            "per_run": c.runs,
+        }
+    return rows
+
+
+def growth_exponent(rows: dict, key: str) -> float | None:
+    pts = [(r["n_points"], r[key]) for r in rows.values() if r["n_points"]]
+    if len(pts) < 2:
+        return None
+    x = np.log10([p[0] for p in pts])
+    y = np.log10([p[1] for p in pts])
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def print_table(rows: dict, repeats: int) -> None:
+    head = (f"{'case':<20} {'iteration':>9} {'+-%':>4} {'x paper':>7} {'forces+torques':>14} {'x paper':>7} "
+            f"{'dynamics':>8} {'collision':>9} {'iters':>5}  status")
+    print(f"Median of {repeats} per-run medians, us per iteration (one thread); 'x paper' = ratio to the "
+          f"task1 paper row, same run")
+    print(head)
+    print("-" * len(head))
+    for label, r in rows.items():
+        iters = "/".join(str(i) for i in r["iterations"])
+        status = "/".join(r["status"])
+        print(f"{label:<20} {r['iteration_us']:9.1f} {r['iteration_spread_pct'] / 2:4.0f} {r['iteration_ratio']:7.2f} "
+              f"{r['forces_us']:14.1f} {r['forces_ratio']:7.2f} {r['dynamics_us']:8.1f} {r['collision_us']:9.1f} "
+              f"{iters:>5}  {status}")
+    print("(+-% = half the range of the per-run medians; dynamics and collision are timed alone in the replay)")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeats", type=int, default=None, help="runs per case (default 7, --quick 3)")
+    ap.add_argument("--quick", action="store_true", help="3 repeats, clouds of 1e2..1e4 points")
+    ap.add_argument("--sizes", type=int, nargs="+", default=None, help="cloud sizes (default 1e2 1e3 1e4 1e5)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the point clouds (default 0)")
+    ap.add_argument("--cloud-max-iterations", type=int, default=None,
+                    help="iteration cap of the cloud plans (default: the scenario's)")
+    ap.add_argument("--cpu", type=int, default=None, help="pin the process to this CPU (Linux)")
+    ap.add_argument("--json", type=Path, default=None, metavar="PATH", help="also write the numbers here")
+    args = ap.parse_args(argv)
+    repeats = args.repeats if args.repeats is not None else (3 if args.quick else 7)
+    if repeats < 1:
+        ap.error("--repeats: expected at least 1")
+    sizes = tuple(args.sizes) if args.sizes else (QUICK_SIZES if args.quick else FULL_SIZES)
+    if any(n < 1 for n in sizes):
+        ap.error("--sizes: expected positive point counts")
+    if args.cpu is not None:
+        os.sched_setaffinity(0, {args.cpu})
+
+    t_wall = time.perf_counter()
+    sc = load_scenario(TASK1)
+    rng = np.random.default_rng(args.seed)
+    with tempfile.TemporaryDirectory(prefix="vfplan_bench_") as tmp:
+        cases = []
+        for mode in ("paper", "rigid_body"):
+            pb = build_problem(with_mode(sc, mode))
+            cases.append(Case(f"task1 {mode}", pb, make_planner(pb)))
+        for n in sizes:
+            f = Path(tmp) / f"plate_cloud_{n}.npy"
+            np.save(f, plate_face_points(n, rng))
+            pb = build_problem(with_cloud(sc, f, args.cloud_max_iterations))
+            cases.append(Case(f"cloud N={n:.0e}".replace("e+0", "e"), pb, make_planner(pb), n_points=n))
+
+        for c in cases:  # warm-up (imports, caches, first-call allocations); not recorded
+            run_once(c)
+        for _ in range(repeats):
+            for c in cases:
+                c.runs.append(run_once(c))
+    rows = summarise(cases)
+    wall = time.perf_counter() - t_wall
+
+    print(f"vfplan-pin iteration cost: {TASK1.relative_to(ROOT)}, {cases[0].problem.robot.name}, "
+          f"cloud seed {args.seed}, cloud rows in paper mode with the plate replaced by points")
+    print()
+    print_table(rows, repeats)
+    print()
+    p, rb = rows["task1 paper"], rows["task1 rigid_body"]
+    print(f"rigid_body / paper (same run): iteration x{rb['iteration_ratio']:.2f}, "
+          f"forces+torques x{rb['forces_ratio']:.2f}, dynamics step {rb['dynamics_us']:.1f} vs {p['dynamics_us']:.1f} us")
+    g_it, g_fo = growth_exponent(rows, "iteration_us"), growth_exponent(rows, "forces_us")
+    if g_it is not None:
+        print(f"cloud growth {min(sizes):.0e}..{max(sizes):.0e} points (log-log fit): iteration ~ N^{g_it:.2f}, "
+              f"forces+torques ~ N^{g_fo:.2f}")
+    verdict = "met" if p["iteration_us"] <= TARGET_US else "NOT met"
+    print(f"target: <= {TARGET_US:.0f} us median per iteration on one core -> task1 paper "
+          f"{p['iteration_us']:.1f} us ({verdict}); task1 rigid_body {rb['iteration_us']:.1f} us "
+          f"({'met' if rb['iteration_us'] <= TARGET_US else 'NOT met'})")
+    print(f"paper: ~{PAPER_US_PER_ITERATION:,.0f} us per iteration (0.1 s, MATLAB 7.1 on a Pentium 4 2.8 GHz) "
+          f"-> task1 paper is {PAPER_US_PER_ITERATION / p['iteration_us']:,.0f}x less")
+    dev = max(r["replay_max_deviation_rad"] for r in rows.values())
+    if dev > 1e-9:
+        print(f"warning: the replay of the public pieces drifted from the planned path by {dev:.2e} rad")
+    print(f"wall time {wall:.0f} s")
+
+    if args.json is not None:
+        doc = {
+            "benchmark": "iteration_cost",
+            "scenario": str(TASK1.relative_to(ROOT)),
+            "repeats": repeats,
+            "sizes": list(sizes),
+            "seed": args.seed,
+            "target_us": TARGET_US,
+            "paper_us_per_iteration": PAPER_US_PER_ITERATION,
+            "environment": {
+                "python": platform.python_version(),
+                "platform": platform.platform(),
+                "processor": platform.processor(),
+                "cpus": os.cpu_count(),
+                "numpy": np.__version__,
+                "pinocchio": _version("pin"),
+                "coal": _version("coal"),
+                "scipy": _version("scipy"),
+            },
+            "wall_time_s": wall,
+            "cases": rows,
+        }
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(doc, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _version(dist: str) -> str | None:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(dist)
+    except PackageNotFoundError:
+        return None
+
+
+if __name__ == "__main__":
+    sys.exit(main())
