@@ -120,8 +120,11 @@ class Case:
     runs: list[dict] = dataclasses.field(default_factory=list)
 
 
-def replay_pieces(case: Case, res) -> dict:
-    """Replay the plan with the public pieces and time each one alone, per step [us]."""
+def replay_pieces(case: Case, res, states: list | None = None) -> dict:
+    """Replay the plan with the public pieces and time each one alone, per step [us].
+
+    When ``states`` is a list, the replayed ``(q, v, target)`` of every step are appended to it.
+    """
     pb, pl = case.problem, case.planner
     robot = pb.robot
     dyn = SpringDamperDynamics(robot.model, pl.config.dynamics, pb.start, robot.lower, robot.upper)
@@ -136,6 +139,8 @@ def replay_pieces(case: Case, res) -> dict:
         t0 = clock()
         sf = pl.step_forces(q, v, goals[ti])
         t1 = clock()
+        if states is not None:
+            states.append((q, v, goals[ti]))
         q, v = dyn.step(q, v, sf.tau)
         t2 = clock()
         pl.checker.in_collision(q)
@@ -149,7 +154,24 @@ def replay_pieces(case: Case, res) -> dict:
             "replay_max_deviation_rad": deviation}
 
 
-def run_once(case: Case) -> dict:
+def time_at_states(case: Case, states: list) -> dict:
+    """step_forces and in_collision of ``case`` at given states (another case's path) [us]."""
+    pl = case.planner
+    clock = time.perf_counter
+    t_forces, t_coll = [], []
+    for q, v, target in states:
+        t0 = clock()
+        pl.step_forces(q, v, target)
+        t1 = clock()
+        pl.checker.in_collision(q)
+        t2 = clock()
+        t_forces.append(t1 - t0)
+        t_coll.append(t2 - t1)
+    return {"forces_at_ref_us": float(np.median(t_forces)) * 1e6, "collision_at_ref_us": float(np.median(t_coll)) * 1e6}
+
+
+def run_once(case: Case, ref_states: list | None = None, record: list | None = None) -> dict:
+    """One plan of ``case``, then the replay; ``ref_states``: also time at these states."""
     pb, pl = case.problem, case.planner
     gc.collect()
     res = pl.plan(pb.start, pb.targets)
@@ -157,7 +179,10 @@ def run_once(case: Case) -> dict:
            "status": str(res.status), "compute_time_s": res.compute_time_s, "check_time_s": res.check_time_s,
            "min_clearance_m": res.min_clearance_m}
     gc.collect()
-    out.update(replay_pieces(case, res))
+    out.update(replay_pieces(case, res, record))
+    if ref_states is not None:
+        gc.collect()
+        out.update(time_at_states(case, ref_states))
     return out
 
 
@@ -173,6 +198,9 @@ def summarise(cases: list[Case]) -> dict:
     for c in cases:
         it = [r["iteration_us"] for r in c.runs]
         fo = [r["forces_us"] for r in c.runs]
+        if c is base:  # its own path is the reference
+            for r in c.runs:
+                r["forces_at_ref_us"], r["collision_at_ref_us"] = r["forces_us"], r["collision_us"]
         rows[c.label] = {
             "n_points": c.n_points,
             "iteration_us": median(it),
@@ -180,6 +208,8 @@ def summarise(cases: list[Case]) -> dict:
             "forces_us": median(fo),
             "dynamics_us": median([r["dynamics_us"] for r in c.runs]),
             "collision_us": median([r["collision_us"] for r in c.runs]),
+            "forces_at_ref_us": median([r.get("forces_at_ref_us", math.nan) for r in c.runs]),
+            "collision_at_ref_us": median([r.get("collision_at_ref_us", math.nan) for r in c.runs]),
             # ratios within each run, then the median over runs
             "iteration_ratio": median([c.runs[i]["iteration_us"] / base.runs[i]["iteration_us"] for i in range(n_rep)]),
             "forces_ratio": median([c.runs[i]["forces_us"] / base.runs[i]["forces_us"] for i in range(n_rep)]),
@@ -252,11 +282,13 @@ def main(argv: list[str] | None = None) -> int:
             pb = build_problem(with_cloud(sc, f, args.cloud_max_iterations))
             cases.append(Case(f"cloud N={n:.0e}".replace("e+0", "e"), pb, make_planner(pb), n_points=n))
 
+        # the states of the Task 1 (paper mode, solid plate) path: every cloud is also timed at these
+        ref_states: list = []
         for c in cases:  # warm-up (imports, caches, first-call allocations); not recorded
-            run_once(c)
+            run_once(c, record=ref_states if c is cases[0] else None)
         for _ in range(repeats):
             for c in cases:
-                c.runs.append(run_once(c))
+                c.runs.append(run_once(c, ref_states if c.n_points else None))
     rows = summarise(cases)
     wall = time.perf_counter() - t_wall
 

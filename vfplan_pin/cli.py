@@ -90,6 +90,10 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"vfplan: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # e.g. an unwritable --out
+        print(f"vfplan: error: {getattr(exc, 'filename', '') or ''}: cannot write results "
+              f"({exc.strerror or exc})", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("vfplan: interrupted; nothing written", file=sys.stderr)
         return 130

@@ -231,8 +231,9 @@ def _load_mesh(spec: ObstacleSpec, source: str, key_path: str):
     try:
         loader = coal.MeshLoader()
         mesh = loader.load(str(path), np.asarray(spec.scale, dtype=float))
-    except Exception as exc:  # Coal raises a bare RuntimeError/ValueError on bad files
-        raise ScenarioError(source, f"{key_path}.file", f"a mesh file Coal can read ({exc})", str(path)) from None
+    except Exception:  # Coal raises a bare RuntimeError/ValueError with its build paths in it
+        raise ScenarioError(source, f"{key_path}.file", "a mesh file Coal can read (STL, OBJ, DAE, ...)",
+                            str(path)) from None
     n_tri = int(mesh.num_tris)
     if n_tri == 0:
         raise ScenarioError(source, f"{key_path}.file", "a mesh with at least one triangle", str(path))

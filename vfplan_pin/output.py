@@ -17,10 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import InputError
 from .result import PlanResult
 from .robot import Robot
 
-__all__ = ["metrics_dict", "trajectory_csv", "write_result_dir", "atomic_write_text"]
+__all__ = ["OutputError", "metrics_dict", "trajectory_csv", "write_result_dir", "atomic_write_text"]
+
+
+class OutputError(InputError):
+    """The result folder cannot be written where it was asked for."""
 
 
 def _finite(x: float) -> float | None:
@@ -86,7 +91,13 @@ def write_result_dir(out_dir: Path, files: dict[str, str | bytes]) -> None:
     """Write a whole result folder atomically (temp folder, then rename)."""
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
+    if out_dir.exists() and not is_replaceable_result_dir(out_dir):
+        raise OutputError(str(out_dir), "--out", "a new folder, an empty one, or a previous vfplan result folder "
+                          "(one with metrics.json); refusing to replace it")
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)
     old = None
     try:
         for name, content in files.items():
@@ -104,6 +115,14 @@ def write_result_dir(out_dir: Path, files: dict[str, str | bytes]) -> None:
         raise
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def is_replaceable_result_dir(path: Path) -> bool:
+    """An existing folder we may replace: empty, or holding a previous result (metrics.json)."""
+    p = Path(path)
+    if not p.is_dir():
+        return False
+    return (p / "metrics.json").is_file() or not any(p.iterdir())
 
 
 def metrics_json(metrics: dict) -> str:

@@ -8,6 +8,7 @@ was expected; the CLI prints it as one line and exits with code 2.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,6 +28,7 @@ MAX_EXTENT = 100.0
 MAX_OBSTACLES = 10_000
 MAX_TARGETS = 1_000
 
+_SCENARIO_NAME_RE = re.compile(r"^\w[\w.-]*$")
 _TOP_KEYS = {"name", "description", "robot", "start", "start_deg", "obstacles", "targets", "planner",
              "allowed_contacts", "paper_reference", "notes"}
 _COMMON_OB = {"name", "type", "position", "orientation"}
@@ -83,8 +85,9 @@ def parse_scenario(data: object, source: str = "<api>", base_dir: Path | None = 
     root.mapping(_TOP_KEYS)
     base_dir = base_dir or Path.cwd()
     name = root["name"].string()
-    if len(name) > 200:
-        raise root["name"].fail("a name of at most 200 characters")
+    if len(name) > 200 or not _SCENARIO_NAME_RE.match(name) or name in (".", ".."):
+        raise root["name"].fail("a plain name of at most 200 letters, digits, '_', '.' or '-' "
+                                "(it names the result folder)", name)
     robot = root["robot"].string()
     if root.has("start") and root.has("start_deg"):
         raise root["start"].fail("either start (rad) or start_deg, not both")
