@@ -213,6 +213,10 @@ def summarise(cases: list[Case]) -> dict:
             # ratios within each run, then the median over runs
             "iteration_ratio": median([c.runs[i]["iteration_us"] / base.runs[i]["iteration_us"] for i in range(n_rep)]),
             "forces_ratio": median([c.runs[i]["forces_us"] / base.runs[i]["forces_us"] for i in range(n_rep)]),
+            "forces_at_ref_ratio": median([c.runs[i].get("forces_at_ref_us", math.nan) / base.runs[i]["forces_us"]
+                                           for i in range(n_rep)]),
+            "collision_at_ref_ratio": median([c.runs[i].get("collision_at_ref_us", math.nan)
+                                              / base.runs[i]["collision_us"] for i in range(n_rep)]),
             "iterations": sorted({r["iterations"] for r in c.runs}),
             "status": sorted({r["status"] for r in c.runs}),
             "min_clearance_mm": 1000.0 * median([r["min_clearance_m"] for r in c.runs]),
@@ -232,19 +236,35 @@ def growth_exponent(rows: dict, key: str) -> float | None:
 
 
 def print_table(rows: dict, repeats: int) -> None:
-    head = (f"{'case':<20} {'iteration':>9} {'+-%':>4} {'x paper':>7} {'forces+torques':>14} {'x paper':>7} "
+    head = (f"{'case':<17} {'iteration':>9} {'+-%':>4} {'x paper':>7} {'forces+torques':>14} {'x paper':>7} "
             f"{'dynamics':>8} {'collision':>9} {'iters':>5}  status")
-    print(f"Median of {repeats} per-run medians, us per iteration (one thread); 'x paper' = ratio to the "
-          f"task1 paper row, same run")
+    print(f"Each case on its own plan. Median of {repeats} per-run medians [us per iteration]; "
+          f"'x paper' = ratio to the task1 paper row in the same run")
     print(head)
     print("-" * len(head))
     for label, r in rows.items():
         iters = "/".join(str(i) for i in r["iterations"])
         status = "/".join(r["status"])
-        print(f"{label:<20} {r['iteration_us']:9.1f} {r['iteration_spread_pct'] / 2:4.0f} {r['iteration_ratio']:7.2f} "
+        print(f"{label:<17} {r['iteration_us']:9.1f} {r['iteration_spread_pct'] / 2:4.0f} {r['iteration_ratio']:7.2f} "
               f"{r['forces_us']:14.1f} {r['forces_ratio']:7.2f} {r['dynamics_us']:8.1f} {r['collision_us']:9.1f} "
               f"{iters:>5}  {status}")
-    print("(+-% = half the range of the per-run medians; dynamics and collision are timed alone in the replay)")
+    print("+-%: half the range of the per-run medians.  forces+torques, dynamics, collision: the same steps "
+          "replayed with step_forces, SpringDamperDynamics.step, in_collision, each timed alone.")
+
+
+def print_growth_table(rows: dict, n_states: int) -> None:
+    clouds = [(label, r) for label, r in rows.items() if r["n_points"]]
+    if not clouds:
+        return
+    p = rows["task1 paper"]
+    head = f"{'obstacle':<17} {'points':>7} {'forces+torques':>14} {'x plate':>7} {'collision':>9} {'x plate':>7}"
+    print(f"Growth with the cloud size, at the same {n_states} states (the task1 paper path) [us per step]")
+    print(head)
+    print("-" * len(head))
+    print(f"{'solid plate':<17} {'-':>7} {p['forces_us']:14.1f} {1.0:7.2f} {p['collision_us']:9.1f} {1.0:7.2f}")
+    for label, r in clouds:
+        print(f"{label:<17} {r['n_points']:7d} {r['forces_at_ref_us']:14.1f} {r['forces_at_ref_ratio']:7.2f} "
+              f"{r['collision_at_ref_us']:9.1f} {r['collision_at_ref_ratio']:7.2f}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -262,7 +282,7 @@ def main(argv: list[str] | None = None) -> int:
     repeats = args.repeats if args.repeats is not None else (3 if args.quick else 7)
     if repeats < 1:
         ap.error("--repeats: expected at least 1")
-    sizes = tuple(args.sizes) if args.sizes else (QUICK_SIZES if args.quick else FULL_SIZES)
+    sizes = tuple(sorted(set(args.sizes))) if args.sizes else (QUICK_SIZES if args.quick else FULL_SIZES)
     if any(n < 1 for n in sizes):
         ap.error("--sizes: expected positive point counts")
     if args.cpu is not None:
@@ -270,7 +290,6 @@ def main(argv: list[str] | None = None) -> int:
 
     t_wall = time.perf_counter()
     sc = load_scenario(TASK1)
-    rng = np.random.default_rng(args.seed)
     with tempfile.TemporaryDirectory(prefix="vfplan_bench_") as tmp:
         cases = []
         for mode in ("paper", "rigid_body"):
@@ -278,9 +297,10 @@ def main(argv: list[str] | None = None) -> int:
             cases.append(Case(f"task1 {mode}", pb, make_planner(pb)))
         for n in sizes:
             f = Path(tmp) / f"plate_cloud_{n}.npy"
-            np.save(f, plate_face_points(n, rng))
+            # one generator per size: a cloud does not depend on which other sizes are run
+            np.save(f, plate_face_points(n, np.random.default_rng([args.seed, n])))
             pb = build_problem(with_cloud(sc, f, args.cloud_max_iterations))
-            cases.append(Case(f"cloud N={n:.0e}".replace("e+0", "e"), pb, make_planner(pb), n_points=n))
+            cases.append(Case(f"cloud N={_count_label(n)}", pb, make_planner(pb), n_points=n))
 
         # the states of the Task 1 (paper mode, solid plate) path: every cloud is also timed at these
         ref_states: list = []
@@ -297,19 +317,21 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print_table(rows, repeats)
     print()
+    print_growth_table(rows, len(ref_states))
+    print()
     p, rb = rows["task1 paper"], rows["task1 rigid_body"]
     print(f"rigid_body / paper (same run): iteration x{rb['iteration_ratio']:.2f}, "
-          f"forces+torques x{rb['forces_ratio']:.2f}, dynamics step {rb['dynamics_us']:.1f} vs {p['dynamics_us']:.1f} us")
-    g_it, g_fo = growth_exponent(rows, "iteration_us"), growth_exponent(rows, "forces_us")
-    if g_it is not None:
-        print(f"cloud growth {min(sizes):.0e}..{max(sizes):.0e} points (log-log fit): iteration ~ N^{g_it:.2f}, "
-              f"forces+torques ~ N^{g_fo:.2f}")
+          f"forces+torques x{rb['forces_ratio']:.2f} (on its own path), dynamics step {rb['dynamics_us']:.1f} vs {p['dynamics_us']:.1f} us")
+    g_fo, g_co = growth_exponent(rows, "forces_at_ref_us"), growth_exponent(rows, "collision_at_ref_us")
+    if g_fo is not None:
+        print(f"cloud growth {_count_label(min(sizes))}..{_count_label(max(sizes))} points, same states (log-log fit): "
+              f"forces+torques ~ N^{g_fo:.2f}, collision ~ N^{g_co:.2f}")
     verdict = "met" if p["iteration_us"] <= TARGET_US else "NOT met"
     print(f"target: <= {TARGET_US:.0f} us median per iteration on one core -> task1 paper "
           f"{p['iteration_us']:.1f} us ({verdict}); task1 rigid_body {rb['iteration_us']:.1f} us "
           f"({'met' if rb['iteration_us'] <= TARGET_US else 'NOT met'})")
     print(f"paper: ~{PAPER_US_PER_ITERATION:,.0f} us per iteration (0.1 s, MATLAB 7.1 on a Pentium 4 2.8 GHz) "
-          f"-> task1 paper is {PAPER_US_PER_ITERATION / p['iteration_us']:,.0f}x less")
+          f"-> task1 paper is {PAPER_US_PER_ITERATION / p['iteration_us']:,.0f}x faster (other machine and language)")
     dev = max(r["replay_max_deviation_rad"] for r in rows.values())
     if dev > 1e-9:
         print(f"warning: the replay of the public pieces drifted from the planned path by {dev:.2e} rad")
@@ -335,12 +357,30 @@ def main(argv: list[str] | None = None) -> int:
                 "scipy": _version("scipy"),
             },
             "wall_time_s": wall,
+            "reference_states": len(ref_states),
+            "growth_exponent": {"forces_at_ref": g_fo, "collision_at_ref": g_co},
             "cases": rows,
         }
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(doc, indent=2) + "\n")
+        args.json.write_text(json.dumps(_finite(doc), indent=2, allow_nan=False) + "\n")
         print(f"wrote {args.json}")
     return 0
+
+
+def _finite(x):
+    """``x`` with every NaN or infinity replaced by ``None`` (strict JSON)."""
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def _count_label(n: int) -> str:
+    k = round(math.log10(n))
+    return f"1e{k}" if 10**k == n else str(n)
 
 
 def _version(dist: str) -> str | None:
