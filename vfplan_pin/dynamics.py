@@ -73,9 +73,15 @@ class SpringDamperDynamics:
         self._lhs_diag = self.inertia + dt * self.damping + dt * dt * self.stiffness
         self._extra_diag = dt * self.damping + dt * dt * self.stiffness
         self.inertia_scale = 1.0
+        self._symmetrise = False
         if params.mode == "rigid_body":
             M0 = pin.crba(model, self.data, self.q_rest)
+            # older Pinocchio versions fill only the upper triangle
+            self._symmetrise = not np.allclose(M0, M0.T)
+            if self._symmetrise:
+                M0 = np.triu(M0) + np.triu(M0, 1).T
             self.inertia_scale = float(np.sum(self.inertia) / np.trace(M0))
+        self._diag = np.diag_indices(n)
 
     def set_rest(self, q_rest: np.ndarray) -> None:
         self.q_rest = np.array(q_rest, dtype=float)
@@ -93,9 +99,11 @@ class SpringDamperDynamics:
             v_new = (self.inertia * v + dt * rhs_force) / self._lhs_diag
         else:
             M = pin.crba(self.model, self.data, q)
-            M = (np.triu(M) + np.triu(M, 1).T) * self.inertia_scale
+            if self._symmetrise:
+                M = np.triu(M) + np.triu(M, 1).T
+            M = M * self.inertia_scale
             A = M.copy()
-            A[np.diag_indices_from(A)] += self._extra_diag
+            A[self._diag] += self._extra_diag
             v_new = np.linalg.solve(A, M @ v + dt * rhs_force)
         q_new = q + dt * v_new
         low = q_new < self.lower

@@ -50,12 +50,12 @@ def robot_state(robot: Robot, data: pin.Data, q: np.ndarray, v: np.ndarray) -> R
     """Kinematics, frame placements and Jacobians at ``q``."""
     pin.computeJointJacobians(robot.model, data, q)
     pin.updateFramePlacements(robot.model, data)
-    oMi = data.oMi[robot.ee_joint]
-    r = oMi.rotation @ robot.ee_offset
-    ee = oMi.translation + r
-    tw = pin.getJointJacobian(robot.model, data, robot.ee_joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED) @ v
-    w = tw[3:]
-    ee_vel = tw[:3] + np.array([w[1] * r[2] - w[2] * r[1], w[2] * r[0] - w[0] * r[2], w[0] * r[1] - w[1] * r[0]])
+    ee = data.oMf[robot.ee_frame_id].translation
+    rx, ry, rz = (ee - data.oMi[robot.ee_joint].translation).tolist()
+    vx, vy, vz, wx, wy, wz = (
+        pin.getJointJacobian(robot.model, data, robot.ee_joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED) @ v
+    ).tolist()
+    ee_vel = np.array([vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx])
     speed = math.sqrt(float(ee_vel @ ee_vel))
     return RobotState(q=q, v=v, data=data, ee=ee, ee_velocity=ee_vel, er=speed_ratio(speed, robot.vmax))
 
@@ -136,25 +136,44 @@ class EllipsoidFieldForce:
         reaches = 0.5 * self.lengths * (self.kp + er)
         candidates = self.proximity.nearest_all(foci, reaches)
         for k, joint in enumerate(self.robot.ellipsoid_joint):
+            cands = candidates[k]
+            act = EllipsoidActivity() if activity is not None else None
+            if not cands:
+                if act is not None:
+                    activity.append(act)
+                continue
             p1, p2 = foci[k, 0], foci[k, 1]
             kp = float(self.kp[k])
             L = float(self.lengths[k])
-            act = EllipsoidActivity() if activity is not None else None
+            x1, y1, z1 = p1.tolist()
+            dx, dy, dz = ((p2 - p1) / L).tolist()  # unit axis L^
             deepest: tuple[float, np.ndarray] | None = None
-            total = np.zeros(3)
-            for oi, p_ob, cx, push in candidates[k]:
+            tx = ty = tz = 0.0
+            for oi, p_ob, cx, push in cands:
                 if act is not None and cx < act.min_cx:
                     act.min_cx = cx
                 mag = repulsion_magnitude(cx, kp, er, p.k_f, p.er_epsilon)
                 if mag <= 0.0:
                     continue
-                direction = push if push is not None else repulsion_direction(p_ob, p1, p2, self._centres[oi])
-                # application point: foot of the perpendicular on the segment
-                d = p2 - p1
-                t = min(max(float((p_ob - p1) @ d) / (L * L), 0.0), 1.0)
-                point = p1 + t * d
-                f = direction * mag
-                total += f
+                ox, oy, oz = p_ob.tolist()
+                # foot of the perpendicular from P_ob on the axis, clamped to the segment
+                t = (ox - x1) * dx + (oy - y1) * dy + (oz - z1) * dz
+                tc = min(max(t, 0.0), L)
+                point = np.array([x1 + tc * dx, y1 + tc * dy, z1 + tc * dz])
+                if push is not None:
+                    f = push * mag
+                else:
+                    # eq (13): from P_ob to its foot on the line P1P2
+                    rx, ry, rz = x1 + t * dx - ox, y1 + t * dy - oy, z1 + t * dz - oz
+                    n = math.sqrt(rx * rx + ry * ry + rz * rz)
+                    if n > 1e-9:
+                        f = np.array([rx, ry, rz]) * (mag / n)
+                    else:  # P_ob on the axis: the documented fallbacks of eq (13)
+                        f = repulsion_direction(p_ob, p1, p2, self._centres[oi]) * mag
+                fx, fy, fz = f.tolist()
+                tx += fx
+                ty += fy
+                tz += fz
                 out.append(PointForce(joint, point, f, f"field:{k}:{oi}"))
                 if deepest is None or cx < deepest[0]:
                     deepest = (cx, point)
@@ -167,6 +186,6 @@ class EllipsoidFieldForce:
                 if p.cancel_attraction:
                     out.append(PointForce(joint, deepest[1], -f_att, f"cancel:{k}"))
             if act is not None:
-                act.force = math.sqrt(float(total @ total))
+                act.force = math.sqrt(tx * tx + ty * ty + tz * tz)
                 activity.append(act)
         return out

@@ -137,13 +137,15 @@ class ObstacleProximity:
         tf_ell.setRotation(pin.Quaternion.FromTwoVectors(_EZ, u).matrix())
         ell = self._ellipsoids[k]
         req, res = self._req, self._res
+        p1l, p2l = p1.tolist(), p2.tolist()
         best: dict[int, tuple[np.ndarray, float, np.ndarray | None]] = {}
         for i in parts:
             oi, shape, tf, _ = self._shape_parts[i]
             res.clear()
             d = coal.distance(ell, tf_ell, shape, tf, req, res)
             p_ob = res.getNearestPoint2()
-            cx = (math.dist(p_ob, p1) + math.dist(p_ob, p2)) / L
+            pl = p_ob.tolist()
+            cx = (math.dist(pl, p1l) + math.dist(pl, p2l)) / L
             push = None
             if d < 0.0:
                 # eq (13) points from P_ob to the axis; if Coal's separating
