@@ -138,7 +138,7 @@ def test_local_minimum_is_stalled():
     data = {
         "name": "trap", "robot": "ur5", "start": [0, -1.5708, 1.5708, -1.5708, -1.5708, 0],
         "obstacles": [{"name": "bench", "type": "box", "size": [1.2, 1.2, 0.05], "position": [0, 0, -0.025]},
-                      {"name": "wall", "type": "box", "size": [0.3, 0.04, 0.3], "position": [0.45, -0.1, 0.15]}],
+                      {"name": "wall", "type": "box", "size": [0.6, 0.04, 0.5], "position": [0.45, -0.15, 0.25]}],
         "targets": [{"position": [0.45, -0.3, 0.2]}],
         "allowed_contacts": [["base_link", "bench"]],
     }
@@ -171,19 +171,44 @@ def test_forces_at_rest_are_finite(task1_problem):
             assert a.force == pytest.approx(pl.config.field.k_f, rel=1e-9)
 
 
-def test_inside_dmin_cancels_attraction(task1_problem):
-    """Eq (24), second case: a link whose D_min is hit gets -F_att once."""
-    pl = make_planner(task1_problem)
-    res = pl.plan(task1_problem.start, task1_problem.targets)
+def _first_dmin_state(pl, res):
     hits = np.nonzero(np.any(res.ellipsoid_min_cx <= np.array([e.kp for e in pl.robot.ellipsoids]), axis=1))[0]
     assert len(hits)
     k = int(hits[0])
-    v = (res.path[k + 1] - res.path[k]) / pl.config.dynamics.dt
-    sf = pl.step_forces(res.path[k], v, np.array([0.57, 0, 0.5]))
+    return res.path[k], (res.path[k + 1] - res.path[k]) / pl.config.dynamics.dt
+
+
+def test_inside_dmin_cancels_attraction(task1_problem):
+    """Eq (24), second case, literal: a link whose D_min is hit gets -F_att once."""
+    pl = make_planner(task1_problem)
+    q, v = _first_dmin_state(pl, pl.plan(task1_problem.start, task1_problem.targets))
+    sf = pl.step_forces(q, v, np.array([0.57, 0, 0.5]))
     cancels = [f for f in sf.forces if f.source.startswith("cancel:")]
     assert len(cancels) == sum(a.in_dmin for a in sf.activity) >= 1
     for c in cancels:
         np.testing.assert_allclose(c.force, -sf.attraction)
+        assert c.only is None
+
+
+def test_support_mode_removes_attraction_from_carrying_joints(task1_problem):
+    """Eq (24) in the paper's recursion: no attraction torque on the joints carrying a hit link."""
+    from vfplan_pin.torque import joint_torques
+
+    sc = task1_problem.scenario
+    pl = VirtualForcePlanner(task1_problem.robot, task1_problem.obstacles,
+                             sc.planner.replace(field=FieldParams(cancel_attraction="support")), sc.allowed_contacts)
+    q, v = _first_dmin_state(pl, make_planner(task1_problem).plan(task1_problem.start, task1_problem.targets))
+    sf = pl.step_forces(q, v, np.array([0.57, 0, 0.5]))
+    cancels = [f for f in sf.forces if f.source == "cancel"]
+    assert sum(a.in_dmin for a in sf.activity) >= 1 and len(cancels) == 1
+    tau_att = joint_torques(pl.robot.model, pl.data, [f for f in sf.forces if f.source == "attraction"])
+    tau_cancel = joint_torques(pl.robot.model, pl.data, cancels)
+    carried = set()
+    for i, a in enumerate(sf.activity):
+        if a.in_dmin:
+            carried |= {s - 1 for s in pl.robot.model.supports[pl.robot.ellipsoid_joint[i]] if s > 0}
+    for i in range(pl.robot.nq):
+        assert tau_cancel[i] == pytest.approx(-tau_att[i] if i in carried else 0.0, abs=1e-12)
 
 
 def _plate_cloud(spacing: float, rng: np.random.Generator) -> np.ndarray:

@@ -94,16 +94,21 @@ class FieldParams:
         k_f: Maximum repulsive force Kf [N] (paper: 100 for each ellipsoid).
         er_epsilon: Below this speed ratio Er [-] eq (12) is replaced by its
             Er -> 0 limit, a step at Cx = Kp (Kf inside, Kf/2 on, 0 outside).
-        cancel_attraction: Apply the second case of eq (24) (subtract F_att on a
-            link whose D_min is hit).
+        cancel_attraction: The second case of eq (24) on a link whose D_min is
+            hit: ``True`` subtracts F_att at the link (literal), ``"support"``
+            removes the attraction's torque on the joints carrying the link,
+            ``False`` skips it (see :class:`~vfplan_pin.forces.EllipsoidFieldForce`).
     """
 
     k_f: float = 100.0
     er_epsilon: float = 1.0e-6
-    cancel_attraction: bool = True
+    cancel_attraction: bool | str = True
 
     def __post_init__(self) -> None:
         _check_positive(self, ("k_f", "er_epsilon"))
+        if self.cancel_attraction not in (True, False, "support"):
+            raise ValueError("FieldParams.cancel_attraction: expected true, false or 'support', "
+                             f"got {self.cancel_attraction!r}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -245,7 +250,9 @@ def _dataclass_from_node(cls, node: Node | None):
     kwargs = {}
     for key, child in node.items():
         default = getattr(cls(), key)
-        if isinstance(default, bool):
+        if key == "cancel_attraction" and child.value == "support":
+            kwargs[key] = "support"
+        elif isinstance(default, bool):
             kwargs[key] = child.boolean()
         else:
             kwargs[key] = child.number(positive=True)

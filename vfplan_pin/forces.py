@@ -100,9 +100,26 @@ class EllipsoidFieldForce:
     """Eqs (10)-(14) and (24): repulsion of the 3D-F2 field on every covered link.
 
     One force per (ellipsoid, obstacle), from the obstacle's most-penetrating
-    point (see :mod:`vfplan_pin.proximity`).  When an obstacle is inside an
-    ellipsoid's D_min, eq (24) subtracts F_att once for that link, applied at
-    the same point as the deepest repulsion.
+    point (see :mod:`vfplan_pin.proximity`).
+
+    **Eq (24), second case** (``F_rep - F_att`` inside D_min).  Two readings,
+    chosen by :attr:`FieldParams.cancel_attraction`:
+
+    * ``True`` (default, literal): ``-F_att`` acts on the link, at the point of
+      its deepest repulsion, through that point's exact Jacobian, once per link.
+      The attraction's pull through the link is reduced by the lever-arm
+      difference only, ``(p_ee - p_link) x F_att`` remains.
+    * ``"support"``: in the paper's own recursion, eqs (17)-(19), each joint's
+      torque is its link vector times the force transmitted from outboard, so
+      subtracting F_att at a link removes the attraction from every joint
+      inboard of it.  This mode removes the attraction's torque on the joints
+      that carry a hit link (their union, once).
+
+    Measured (UR5, fitted covers): the literal mode solves every shipped
+    scenario, and lets the wrist hit a small wall across its way (status
+    ``collision``); ``support`` avoids that collision but stalls the UR5 box
+    scenario, because its upper-arm cover always holds the bench it is
+    mounted on, which then switches off the shoulder joints' attraction.
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], params: FieldParams):
@@ -112,6 +129,12 @@ class EllipsoidFieldForce:
         self.kp = np.array([e.kp for e in robot.ellipsoids], dtype=float)
         self.lengths = np.linalg.norm(robot.ellipsoid_foci[:, 1] - robot.ellipsoid_foci[:, 0], axis=1)
         self.proximity = ObstacleProximity(self.obstacles, self.lengths, self.kp)
+        m = robot.model
+        # velocity indices of the joints that carry each ellipsoid's link (its support)
+        self._support_v = [
+            tuple(m.joints[j].idx_v + i for j in m.supports[jk] if j > 0 for i in range(m.joints[j].nv))
+            for jk in robot.ellipsoid_joint
+        ]
         self._centres = [
             np.mean([pl.translation for pl in ob.placements], axis=0) if ob.points is None
             else ob.points.mean(axis=0) for ob in self.obstacles
@@ -135,6 +158,7 @@ class EllipsoidFieldForce:
         foci = self.all_world_foci(state.data)
         reaches = 0.5 * self.lengths * (self.kp + er)
         candidates = self.proximity.nearest_all(foci, reaches)
+        cancel: set[int] = set()
         for k, joint in enumerate(self.robot.ellipsoid_joint):
             cands = candidates[k]
             act = EllipsoidActivity() if activity is not None else None
@@ -183,9 +207,14 @@ class EllipsoidFieldForce:
             if deepest is not None and deepest[0] <= kp:
                 if act is not None:
                     act.in_dmin = True
-                if p.cancel_attraction:
+                if p.cancel_attraction == "support":
+                    cancel.update(self._support_v[k])
+                elif p.cancel_attraction:
                     out.append(PointForce(joint, deepest[1], -f_att, f"cancel:{k}"))
             if act is not None:
                 act.force = math.sqrt(tx * tx + ty * ty + tz * tz)
                 activity.append(act)
+        if cancel and p.cancel_attraction:
+            # eq (24), second case: no attraction on the joints that carry a link whose D_min is hit
+            out.append(PointForce(self.robot.ee_joint, state.ee, -f_att, "cancel", only=tuple(sorted(cancel))))
         return out

@@ -288,6 +288,15 @@ def _load_robot_file(f: Path) -> Robot:
     for key in ("acceleration_limits", "jerk_limits"):
         if (n := root.get(key)) is not None:
             extra[key] = n.vector(model.nq, positive=True)
-    return Robot(name=name, model=model, collision_model=cmodel, visual_model=vmodel, ee_frame=ee,
-                 vmax=vmax, ellipsoids=tuple(ellipsoids), allowed_contacts=frozenset(allowed),
-                 source=src, extra=extra)
+    robot = Robot(name=name, model=model, collision_model=cmodel, visual_model=vmodel, ee_frame=ee,
+                  vmax=vmax, ellipsoids=tuple(ellipsoids), allowed_contacts=frozenset(allowed),
+                  source=src, extra=extra)
+    if root.get("ellipsoids") is None:
+        # no covers declared: fit one least-volume D_min per moving link (see covers.py)
+        from .covers import fit_covers
+
+        extra["fitted_covers"] = True
+        robot = Robot(name=name, model=model, collision_model=cmodel, visual_model=vmodel, ee_frame=ee,
+                      vmax=vmax, ellipsoids=tuple(fit_covers(robot)), allowed_contacts=frozenset(allowed),
+                      source=src, extra=extra)
+    return robot

@@ -35,12 +35,15 @@ class PointForce:
         point: Application point in the world [m].
         force: Force vector in the world [N].
         source: What produced it (``"attraction"``, ``"field:<ellipsoid>:<obstacle>"``).
+        only: If given, the velocity indices whose torque this force may change;
+            the others ignore it (used by eq (24), see ``forces.py``).
     """
 
     joint: int
     point: np.ndarray
     force: np.ndarray
     source: str = ""
+    only: tuple[int, ...] | None = None
 
 
 def point_jacobian(model: pin.Model, data: pin.Data, joint: int, point: np.ndarray) -> np.ndarray:
@@ -55,9 +58,17 @@ def joint_torques(model: pin.Model, data: pin.Data, forces: Iterable[PointForce]
     """Eq (20)/(21): ``tau = sum_k J_k(q)^T F_k`` [N m] over point forces."""
     # plain floats: for a handful of 3-vectors this is several times faster than numpy
     wrenches: dict[int, list[float]] = {}
+    tau = np.zeros(model.nv)
     for pf in forces:
         if pf.joint <= 0:
             continue  # a force on the fixed base produces no joint torque
+        if pf.only is not None:
+            r = pf.point - data.oMi[pf.joint].translation
+            w = np.concatenate([pf.force, np.cross(r, pf.force)])
+            t = pin.getJointJacobian(model, data, pf.joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).T @ w
+            idx = list(pf.only)
+            tau[idx] += t[idx]
+            continue
         px, py, pz = (pf.point - data.oMi[pf.joint].translation).tolist()
         fx, fy, fz = pf.force.tolist()
         w = wrenches.get(pf.joint)
@@ -69,7 +80,6 @@ def joint_torques(model: pin.Model, data: pin.Data, forces: Iterable[PointForce]
         w[3] += py * fz - pz * fy
         w[4] += pz * fx - px * fz
         w[5] += px * fy - py * fx
-    tau = np.zeros(model.nv)
     for j, w in wrenches.items():
         tau += pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).T @ np.array(w)
     return tau

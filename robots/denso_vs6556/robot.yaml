@@ -5,16 +5,20 @@ urdf: denso_vs6556.urdf
 end_effector_frame: flange
 # Vmax of eq (10) [m/s].  Er = V/Vmax sizes D_max.  The planner runs in the
 # paper's pseudo-time (dt = 0.1 s); with the paper's constants the flange moves
-# at up to ~0.15 m/s, so Vmax = 0.3 m/s lets Er span about 0..0.5.  The arm's
+# at up to ~0.1 m/s, so Vmax = 0.2 m/s lets Er span about 0..0.5.  The arm's
 # real top speed (several m/s) would keep Er near 0 and D_max on D_min.
 vmax: 0.2
 # The paper covers the arm with 3 ellipsoids, Kp = 1.05, 1.15, 1.15.  Foci are
-# in the named link frame [m]; they extend past the joints so that the slender
-# Kp = 1.05 ellipsoid is wide enough around the upper arm.
+# in the named link frame [m], on the link's principal axis, placed by
+# `vfplan covers` fitting (vfplan_pin/covers.py, with Kp fixed to the paper's):
+# the smallest D_min of that Kp containing all of the link's collision geometry.
+# The slender Kp = 1.05 upper-arm cover therefore reaches 0.19 m below J2.
+# Links without a cover: base_link, link1 (the J1 column), link3 (elbow
+# housing) and link6 (flange disc), as in the paper.
 ellipsoids:
-  - {name: upper_arm, frame: link2, p1: [0, 0, -0.06], p2: [0, 0, 0.33], kp: 1.05}
-  - {name: forearm, frame: link4, p1: [0, 0, -0.03], p2: [0, 0, 0.18], kp: 1.15}
-  - {name: wrist, frame: link5, p1: [0, 0, -0.08], p2: [0, 0, 0.13], kp: 1.15}
+  - {name: upper_arm, frame: link2, p1: [0, 0, -0.191], p2: [0, 0, 0.347], kp: 1.05}
+  - {name: forearm, frame: link4, p1: [0, 0, -0.023], p2: [0, 0, 0.171], kp: 1.15}
+  - {name: wrist, frame: link5, p1: [0, 0, -0.093], p2: [0, 0, 0.094], kp: 1.15}
 # Pairs (robot link, obstacle name) that may touch: the base stands on the bench.
 allowed_contacts:
   - [base_link, bench]

@@ -3,11 +3,7 @@ name: ur5
 urdf: example-robot-data:ur_description/urdf/ur5_robot.urdf
 end_effector_frame: tool0
 vmax: 0.2
-# Hand-placed covers along each link's main axis, sized from the collision
-# meshes' bounds in the link frames.
-ellipsoids:
-  - {name: upper_arm, frame: upper_arm_link, p1: [0, 0, -0.10], p2: [0, 0, 0.525], kp: 1.06}
-  - {name: forearm, frame: forearm_link, p1: [0, 0, -0.09], p2: [0, 0, 0.46], kp: 1.07}
-  - {name: wrist, frame: wrist_2_link, p1: [0, -0.09, 0.09], p2: [0, 0.19, 0.09], kp: 1.2}
+# No ellipsoids: vfplan fits one least-volume D_min per moving link from the
+# collision meshes (vfplan_pin/covers.py; `vfplan covers ur5` shows them).
 allowed_contacts:
   - [base_link, bench]
