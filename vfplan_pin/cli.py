@@ -31,6 +31,17 @@ def _parser() -> argparse.ArgumentParser:
     pp.add_argument("--quiet", action="store_true", help="print nothing but errors")
     pv = sub.add_parser("validate", help="check a scenario file without planning")
     pv.add_argument("scenario", type=Path)
+    pm = sub.add_parser("compare", help="run several methods on one scenario; print a table, write DIR/compare.json")
+    pm.add_argument("scenario", type=Path)
+    pm.add_argument("--methods", default="vf,vf-exact",
+                    help=f"comma-separated, from: {', '.join(METHODS)} (default vf,vf-exact)")
+    pm.add_argument("--out", type=Path, default=None, help="result folder (default results/<scenario name>-compare/)")
+    pm.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    pc = sub.add_parser("covers", help="how well a robot's ellipsoids cover its links' collision geometry")
+    pc.add_argument("robot", help="a robot name (denso_vs6556, ur5, panda) or a robot file")
+    pc.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    pc.add_argument("--fit", action="store_true", help="also fit least-volume covers (free Kp, and the file's Kp)")
+    pc.add_argument("--samples", type=int, default=4000, help="surface points per link (default 4000)")
     return p
 
 
@@ -81,11 +92,86 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    for m in methods:
+        if m not in METHODS:
+            raise InputError("<command line>", "--methods", f"methods from: {', '.join(METHODS)}", m)
+    if not methods or len(set(methods)) != len(methods):
+        raise InputError("<command line>", "--methods", "a comma-separated list of distinct methods", args.methods)
+    scenario = load_scenario(args.scenario)
+    problem = build_problem(scenario)
+    table: dict[str, dict] = {}
+    for m in methods:
+        sc = dataclasses.replace(scenario, planner=scenario.planner.replace(method=m))
+        pb = dataclasses.replace(problem, scenario=sc)
+        result = make_planner(pb).plan(pb.start, pb.targets)
+        table[m] = metrics_dict(scenario.name, problem.robot, result, scenario.paper_reference)
+    out = args.out or Path("results") / f"{scenario.name}-compare"
+    import json
+
+    write_result_dir(out, {"compare.json": json.dumps(table, indent=2, allow_nan=False) + "\n"})
+    if not args.quiet:
+        print(f"scenario {scenario.name} ({problem.robot.name})")
+        hdr = (f"{'method':<10} {'success':<8} {'status':<15} {'iter':>6} {'time ms':>8} {'us/iter':>8} "
+               f"{'travel mm':>9} {'clear mm':>8} {'false-safe':>10}")
+        print(hdr)
+        print("-" * len(hdr))
+        for m, r in table.items():
+            clr = r["min_clearance_m"]
+            print(f"{m:<10} {str(r['success']):<8} {r['status']:<15} {r['iterations']:>6} "
+                  f"{r['compute_time_s'] * 1e3:>8.1f} {r['time_per_iteration_us']:>8.0f} "
+                  f"{r['travel_distance_m'] * 1e3:>9.0f} {(clr * 1e3 if clr is not None else float('nan')):>8.1f} "
+                  f"{r['ellipsoid_check']['false_safe_steps']:>10}")
+        print(f"written  {out}/compare.json")
+    return 0 if all(r["success"] for r in table.values()) else 1
+
+
+def cmd_covers(args: argparse.Namespace) -> int:
+    import json
+
+    from .covers import cover_report, fit_cover, fit_covers, link_surface_points
+    from .robot import EllipsoidSpec, load_robot
+
+    robot = load_robot(args.robot, "<command line>", "robot")
+    n = max(100, min(int(args.samples), 200_000))
+    sections = {"declared" if not robot.extra.get("fitted_covers") else "fitted (no ellipsoids in the robot file)":
+                cover_report(robot, n=n)}
+    if args.fit:
+        sections["fit: least volume, free Kp"] = cover_report(robot, fit_covers(robot, n=n), n=n)
+        same_kp = []
+        for e in robot.ellipsoids:
+            fr = robot.model.frames[robot.model.getFrameId(e.frame)]
+            pts = link_surface_points(robot, int(fr.parentJoint), n)
+            p1, p2, kp = fit_cover(pts, kp=e.kp)
+            same_kp.append(EllipsoidSpec(name=e.name, frame=e.frame, p1=tuple(fr.placement.actInv(p1)),
+                                         p2=tuple(fr.placement.actInv(p2)), kp=kp))
+        sections["fit: least volume, the file's Kp"] = cover_report(robot, same_kp, n=n)
+    if args.json:
+        print(json.dumps({"robot": robot.name, "samples_per_link": n,
+                          **{k: [c.as_dict() for c in v] for k, v in sections.items()}}, indent=2))
+        return 0
+    print(f"{robot.name}: ellipsoid covers; coverage = fraction of {n} surface points of the link's collision "
+          "geometry inside D_min; volume = D_min / convex hull of the link")
+    for title, rows in sections.items():
+        print(f"\n{title}")
+        print(f"  {'ellipsoid':<20} {'link':<16} {'p1 [m]':<24} {'p2 [m]':<24} {'Kp':>7} {'coverage':>9} {'volume':>7}")
+        for c in rows:
+            f = lambda p: "(" + ", ".join(f"{x:+.3f}" for x in p) + ")"  # noqa: E731
+            print(f"  {c.name:<20} {c.link:<16} {f(c.p1):<24} {f(c.p2):<24} {c.kp:7.3f} {c.coverage:9.3f}"
+                  f" {c.volume_ratio:7.2f}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         if args.command == "plan":
             return cmd_plan(args)
+        if args.command == "covers":
+            return cmd_covers(args)
+        if args.command == "compare":
+            return cmd_compare(args)
         return cmd_validate(args)
     except InputError as exc:
         print(f"vfplan: error: {exc}", file=sys.stderr)

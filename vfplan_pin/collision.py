@@ -58,23 +58,35 @@ class CollisionChecker:
         allowed = set(robot.allowed_contacts) | set(allowed_contacts)
         gm = pin.GeometryModel()
         self._links: list[str] = []
+        joints: list[int] = []
         for g, link in zip(robot.collision_model.geometryObjects, robot.geometry_link):
             gm.addGeometryObject(pin.GeometryObject(g))
             self._links.append(link)
+            joints.append(int(g.parentJoint))
         n_robot = len(self._links)
         self._obstacle_of: list[str] = []
-        for ob in self.obstacles:
+        ob_index: list[int] = []
+        for oi, ob in enumerate(self.obstacles):
             for k, (shape, pl) in enumerate(zip(ob.shapes, ob.placements)):
                 go = pin.GeometryObject(f"obstacle:{ob.name}:{k}", 0, 0, pl, shape)
                 gm.addGeometryObject(go)
                 self._obstacle_of.append(ob.name)
+                ob_index.append(oi)
         self._pair_names: list[tuple[str, str]] = []
+        pair_joint, pair_obstacle = [], []
         for i in range(n_robot):
             for j, oname in enumerate(self._obstacle_of):
                 if (self._links[i], oname) in allowed:
                     continue
                 gm.addCollisionPair(pin.CollisionPair(i, n_robot + j))
                 self._pair_names.append((self._links[i], oname))
+                pair_joint.append(joints[i])
+                pair_obstacle.append(ob_index[j])
+        #: per collision pair: the robot joint whose body it is on, and the obstacle index
+        self.pair_joint = np.array(pair_joint, dtype=int)
+        self.pair_obstacle = np.array(pair_obstacle, dtype=int)
+        #: the moving bodies (joint ids) that have collision geometry, in order
+        self.body_joints = tuple(sorted({j for j in joints if j > 0}))
         self.geometry_model = gm
         self.data = robot.model.createData()
         self.geometry_data = pin.GeometryData(gm)
@@ -113,3 +125,28 @@ class CollisionChecker:
     def path_clearance(self, path: np.ndarray) -> np.ndarray:
         """Minimum signed distance [m] at every configuration of ``path`` (N, nq)."""
         return np.array([self.clearance(q).distance for q in np.asarray(path, float)])
+
+    def path_distances(self, path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Exact clearance along a path.
+
+        Returns:
+            ``(overall, per_body)``: the minimum signed distance [m] over all
+            pairs at every configuration, shape (N,), and per moving body
+            (:attr:`body_joints`), shape (N, n_bodies).
+        """
+        path = np.asarray(path, float)
+        nb = len(self.body_joints)
+        overall = np.full(len(path), np.inf)
+        per_body = np.full((len(path), nb), np.inf)
+        if not self._pair_names:
+            return overall, per_body
+        masks = [self.pair_joint == j for j in self.body_joints]
+        for i, q in enumerate(path):
+            pin.computeDistances(self.robot.model, self.data, self.geometry_model, self.geometry_data, q)
+            d = np.fromiter((r.min_distance for r in self.geometry_data.distanceResults), float,
+                            count=len(self._pair_names))
+            overall[i] = d.min()
+            for k, m in enumerate(masks):
+                if m.any():
+                    per_body[i, k] = d[m].min()
+        return overall, per_body

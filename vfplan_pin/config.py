@@ -45,7 +45,9 @@ __all__ = [
     "paper_joint_vector",
 ]
 
-METHODS: tuple[str, ...] = ("vf",)
+#: ``vf``: the paper's ellipsoid field; ``vf-exact``: the same with repulsion from exact
+#: Coal distances (see :mod:`vfplan_pin.exact_field`).
+METHODS: tuple[str, ...] = ("vf", "vf-exact")
 PRESETS: tuple[str, ...] = ("paper",)
 
 #: The paper's beta is not given: beta_i = I_i / PAPER_DAMPING_TIME [s].

@@ -220,28 +220,37 @@ def fit_cover(points: np.ndarray, kp: float | None = None, kp_min: float = KP_MI
             a = math.sqrt(float(np.max(x * x + r2 / e))) * (1.0 + 1e-9)  # round-off: keep every point inside
             cand = (a * a * a * e, off, a, kp)
         else:
+            e_min = 1.0 - 1.0 / (kp_min * kp_min)
             e_max = 1.0 - 1.0 / (kp_max * kp_max)
+
+            def volumes(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                # least b^2 containing every point for each a; Kp < kp_min is fattened to kp_min
+                b2 = np.max(r2[None, :] / (1.0 - (x * x)[None, :] / (a * a)[:, None]), axis=1)
+                b2 = np.maximum(b2, a * a * e_min)
+                return np.where(b2 <= a * a * e_max, a * b2, np.inf), b2
+
             a = xm * np.geomspace(1.0 + 1e-6, 20.0, n_axes)  # candidate semi-major axes
-            # least b^2 containing every point for each a, capped where Kp would exceed kp_max
-            b2 = np.max(r2[None, :] / (1.0 - (x * x)[None, :] / (a * a)[:, None]), axis=1)
-            b2 = np.maximum(b2, a * a * (1.0 - 1.0 / (kp_min * kp_min)))  # Kp <= kp_min: fatten
-            ok = b2 <= a * a * e_max
-            cand = None
-            if np.any(ok):
-                v = np.where(ok, a * np.maximum(b2, 1e-12), np.inf)
+            v, b2 = volumes(a)
+            i = int(np.argmin(v))
+            if np.isfinite(v[i]):  # refine between the neighbours of the best a
+                a = np.linspace(a[max(i - 1, 0)], a[min(i + 1, len(a) - 1)], 81)
+                v, b2 = volumes(a)
                 i = int(np.argmin(v))
-                k = 1.0 / math.sqrt(1.0 - max(b2[i], 1e-12) / (a[i] * a[i]))
-                cand = (float(v[i]), off, float(a[i]), k)
-            else:  # a round link: the fixed-Kp solution at kp_max
-                e = e_max
+            cands = []
+            if np.isfinite(v[i]):
+                cands.append((float(v[i]), off, float(a[i]), 1.0 / math.sqrt(1.0 - b2[i] / (a[i] * a[i]))))
+            for k_fixed in (kp_min, kp_max):  # the bounds, solved exactly (tight)
+                e = 1.0 - 1.0 / (k_fixed * k_fixed)
                 a0 = math.sqrt(float(np.max(x * x + r2 / e))) * (1.0 + 1e-9)
-                cand = (a0 * a0 * a0 * e, off, a0, kp_max)
+                cands.append((a0 * a0 * a0 * e, off, a0, k_fixed))
+            cand = min(cands)
         if best is None or cand[0] < best[0]:
             best = cand
     _, off, a, k = best
-    if kp is None:
-        k *= 1.0 + 1e-9  # round-off: keep every point inside
     c = a / k
+    if kp is None:
+        c *= 1.0 - 1e-9  # round-off: keep every point inside (a fixed, b grows)
+        k = a / c
     mid = centre + off * u
     return mid - c * u, mid + c * u, float(k)
 

@@ -129,6 +129,8 @@ class EllipsoidFieldForce:
         self.kp = np.array([e.kp for e in robot.ellipsoids], dtype=float)
         self.lengths = np.linalg.norm(robot.ellipsoid_foci[:, 1] - robot.ellipsoid_foci[:, 0], axis=1)
         self.proximity = ObstacleProximity(self.obstacles, self.lengths, self.kp)
+        self.carrier_joints = tuple(robot.ellipsoid_joint)
+        self.carrier_names = tuple(e.name for e in robot.ellipsoids)
         m = robot.model
         # velocity indices of the joints that carry each ellipsoid's link (its support)
         self._support_v = [

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .checks import ellipsoid_check
 from .errors import InputError
 from .result import PlanResult
 from .robot import Robot
@@ -53,6 +54,7 @@ def metrics_dict(scenario_name: str, robot: Robot, result: PlanResult,
         "final_error_m": float(result.final_error_m),
         "min_clearance_m": _finite(result.min_clearance_m),
         "collision_free": bool(result.collision_free),
+        "ellipsoid_check": ellipsoid_check(result),
         "collision_iteration": result.collision_step,
         "max_er": float(np.max(result.er)) if len(result.er) else 0.0,
         "field_active_iterations": int(np.sum(np.any(result.ellipsoid_force_n > 0, axis=1)))

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .collision import CollisionChecker
+from .covers import joint_link_name
 from .config import PlannerConfig
 from .dynamics import SpringDamperDynamics
 from .errors import InputError
@@ -84,7 +85,12 @@ class VirtualForcePlanner:
         self.config = config or PlannerConfig()
         self.data = robot.model.createData()
         self.attraction = AttractiveForce(robot, self.config.attraction)
-        self.field = EllipsoidFieldForce(robot, self.obstacles, self.config.field)
+        if self.config.method == "vf-exact":
+            from .exact_field import ExactDistanceForce
+
+            self.field = ExactDistanceForce(robot, self.obstacles, self.config.field, allowed_contacts)
+        else:
+            self.field = EllipsoidFieldForce(robot, self.obstacles, self.config.field)
         self.checker = CollisionChecker(robot, self.obstacles, allowed_contacts)
 
     # ------------------------------------------------------------------
@@ -133,7 +139,7 @@ class VirtualForcePlanner:
         dyn = SpringDamperDynamics(robot.model, cfg.dynamics, q, robot.lower, robot.upper)
         goals = [np.asarray(t.position, float) for t in targets]
         tols = [float(t.tolerance) for t in targets]
-        n_ell = len(robot.ellipsoids)
+        n_ell = len(self.field.carrier_joints)
 
         path = [q.copy()]
         ee_path = []
@@ -204,7 +210,7 @@ class VirtualForcePlanner:
                 break
         compute_time = time.perf_counter() - t_start
         t_check = time.perf_counter()
-        clearances = self.checker.path_clearance(np.array(path))
+        clearances, body_clr = self.checker.path_distances(np.array(path))
         check_time = time.perf_counter() - t_check
         ee = np.array(ee_path)
         final_err = float(np.linalg.norm(goals[ti] - ee[-1]))
@@ -236,4 +242,9 @@ class VirtualForcePlanner:
             method=cfg.method,
             message=msg,
             check_time_s=check_time,
+            body_clearance_m=body_clr,
+            body_joints=self.checker.body_joints,
+            body_names=tuple(joint_link_name(robot, j) for j in self.checker.body_joints),
+            carrier_joints=tuple(self.field.carrier_joints),
+            carrier_names=tuple(self.field.carrier_names),
         )

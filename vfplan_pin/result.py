@@ -63,8 +63,9 @@ class PlanResult:
         collision_step: First step whose exact clearance is negative, if any.
         attraction_n, repulsion_n: |F_att| and total |F_rep| per iteration [N].
         er: Er per iteration.
-        ellipsoid_force_n: Per iteration and ellipsoid, |F_rep| on it [N], shape (iterations, n_ell).
-        ellipsoid_min_cx: Per iteration and ellipsoid, the smallest Cx nearby, shape (iterations, n_ell).
+        ellipsoid_force_n: Per iteration and force carrier (an ellipsoid for
+            ``vf``, a link for ``vf-exact``), |F_rep| on it [N], shape (iterations, n_carriers).
+        ellipsoid_min_cx: Per iteration and carrier, the smallest Cx nearby, same shape.
         method: Planner name.
         message: One human line on the outcome.
     """
@@ -89,6 +90,13 @@ class PlanResult:
     method: str = "vf"
     message: str = ""
     check_time_s: float = 0.0  #: wall time of the exact clearance pass over the path [s]
+    #: exact clearance of every moving body at every step, shape (iterations + 1, n_bodies) [m]
+    body_clearance_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    body_joints: tuple[int, ...] = ()  #: joint id of each body column
+    body_names: tuple[str, ...] = ()  #: link name of each body column
+    #: the joint each force carrier acts on (ellipsoid for ``vf``, link for ``vf-exact``)
+    carrier_joints: tuple[int, ...] = ()
+    carrier_names: tuple[str, ...] = ()
 
     @property
     def min_clearance_m(self) -> float:

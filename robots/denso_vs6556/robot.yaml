@@ -12,13 +12,13 @@ vmax: 0.2
 # in the named link frame [m], on the link's principal axis, placed by
 # `vfplan covers` fitting (vfplan_pin/covers.py, with Kp fixed to the paper's):
 # the smallest D_min of that Kp containing all of the link's collision geometry.
-# The slender Kp = 1.05 upper-arm cover therefore reaches 0.19 m below J2.
+# The slender Kp = 1.05 upper-arm cover therefore reaches 0.2 m below J2.
 # Links without a cover: base_link, link1 (the J1 column), link3 (elbow
 # housing) and link6 (flange disc), as in the paper.
 ellipsoids:
-  - {name: upper_arm, frame: link2, p1: [0, 0, -0.191], p2: [0, 0, 0.347], kp: 1.05}
+  - {name: upper_arm, frame: link2, p1: [0, 0, -0.188], p2: [0, 0, 0.357], kp: 1.05}
   - {name: forearm, frame: link4, p1: [0, 0, -0.023], p2: [0, 0, 0.171], kp: 1.15}
-  - {name: wrist, frame: link5, p1: [0, 0, -0.093], p2: [0, 0, 0.094], kp: 1.15}
+  - {name: wrist, frame: link5, p1: [0, 0, -0.095], p2: [0, 0, 0.095], kp: 1.15}
 # Pairs (robot link, obstacle name) that may touch: the base stands on the bench.
 allowed_contacts:
   - [base_link, bench]
