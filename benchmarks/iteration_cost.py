@@ -295,6 +295,9 @@ def main(argv: list[str] | None = None) -> int:
         for mode in ("paper", "rigid_body"):
             pb = build_problem(with_mode(sc, mode))
             cases.append(Case(f"task1 {mode}", pb, make_planner(pb)))
+        # the exact-distance baseline (same attraction and dynamics, Coal witness points)
+        pb = build_problem(dataclasses.replace(sc, planner=sc.planner.replace(method="vf-exact")))
+        cases.append(Case("task1 vf-exact", pb, make_planner(pb)))
         for n in sizes:
             f = Path(tmp) / f"plate_cloud_{n}.npy"
             # one generator per size: a cloud does not depend on which other sizes are run
@@ -322,6 +325,10 @@ def main(argv: list[str] | None = None) -> int:
     p, rb = rows["task1 paper"], rows["task1 rigid_body"]
     print(f"rigid_body / paper (same run): iteration x{rb['iteration_ratio']:.2f}, "
           f"forces+torques x{rb['forces_ratio']:.2f} (on its own path), dynamics step {rb['dynamics_us']:.1f} vs {p['dynamics_us']:.1f} us")
+    ve = rows.get("task1 vf-exact")
+    if ve:
+        print(f"vf-exact / vf (same run): iteration x{ve['iteration_ratio']:.2f} ({ve['iteration_us']:.1f} vs "
+              f"{p['iteration_us']:.1f} us), forces+torques x{ve['forces_ratio']:.2f}")
     g_fo, g_co = growth_exponent(rows, "forces_at_ref_us"), growth_exponent(rows, "collision_at_ref_us")
     if g_fo is not None:
         print(f"cloud growth {_count_label(min(sizes))}..{_count_label(max(sizes))} points, same states (log-log fit): "
