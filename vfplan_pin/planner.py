@@ -126,8 +126,17 @@ class VirtualForcePlanner:
                              f"{c.link} penetrates {c.obstacle} by {-c.distance * 1000:.1f} mm")
 
     # ------------------------------------------------------------------
-    def plan(self, start: np.ndarray, targets: Sequence[Target]) -> PlanResult:
-        """Solve step: integrate from ``start`` through ``targets`` in order."""
+    def plan(self, start: np.ndarray, targets: Sequence[Target],
+             rests: Sequence[np.ndarray] | None = None) -> PlanResult:
+        """Solve step: integrate from ``start`` through ``targets`` in order.
+
+        Args:
+            start: Start configuration [rad] (also the springs' rest position).
+            targets: End-effector targets, visited in order.
+            rests: Optional spring rest configuration per target [rad]: when
+                the run turns to target ``i`` the rest moves to ``rests[i]``
+                (the hybrid method puts it at each waypoint's configuration).
+        """
         cfg = self.config
         term = cfg.termination
         robot = self.robot
@@ -137,6 +146,11 @@ class VirtualForcePlanner:
             raise InputError("<api>", "targets", "at least one target")
         v = np.zeros(robot.nq)
         dyn = SpringDamperDynamics(robot.model, cfg.dynamics, q, robot.lower, robot.upper)
+        if rests is not None:
+            if len(rests) != len(targets):
+                raise InputError("<api>", "rests", f"one rest configuration per target ({len(targets)})",
+                                 f"{len(rests)}")
+            dyn.set_rest(rests[0])
         goals = [np.asarray(t.position, float) for t in targets]
         tols = [float(t.tolerance) for t in targets]
         n_ell = len(self.field.carrier_joints)
@@ -171,6 +185,8 @@ class VirtualForcePlanner:
                 best, last_improve = math.inf, it
                 if ti == len(goals):
                     break
+                if rests is not None:
+                    dyn.set_rest(rests[ti])
                 d = goals[ti] - state.ee
                 err = math.sqrt(float(d @ d))
             if ti == len(goals):
