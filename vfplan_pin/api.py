@@ -11,9 +11,17 @@ from .scenario import Problem, Scenario, build_problem, load_scenario
 __all__ = ["make_planner", "plan"]
 
 
-def make_planner(problem: Problem) -> VirtualForcePlanner:
-    """The planner a problem's ``planner.method`` asks for."""
+def make_planner(problem: Problem):
+    """The planner a problem's ``planner.method`` asks for (``vf``, ``vf-exact``, ``hybrid``, ``ompl``).
+
+    Every planner has ``plan(start, targets) -> PlanResult`` and ``check_start``.
+    """
     sc = problem.scenario
+    if sc.planner.method in ("hybrid", "ompl"):
+        from .hybrid import HybridPlanner, OmplOnlyPlanner
+
+        cls = HybridPlanner if sc.planner.method == "hybrid" else OmplOnlyPlanner
+        return cls(problem.robot, problem.obstacles, sc.planner, sc.allowed_contacts)
     return VirtualForcePlanner(problem.robot, problem.obstacles, sc.planner, sc.allowed_contacts)
 
 

@@ -29,6 +29,7 @@ def _parser() -> argparse.ArgumentParser:
     pp.add_argument("--out", type=Path, default=None, help="result folder (default results/<scenario name>/)")
     pp.add_argument("--method", choices=METHODS, default=None, help="override planner.method")
     pp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    pp.add_argument("--global-planner", default=None, help="OMPL planner for hybrid/ompl (default RRTConnect)")
     pv = sub.add_parser("validate", help="check a scenario file without planning")
     pv.add_argument("scenario", type=Path)
     pm = sub.add_parser("compare", help="run several methods on one scenario; print a table, write DIR/compare.json")
@@ -53,9 +54,14 @@ def cmd_plan(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     if args.method:
         scenario = dataclasses.replace(scenario, planner=scenario.planner.replace(method=args.method))
+    if args.global_planner:
+        hyb = dataclasses.replace(scenario.planner.hybrid, global_planner=args.global_planner)
+        scenario = dataclasses.replace(scenario, planner=scenario.planner.replace(hybrid=hyb))
     problem = build_problem(scenario)
-    result = make_planner(problem).plan(problem.start, problem.targets)
-    metrics = metrics_dict(scenario.name, problem.robot, result, scenario.paper_reference)
+    planner = make_planner(problem)
+    result = planner.plan(problem.start, problem.targets)
+    metrics = metrics_dict(scenario.name, problem.robot, result, scenario.paper_reference,
+                           getattr(planner, "info", None))
     out = args.out or Path("results") / scenario.name
     write_result_dir(out, {"metrics.json": metrics_json(metrics),
                            "trajectory.csv": trajectory_csv(problem.robot, result)})
@@ -105,8 +111,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     for m in methods:
         sc = dataclasses.replace(scenario, planner=scenario.planner.replace(method=m))
         pb = dataclasses.replace(problem, scenario=sc)
-        result = make_planner(pb).plan(pb.start, pb.targets)
-        table[m] = metrics_dict(scenario.name, problem.robot, result, scenario.paper_reference)
+        planner = make_planner(pb)
+        result = planner.plan(pb.start, pb.targets)
+        table[m] = metrics_dict(scenario.name, problem.robot, result, scenario.paper_reference,
+                                getattr(planner, "info", None))
     out = args.out or Path("results") / f"{scenario.name}-compare"
     import json
 

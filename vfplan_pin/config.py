@@ -38,6 +38,8 @@ __all__ = [
     "FieldParams",
     "DynamicsParams",
     "TerminationParams",
+    "HybridParams",
+    "WAYPOINT_SPACING_RAD",
     "PlannerConfig",
     "METHODS",
     "PRESETS",
@@ -47,7 +49,9 @@ __all__ = [
 
 #: ``vf``: the paper's ellipsoid field; ``vf-exact``: the same with repulsion from exact
 #: Coal distances (see :mod:`vfplan_pin.exact_field`).
-METHODS: tuple[str, ...] = ("vf", "vf-exact")
+#: ``hybrid``: OMPL intermediate goals driven by the VF layer, replanning on stalls;
+#: ``ompl``: the global planner alone (see :mod:`vfplan_pin.hybrid`).
+METHODS: tuple[str, ...] = ("vf", "vf-exact", "hybrid", "ompl")
 PRESETS: tuple[str, ...] = ("paper",)
 
 #: The paper's beta is not given: beta_i = I_i / PAPER_DAMPING_TIME [s].
@@ -189,6 +193,52 @@ class TerminationParams:
         _check_positive(self, ("stall_tolerance",))
 
 
+#: Joint-space path length between the hybrid method's intermediate goals [rad].
+WAYPOINT_SPACING_RAD = 0.5
+
+
+@dataclass(frozen=True, kw_only=True)
+class HybridParams:
+    """The hybrid and ompl methods (:mod:`vfplan_pin.hybrid`).
+
+    Attributes:
+        global_planner: An OMPL geometric planner by name (RRTConnect, RRT, PRM, ...).
+        time_limit_s: Planning time budget per global plan [s].
+        waypoint_spacing_rad: Path length between intermediate goals [rad].
+        waypoint_tolerance_m: How close the end-effector must come to an
+            intermediate goal before the next one [m].
+        max_replans: Global replans allowed per target when the VF layer stalls.
+        ik_restarts, ik_solutions: IK random restarts, and solutions to collect
+            (the one nearest the current configuration is used).
+        goal_margin_m: Clearance an IK goal configuration must have [m].
+        path_margin_m: Clearance every state of the global path must have [m]
+            (room for the VF layer to deviate from it).
+    """
+
+    global_planner: str = "RRTConnect"
+    time_limit_s: float = 2.0
+    waypoint_spacing_rad: float = WAYPOINT_SPACING_RAD
+    waypoint_tolerance_m: float = 0.02
+    max_replans: int = 3
+    ik_restarts: int = 50
+    ik_solutions: int = 4
+    goal_margin_m: float = 0.005
+    path_margin_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check_positive(self, ("time_limit_s", "waypoint_spacing_rad", "waypoint_tolerance_m", "goal_margin_m"))
+        if not (0.0 <= self.path_margin_m < 1.0):
+            raise ValueError(f"HybridParams.path_margin_m: expected [0, 1) m, got {self.path_margin_m!r}")
+        if not (isinstance(self.max_replans, int) and 0 <= self.max_replans <= 100):
+            raise ValueError(f"HybridParams.max_replans: expected an integer in [0, 100], got {self.max_replans!r}")
+        for name in ("ik_restarts", "ik_solutions"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and 1 <= v <= 10_000):
+                raise ValueError(f"HybridParams.{name}: expected an integer in [1, 10000], got {v!r}")
+        if not isinstance(self.global_planner, str) or not self.global_planner:
+            raise ValueError("HybridParams.global_planner: expected an OMPL planner name")
+
+
 @dataclass(frozen=True, kw_only=True)
 class PlannerConfig:
     """Everything that configures one planning run (the scenario's ``planner:``)."""
@@ -199,6 +249,7 @@ class PlannerConfig:
     field: FieldParams = dc_field(default_factory=FieldParams)
     dynamics: DynamicsParams = dc_field(default_factory=DynamicsParams)
     termination: TerminationParams = dc_field(default_factory=TerminationParams)
+    hybrid: HybridParams = dc_field(default_factory=HybridParams)
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -217,7 +268,7 @@ class PlannerConfig:
         if node is None:
             return cls()
         node.mapping({"method", "preset", "max_iterations", "stall_window", "stall_tolerance",
-                      "max_time_s", "seed", "attraction", "field", "dynamics"})
+                      "max_time_s", "seed", "attraction", "field", "dynamics", "hybrid"})
         method = node["method"].string(METHODS) if node.get("method") else "vf"
         preset = node["preset"].string(PRESETS) if node.get("preset") else "paper"
         term = {}
@@ -233,8 +284,9 @@ class PlannerConfig:
         att = _dataclass_from_node(AttractionParams, node.get("attraction"))
         fld = _dataclass_from_node(FieldParams, node.get("field"))
         dyn = _dynamics_from_node(node.get("dynamics"))
+        hyb = _hybrid_from_node(node.get("hybrid"))
         return cls(method=method, preset=preset, attraction=att, field=fld, dynamics=dyn,
-                   termination=TerminationParams(**term), seed=seed)
+                   termination=TerminationParams(**term), hybrid=hyb, seed=seed)
 
 
 def _check_positive(obj: object, names: tuple[str, ...]) -> None:
@@ -276,6 +328,23 @@ def _dynamics_from_node(node: Node | None) -> DynamicsParams:
     if (n := node.get("damping")) is not None:
         kwargs["damping"] = n.vector(nonnegative=True) if isinstance(n.value, list) else n.number(min_value=0.0)
     return _build(DynamicsParams, node, kwargs)
+
+
+def _hybrid_from_node(node: Node | None) -> HybridParams:
+    if node is None:
+        return HybridParams()
+    node.mapping({f.name for f in dataclasses.fields(HybridParams)})
+    kwargs: dict = {}
+    for key, child in node.items():
+        if key == "global_planner":
+            kwargs[key] = child.string()
+        elif key in ("max_replans",):
+            kwargs[key] = child.integer(min_value=0, max_value=100)
+        elif key in ("ik_restarts", "ik_solutions"):
+            kwargs[key] = child.integer(min_value=1, max_value=10_000)
+        else:
+            kwargs[key] = child.number(positive=True, max_value=1e4)
+    return _build(HybridParams, node, kwargs)
 
 
 def _build(cls, node: Node, kwargs: dict):

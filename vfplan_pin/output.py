@@ -34,7 +34,7 @@ def _finite(x: float) -> float | None:
 
 
 def metrics_dict(scenario_name: str, robot: Robot, result: PlanResult,
-                 paper_reference: dict | None = None) -> dict:
+                 paper_reference: dict | None = None, extra: dict | None = None) -> dict:
     """The ``metrics.json`` content of one run (JSON-safe: no NaN or inf)."""
     m = {
         "scenario": scenario_name,
@@ -60,6 +60,8 @@ def metrics_dict(scenario_name: str, robot: Robot, result: PlanResult,
         "field_active_iterations": int(np.sum(np.any(result.ellipsoid_force_n > 0, axis=1)))
         if result.ellipsoid_force_n.size else 0,
     }
+    if extra:
+        m.update({k: (_finite(v) if isinstance(v, float) else v) for k, v in extra.items()})
     if paper_reference:
         m["paper_reference"] = dict(paper_reference)
     return m

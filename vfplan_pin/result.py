@@ -23,6 +23,8 @@ class Status(str, enum.Enum):
     COLLISION = "collision"  #: the exact check found a penetration; the run stopped there
     MAX_ITERATIONS = "max_iterations"  #: the iteration cap was hit
     TIME_LIMIT = "time_limit"  #: the wall-clock budget was hit
+    UNREACHABLE = "unreachable"  #: IK found no collision-free configuration for a target
+    NO_PATH = "no_path"  #: the global planner found no collision-free path
 
     def __str__(self) -> str:
         return self.value

@@ -1,0 +1,254 @@
+"""The hybrid method (``--method hybrid``): OMPL finds intermediate goals, the VF layer drives.
+
+The paper: "the virtual force based approach is a local method and will suffer
+from the existence of local minima ... In task 2, the manipulator still needs a
+pre-planned intermediate goal."  Here that goal comes from a global planner:
+
+1. **Goal configurations.**  Each Cartesian target becomes a collision-free
+   joint configuration by damped least-squares IK with seeded restarts
+   (:func:`vfplan_pin.ik.solve_ik`), the one nearest the current configuration.
+2. **The global path.**  OMPL (RRTConnect by default, any geometric planner by
+   name) in joint space with Coal validity checking, simplified with OMPL's
+   PathSimplifier and checked densely with Coal (:func:`vfplan_pin.ompl.plan_global`).
+3. **Intermediate goals.**  The simplified path is cut into sparse
+   intermediate goals, one every :attr:`HybridParams.waypoint_spacing_rad` of
+   joint-space path length (measured choice: see :data:`WAYPOINT_SPACING_RAD`).
+   The VF layer drives from one to the next, pulling the end-effector to each
+   goal's position, with the joint springs' rest position moved to that goal's
+   configuration.
+4. **Recovery.**  When the VF layer stalls (a local minimum), OMPL plans again
+   from the current state; at most :attr:`HybridParams.max_replans` times.
+
+The ``ompl`` method is the global planner alone (RRTConnect plus
+simplification, no VF), for comparison.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from .collision import CollisionChecker
+from .config import HybridParams, PlannerConfig
+from .ik import solve_ik
+from .obstacles import Obstacle
+from .planner import VirtualForcePlanner
+from .result import PlanResult, Status, Target
+from .robot import Robot
+
+__all__ = ["HybridPlanner", "OmplOnlyPlanner", "cut_waypoints"]
+
+
+def cut_waypoints(path: np.ndarray, spacing: float) -> np.ndarray:
+    """Sparse intermediate goals along a joint path: one per ``spacing`` [rad] of length.
+
+    The goals are evenly spaced by arc length along the path's straight
+    joint-space segments (which the global planner checked densely), so each
+    lies on the checked path; the start is dropped and the final configuration
+    kept.
+    """
+    path = np.asarray(path, float)
+    if len(path) < 2:
+        return path[-1:].copy()
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    total = float(s[-1])
+    n = max(1, int(math.ceil(total / spacing - 1e-9)))
+    out = []
+    for k in range(1, n + 1):
+        sk = total * k / n
+        i = min(int(np.searchsorted(s, sk, side="right")) - 1, len(seg) - 1)
+        t = 0.0 if seg[i] <= 0 else (sk - s[i]) / seg[i]
+        out.append(path[i] + min(max(t, 0.0), 1.0) * (path[i + 1] - path[i]))
+    out[-1] = path[-1].copy()
+    return np.array(out)
+
+
+def _concat(parts: list[PlanResult], method: str, status: Status, message: str, n_targets: int,
+            targets_reached: int, extra_time: float) -> PlanResult:
+    """One result from consecutive VF runs (each starts where the previous one ended)."""
+    first = parts[0]
+    path = [first.path]
+    ee = [first.ee_path]
+    clr = [first.clearance_m]
+    body = [first.body_clearance_m]
+    for p in parts[1:]:
+        path.append(p.path[1:])
+        ee.append(p.ee_path[1:])
+        clr.append(p.clearance_m[1:])
+        body.append(p.body_clearance_m[1:])
+    cat = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
+    iters = sum(p.iterations for p in parts)
+    steps: list[int] = []
+    base = 0
+    for p in parts:
+        steps.extend(base + s for s in p.target_steps)
+        base += p.iterations
+    last = parts[-1]
+    collision_step = None
+    if last.collision_step is not None:
+        collision_step = iters
+    return PlanResult(
+        status=status, path=np.vstack(path), ee_path=np.vstack(ee), iterations=iters,
+        targets_reached=targets_reached, n_targets=n_targets,
+        compute_time_s=sum(p.compute_time_s for p in parts) + extra_time,
+        step_times_s=cat("step_times_s"), final_error_m=last.final_error_m, clearance_m=np.concatenate(clr),
+        collision_step=collision_step, attraction_n=cat("attraction_n"), repulsion_n=cat("repulsion_n"),
+        er=cat("er"), ellipsoid_force_n=np.vstack([p.ellipsoid_force_n for p in parts]),
+        ellipsoid_min_cx=np.vstack([p.ellipsoid_min_cx for p in parts]), target_steps=steps, method=method,
+        message=message, check_time_s=sum(p.check_time_s for p in parts), body_clearance_m=np.vstack(body),
+        body_joints=first.body_joints, body_names=first.body_names, carrier_joints=first.carrier_joints,
+        carrier_names=first.carrier_names)
+
+
+class HybridPlanner:
+    """OMPL intermediate goals + the VF layer, with replanning when VF stalls.
+
+    Args:
+        robot, obstacles, allowed_contacts: The problem.
+        config: Planner parameters; ``config.hybrid`` holds this method's own.
+    """
+
+    method = "hybrid"
+
+    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], config: PlannerConfig | None = None,
+                 allowed_contacts: Sequence[tuple[str, str]] = ()):
+        self.robot = robot
+        self.obstacles = list(obstacles)
+        self.config = config or PlannerConfig(method="hybrid")
+        self.allowed_contacts = tuple(allowed_contacts)
+        vf_config = self.config.replace(method="vf")
+        self.vf = VirtualForcePlanner(robot, self.obstacles, vf_config, allowed_contacts)
+        self.checker = CollisionChecker(robot, self.obstacles, allowed_contacts)
+        #: what the last plan did (for metrics)
+        self.info: dict = {}
+
+    def check_start(self, q, source: str = "<api>", key_path: str = "start") -> None:
+        self.vf.check_start(q, source, key_path)
+
+    def _goal(self, target: Target, q_near: np.ndarray, seed: int) -> np.ndarray | None:
+        h = self.config.hybrid
+        res = solve_ik(self.robot, target.position, self.checker, seed=seed, n_solutions=h.ik_solutions,
+                       restarts=h.ik_restarts, tol=min(1e-4, 0.1 * target.tolerance), q_init=q_near,
+                       margin=h.goal_margin_m)
+        self.info["ik_time_s"] = self.info.get("ik_time_s", 0.0) + res.time_s
+        return res.q
+
+    def plan(self, start: np.ndarray, targets: Sequence[Target]) -> PlanResult:
+        from .ompl import plan_global
+
+        h = self.config.hybrid
+        seed = self.config.seed
+        q = np.array(start, float)
+        self.vf.check_start(q)
+        self.info = {"global_planner": h.global_planner, "ompl_time_s": 0.0, "replans": 0,
+                     "intermediate_goals": 0, "ik_time_s": 0.0}
+        parts: list[PlanResult] = []
+        reached = 0
+        extra = 0.0
+        status, message = Status.REACHED, ""
+        for ti, target in enumerate(targets):
+            t0 = time.perf_counter()
+            goal_q = self._goal(target, q, seed + 1000 * ti)
+            extra += time.perf_counter() - t0
+            if goal_q is None:
+                status, message = Status.UNREACHABLE, f"no collision-free IK configuration for target {ti + 1}"
+                break
+            attempt = 0
+            while True:
+                t0 = time.perf_counter()
+                gp = plan_global(self.robot, self.obstacles, q, goal_q, planner=h.global_planner,
+                                 time_limit=h.time_limit_s, seed=seed + 7919 * attempt + 104729 * ti,
+                                 allowed_contacts=self.allowed_contacts, margin=h.path_margin_m)
+                extra += time.perf_counter() - t0
+                self.info["ompl_time_s"] += gp.planning_time_s + gp.simplify_time_s
+                if not gp.success:
+                    status, message = Status.NO_PATH, f"global planner found no path to target {ti + 1}: {gp.message}"
+                    break
+                goals = cut_waypoints(gp.path, h.waypoint_spacing_rad)
+                self.info["intermediate_goals"] += len(goals) - 1
+                subs = [Target(position=tuple(self.robot.ee_position(w)), tolerance=h.waypoint_tolerance_m)
+                        for w in goals[:-1]] + [target]
+                res = self.vf.plan(q, subs, rests=list(goals))
+                parts.append(res)
+                q = res.path[-1].copy()
+                if res.status is Status.REACHED:
+                    reached += 1
+                    break
+                if res.status is Status.STALLED and attempt < h.max_replans:
+                    attempt += 1
+                    self.info["replans"] += 1
+                    continue
+                status, message = res.status, f"target {ti + 1}: {res.message}"
+                break
+            if status is not Status.REACHED:
+                break
+        if not parts:  # nothing ran: a zero-length result at the start
+            res = self.vf.plan(q, [Target(position=tuple(self.robot.ee_position(q)), tolerance=1.0)])
+            parts.append(dataclasses.replace(res, target_steps=[]))
+        if status is Status.REACHED:
+            message = (f"reached {reached} target(s) in {sum(p.iterations for p in parts)} iterations, "
+                       f"{self.info['intermediate_goals']} intermediate goals, {self.info['replans']} replans")
+        return _concat(parts, "hybrid", status, message, len(targets), reached, extra)
+
+
+class OmplOnlyPlanner(HybridPlanner):
+    """The global planner alone (``--method ompl``): IK goals, RRTConnect, simplification, no VF.
+
+    The path is the simplified OMPL path, densified to at most 0.01 rad between
+    configurations (the resolution it was checked at); "iterations" are those
+    configurations.
+    """
+
+    method = "ompl"
+
+    def plan(self, start: np.ndarray, targets: Sequence[Target]) -> PlanResult:
+        from .ompl import densify, plan_global
+
+        h = self.config.hybrid
+        seed = self.config.seed
+        q = np.array(start, float)
+        self.vf.check_start(q)
+        self.info = {"global_planner": h.global_planner, "ompl_time_s": 0.0, "replans": 0,
+                     "intermediate_goals": 0, "ik_time_s": 0.0}
+        t_start = time.perf_counter()
+        pieces = [q[None, :]]
+        reached, status, message = 0, Status.REACHED, ""
+        for ti, target in enumerate(targets):
+            goal_q = self._goal(target, q, seed + 1000 * ti)
+            if goal_q is None:
+                status, message = Status.UNREACHABLE, f"no collision-free IK configuration for target {ti + 1}"
+                break
+            gp = plan_global(self.robot, self.obstacles, q, goal_q, planner=h.global_planner,
+                             time_limit=h.time_limit_s, seed=seed + 104729 * ti, allowed_contacts=self.allowed_contacts)
+            self.info["ompl_time_s"] += gp.planning_time_s + gp.simplify_time_s
+            if not gp.success:
+                status, message = Status.NO_PATH, f"global planner found no path to target {ti + 1}: {gp.message}"
+                break
+            pieces.append(densify(gp.path)[1:])
+            q = gp.path[-1].copy()
+            reached += 1
+        compute = time.perf_counter() - t_start
+        path = np.vstack(pieces)
+        t_chk = time.perf_counter()
+        clr, body = self.checker.path_distances(path)
+        check = time.perf_counter() - t_chk
+        ee = np.array([self.robot.ee_position(p) for p in path])
+        last_target = np.asarray(targets[min(reached, len(targets) - 1)].position)
+        n = len(path) - 1
+        if status is Status.REACHED:
+            message = f"reached {reached} target(s): {len(path)} configurations at <= 0.01 rad"
+        from .covers import joint_link_name
+
+        return PlanResult(
+            status=status, path=path, ee_path=ee, iterations=n, targets_reached=reached, n_targets=len(targets),
+            compute_time_s=compute, step_times_s=np.zeros(0), final_error_m=float(np.linalg.norm(ee[-1] - last_target)),
+            clearance_m=clr, method="ompl", message=message, check_time_s=check, body_clearance_m=body,
+            body_joints=self.checker.body_joints,
+            body_names=tuple(joint_link_name(self.robot, j) for j in self.checker.body_joints),
+            ellipsoid_force_n=np.zeros((n, 0)), ellipsoid_min_cx=np.zeros((n, 0)),
+            attraction_n=np.zeros(n), repulsion_n=np.zeros(n), er=np.zeros(n))
