@@ -18,7 +18,8 @@ from .obstacles import Obstacle, ObstacleSpec, Pose, build_obstacle
 from .planner import StepForces, VirtualForcePlanner
 from .result import PlanResult, Status, Target
 from .robot import EllipsoidSpec, Robot, load_robot
-from .scenario import Problem, Scenario, build_problem, load_scenario, parse_scenario
+from .scenario import Problem, Scenario, TimingOptions, build_problem, load_scenario, parse_scenario
+from .timing import TimedTrajectory, TimingLimits, time_path
 
 __all__ = [
     "__version__",
@@ -48,7 +49,11 @@ __all__ = [
     "Status",
     "Target",
     "Scenario",
+    "TimingOptions",
     "Problem",
+    "TimingLimits",
+    "TimedTrajectory",
+    "time_path",
     "load_scenario",
     "parse_scenario",
     "build_problem",

@@ -10,6 +10,8 @@ import dataclasses
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from . import __version__
 from .api import make_planner
 from .config import METHODS
@@ -30,6 +32,10 @@ def _parser() -> argparse.ArgumentParser:
     pp.add_argument("--method", choices=METHODS, default=None, help="override planner.method")
     pp.add_argument("--quiet", action="store_true", help="print nothing but errors")
     pp.add_argument("--global-planner", default=None, help="OMPL planner for hybrid/ompl (default RRTConnect)")
+    pp.add_argument("--rate", type=float, default=None, help="timed trajectory sample rate [Hz] (default 250)")
+    pp.add_argument("--velocity-scale", type=float, default=None, help="fraction of the velocity limits, (0, 1]")
+    pp.add_argument("--acceleration-scale", type=float, default=None,
+                    help="fraction of the acceleration and jerk limits, (0, 1]")
     pv = sub.add_parser("validate", help="check a scenario file without planning")
     pv.add_argument("scenario", type=Path)
     pm = sub.add_parser("compare", help="run several methods on one scenario; print a table, write DIR/compare.json")
@@ -57,14 +63,26 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if args.global_planner:
         hyb = dataclasses.replace(scenario.planner.hybrid, global_planner=args.global_planner)
         scenario = dataclasses.replace(scenario, planner=scenario.planner.replace(hybrid=hyb))
+    timing = scenario.timing
+    for flag, key in ((args.rate, "rate_hz"), (args.velocity_scale, "velocity_scale"),
+                      (args.acceleration_scale, "acceleration_scale")):
+        if flag is not None:
+            hi = 100_000.0 if key == "rate_hz" else 1.0
+            if not (0 < flag <= hi):
+                raise InputError("<command line>", "--" + key.replace("_hz", "").replace("_", "-"),
+                                 f"a number in (0, {hi:g}]", flag)
+            timing = dataclasses.replace(timing, **{key: float(flag)})
     problem = build_problem(scenario)
     planner = make_planner(problem)
     result = planner.plan(problem.start, problem.targets)
+    timed, timing_metrics = time_result(problem, result, timing)
     metrics = metrics_dict(scenario.name, problem.robot, result, scenario.paper_reference,
-                           getattr(planner, "info", None))
+                           {**(getattr(planner, "info", None) or {}), **timing_metrics})
     out = args.out or Path("results") / scenario.name
-    write_result_dir(out, {"metrics.json": metrics_json(metrics),
-                           "trajectory.csv": trajectory_csv(problem.robot, result)})
+    files = {"metrics.json": metrics_json(metrics), "trajectory.csv": trajectory_csv(problem.robot, result)}
+    if timed is not None:
+        files["timed_trajectory.csv"] = timed.csv(problem.robot.joint_names)
+    write_result_dir(out, files)
     if not args.quiet:
         ref = scenario.paper_reference or {}
         lines = [
@@ -77,10 +95,35 @@ def cmd_plan(args: argparse.Namespace) -> int:
             f"final err  {result.final_error_m * 1e3:.2f} mm",
             f"clearance  {_fmt(metrics['min_clearance_m'], ' mm', 1e3)} minimum over every step (exact, Coal;"
             f" {result.check_time_s * 1e3:.0f} ms)",
-            f"written    {out}/metrics.json, trajectory.csv",
+            f"timed      {_fmt(metrics.get('duration_s'), ' s', 1.0, 2)} jerk-limited (Ruckig, "
+            f"{timing.rate_hz:g} Hz), path deviation {_fmt(metrics.get('path_deviation_rad'), ' rad', 1.0, 3)}",
+            f"written    {out}/metrics.json, trajectory.csv" + (", timed_trajectory.csv" if timed else ""),
         ]
         print("\n".join(lines))
     return 0 if result.success else 1
+
+
+def time_result(problem, result, timing):
+    """Time a plan with Ruckig; ``(TimedTrajectory | None, metrics keys)``."""
+    from .collision import CollisionChecker
+    from .timing import TimingLimits, time_path
+
+    if len(result.path) < 2 or float(np.max(np.abs(np.ptp(result.path, axis=0)))) == 0.0:
+        return None, {"duration_s": 0.0}
+    limits = TimingLimits.for_robot(problem.robot, timing.velocity_scale, timing.acceleration_scale)
+    checker = CollisionChecker(problem.robot, problem.obstacles, problem.scenario.allowed_contacts)
+    timed = time_path(result.path, limits, rate_hz=timing.rate_hz, checker=checker)
+    ratios = timed.max_ratios(limits)
+    return timed, {
+        "duration_s": float(timed.duration_s),
+        **{k: round(float(v), 9) for k, v in ratios.items()},  # float noise above 1 is below 1e-9
+        "path_deviation_rad": float(timed.path_deviation(result.path)),
+        "timed_min_clearance_m": float(timed.min_clearance_m),
+        "timing_compute_time_s": float(timed.compute_time_s),
+        "velocity_scale": timing.velocity_scale,
+        "acceleration_scale": timing.acceleration_scale,
+        "rate_hz": timing.rate_hz,
+    }
 
 
 def _row(label: str, ours: str, paper: float | None, fmt: str) -> str:

@@ -21,7 +21,7 @@ from .result import Target
 from .robot import Robot, load_robot
 from .schema import Node, load_yaml
 
-__all__ = ["Scenario", "load_scenario", "parse_scenario", "Problem", "build_problem", "MAX_EXTENT"]
+__all__ = ["TimingOptions", "Scenario", "load_scenario", "parse_scenario", "Problem", "build_problem", "MAX_EXTENT"]
 
 #: Largest obstacle extent or coordinate accepted [m].
 MAX_EXTENT = 100.0
@@ -30,7 +30,7 @@ MAX_TARGETS = 1_000
 
 _SCENARIO_NAME_RE = re.compile(r"^\w[\w.-]*$")
 _TOP_KEYS = {"name", "description", "robot", "start", "start_deg", "obstacles", "targets", "planner",
-             "allowed_contacts", "paper_reference", "notes"}
+             "allowed_contacts", "paper_reference", "notes", "timing"}
 _COMMON_OB = {"name", "type", "position", "orientation"}
 _OB_KEYS = {
     "box": {"size"},
@@ -41,6 +41,21 @@ _OB_KEYS = {
     "mesh": {"file", "scale"},
     "points": {"file"},
 }
+
+
+@dataclass(frozen=True, kw_only=True)
+class TimingOptions:
+    """How a plan is timed (the scenario's ``timing:``; MoveIt-style scaling).
+
+    Attributes:
+        velocity_scale: Fraction of the velocity limits used, in (0, 1].
+        acceleration_scale: Fraction of the acceleration (and jerk) limits used, in (0, 1].
+        rate_hz: Sample rate of ``timed_trajectory.csv`` [Hz].
+    """
+
+    velocity_scale: float = 1.0
+    acceleration_scale: float = 1.0
+    rate_hz: float = 250.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -69,6 +84,7 @@ class Scenario:
     allowed_contacts: tuple[tuple[str, str], ...] = ()
     paper_reference: dict | None = None
     description: str = ""
+    timing: TimingOptions = field(default_factory=lambda: TimingOptions())
     source: str = "<api>"
 
 
@@ -126,9 +142,19 @@ def parse_scenario(data: object, source: str = "<api>", base_dir: Path | None = 
         rn.mapping({"iterations", "travel_distance_mm", "compute_time_s"})
         ref = {k: v.number(min_value=0.0) for k, v in rn.items()}
     desc = root["description"].string() if root.get("description") else ""
+    timing = TimingOptions()
+    if (tn := root.get("timing")) is not None:
+        tn.mapping({"velocity_scale", "acceleration_scale", "rate_hz"})
+        kw = {}
+        for key in ("velocity_scale", "acceleration_scale"):
+            if (n := tn.get(key)) is not None:
+                kw[key] = n.number(positive=True, max_value=1.0)
+        if (n := tn.get("rate_hz")) is not None:
+            kw["rate_hz"] = n.number(positive=True, max_value=100_000.0)
+        timing = TimingOptions(**kw)
     return Scenario(name=name, robot=robot, start=start, obstacles=tuple(obstacles), targets=tuple(targets),
                     planner=planner, allowed_contacts=tuple(allowed), paper_reference=ref,
-                    description=desc, source=source)
+                    description=desc, timing=timing, source=source)
 
 
 def _parse_obstacle(on: Node, base_dir: Path) -> ObstacleSpec:

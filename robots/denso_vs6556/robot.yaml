@@ -19,6 +19,11 @@ ellipsoids:
   - {name: upper_arm, frame: link2, p1: [0, 0, -0.188], p2: [0, 0, 0.357], kp: 1.05}
   - {name: forearm, frame: link4, p1: [0, 0, -0.023], p2: [0, 0, 0.171], kp: 1.15}
   - {name: wrist, frame: link5, p1: [0, 0, -0.095], p2: [0, 0, 0.095], kp: 1.15}
+# Timing limits (vfplan_pin/timing.py).  DENSO publishes only joint speeds
+# (262.5, 240, 300, 300, 300, 480 deg/s = the URDF limits).  Our rule: full
+# speed in 0.2 s (a = v / 0.2 s), acceleration ramps of 50 ms (j = a / 0.05 s).
+acceleration_limits: [22.91, 20.94, 26.18, 26.18, 26.18, 41.89]   # [rad/s^2]
+jerk_limits: [458.1, 418.9, 523.6, 523.6, 523.6, 837.8]            # [rad/s^3]
 # Pairs (robot link, obstacle name) that may touch: the base stands on the bench.
 allowed_contacts:
   - [base_link, bench]
