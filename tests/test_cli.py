@@ -224,13 +224,13 @@ def test_result_folder_atomic_and_replaced(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["plan", str(TASK1), "--out", str(out), "--quiet"]) == 0
     assert _dot_entries(tmp_path) == []
-    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "trajectory.csv"]
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "timed_trajectory.csv", "trajectory.csv"]
     first = (out / "trajectory.csv").read_bytes()
 
     (out / "stale.txt").write_text("from an earlier run\n", encoding="utf-8")
     assert main(["plan", str(TASK1), "--out", str(out), "--quiet"]) == 0
     assert _dot_entries(tmp_path) == []
-    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "trajectory.csv"]
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "timed_trajectory.csv", "trajectory.csv"]
     # determinism: same scenario, byte-identical trajectory
     assert (out / "trajectory.csv").read_bytes() == first
 
