@@ -14,6 +14,7 @@ from .api import make_planner, plan
 from .collision import Clearance, CollisionChecker
 from .config import AttractionParams, DynamicsParams, FieldParams, PlannerConfig, TerminationParams
 from .errors import InputError, RobotError, ScenarioError, VfplanError
+from .ik import IKResult, solve_ik
 from .obstacles import Obstacle, ObstacleSpec, Pose, build_obstacle
 from .planner import StepForces, VirtualForcePlanner
 from .result import PlanResult, Status, Target
@@ -51,6 +52,8 @@ __all__ = [
     "Scenario",
     "TimingOptions",
     "Problem",
+    "IKResult",
+    "solve_ik",
     "TimingLimits",
     "TimedTrajectory",
     "time_path",

@@ -370,7 +370,8 @@ class _Solver:
         inp.synchronization = _ruckig.Synchronization.Phase
         traj = self._solve(self.otg, inp, self.nq, self.limits)
         delta = q1 - q0
-        moving = np.abs(delta) > 0.0
+        # joints moving less than 1e-12 rad do not constrain the chord (and would overflow the limits below)
+        moving = np.abs(delta) > 1e-12
         ts = np.array([p.t for p in traj.profiles[0]])[moving]
         if not moving.any() or np.all(np.abs(ts - ts[0]) <= _PHASE_RTOL * max(float(traj.duration), 1e-300)):
             return _Segment(traj, q0, delta, scalar=False)
