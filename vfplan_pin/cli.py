@@ -236,5 +236,16 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
-if __name__ == "__main__":  # pragma: no cover
+def console_main() -> None:  # pragma: no cover - the installed `vfplan` command
+    """Entry point of the ``vfplan`` command: :func:`main`, without nanobind's exit-time leak report."""
+    try:
+        from .ompl import silence_leak_warnings
+
+        silence_leak_warnings()
+    except ImportError:
+        pass
     sys.exit(main())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    console_main()

@@ -213,20 +213,41 @@ class HybridParams:
         goal_margin_m: Clearance an IK goal configuration must have [m].
         path_margin_m: Clearance every state of the global path must have [m]
             (room for the VF layer to deviate from it).
+        k_att: The VF layer's attraction limit Katt [N] (replaces the paper's 200).
+        stiffness: The joint springs' stiffness k_sp [N m/rad], every joint;
+            their rest position is the current intermediate goal.
+        connect_rad: Within this joint distance [rad] of a target's goal
+            configuration, a stalled VF layer finishes along the straight,
+            densely checked joint-space segment.
+
+    Measured on Tasks 1, 2 and 2 unseeded (RRTConnect, seed 0): with the
+    paper's Katt = 200 N and k_sp = 0.5 the VF layer ran the wrist into the
+    plate on all three (the pull to the next goal beats Kf = 100 N); Katt =
+    20 N stalled Task 1 (the field wins near the hole); Katt = 50 N with
+    k_sp = 20 N m/rad reached all three without a collision.  Goal spacing,
+    measured with seeds 0-2 on Tasks 1, 2, 2 unseeded and the UR5 and Panda
+    box scenes (15 runs each): 0.1 rad reached 13 (2 IK failures at 50
+    restarts), 0.25 rad 11 (2 stalls), 0.5 rad 13 (the same 2 IK failures,
+    now fixed with 200 restarts) with the fewest iterations (Task 1: 484 vs
+    1114 at 0.1 rad).  So :data:`WAYPOINT_SPACING_RAD` is 0.5 rad.
     """
 
     global_planner: str = "RRTConnect"
     time_limit_s: float = 2.0
     waypoint_spacing_rad: float = WAYPOINT_SPACING_RAD
-    waypoint_tolerance_m: float = 0.02
+    waypoint_tolerance_m: float = 0.01
     max_replans: int = 3
-    ik_restarts: int = 50
+    ik_restarts: int = 200
     ik_solutions: int = 4
     goal_margin_m: float = 0.005
     path_margin_m: float = 0.0
+    k_att: float = 50.0
+    stiffness: float = 20.0
+    connect_rad: float = 0.3
 
     def __post_init__(self) -> None:
-        _check_positive(self, ("time_limit_s", "waypoint_spacing_rad", "waypoint_tolerance_m", "goal_margin_m"))
+        _check_positive(self, ("time_limit_s", "waypoint_spacing_rad", "waypoint_tolerance_m", "goal_margin_m",
+                               "k_att", "stiffness", "connect_rad"))
         if not (0.0 <= self.path_margin_m < 1.0):
             raise ValueError(f"HybridParams.path_margin_m: expected [0, 1) m, got {self.path_margin_m!r}")
         if not (isinstance(self.max_replans, int) and 0 <= self.max_replans <= 100):

@@ -16,8 +16,13 @@ pre-planned intermediate goal."  Here that goal comes from a global planner:
    The VF layer drives from one to the next, pulling the end-effector to each
    goal's position, with the joint springs' rest position moved to that goal's
    configuration.
-4. **Recovery.**  When the VF layer stalls (a local minimum), OMPL plans again
-   from the current state; at most :attr:`HybridParams.max_replans` times.
+4. **Recovery.**  When the VF layer stalls (a local minimum) or its next state
+   would collide (that state is dropped), OMPL plans again from the current
+   state; at most :attr:`HybridParams.max_replans` times.  Within
+   :attr:`HybridParams.connect_rad` of the goal configuration a stalled layer
+   finishes along the straight, densely checked segment; when the retries are
+   spent, a fresh global path is followed as it is.  The metrics count each
+   (``replans``, ``connections``, ``ompl_segments``).
 
 The ``ompl`` method is the global planner alone (RRTConnect plus
 simplification, no VF), for comparison.
@@ -121,7 +126,13 @@ class HybridPlanner:
         self.obstacles = list(obstacles)
         self.config = config or PlannerConfig(method="hybrid")
         self.allowed_contacts = tuple(allowed_contacts)
-        vf_config = self.config.replace(method="vf")
+        h = self.config.hybrid
+        n = robot.nq
+        vf_config = self.config.replace(
+            method="vf",
+            attraction=dataclasses.replace(self.config.attraction, k_att=h.k_att),
+            dynamics=dataclasses.replace(self.config.dynamics, stiffness=tuple([h.stiffness] * n)),
+        )
         self.vf = VirtualForcePlanner(robot, self.obstacles, vf_config, allowed_contacts)
         self.checker = CollisionChecker(robot, self.obstacles, allowed_contacts)
         #: what the last plan did (for metrics)
@@ -146,7 +157,7 @@ class HybridPlanner:
         q = np.array(start, float)
         self.vf.check_start(q)
         self.info = {"global_planner": h.global_planner, "ompl_time_s": 0.0, "replans": 0,
-                     "intermediate_goals": 0, "ik_time_s": 0.0}
+                     "intermediate_goals": 0, "ik_time_s": 0.0, "connections": 0, "ompl_segments": 0}
         parts: list[PlanResult] = []
         reached = 0
         extra = 0.0
@@ -174,16 +185,43 @@ class HybridPlanner:
                 subs = [Target(position=tuple(self.robot.ee_position(w)), tolerance=h.waypoint_tolerance_m)
                         for w in goals[:-1]] + [target]
                 res = self.vf.plan(q, subs, rests=list(goals))
+                if res.status is Status.COLLISION:
+                    # keep the collision-free part; the colliding state is dropped and OMPL replans from before it
+                    res = _truncate(res, res.iterations - 1)
                 parts.append(res)
                 q = res.path[-1].copy()
                 if res.status is Status.REACHED:
                     reached += 1
                     break
-                if res.status is Status.STALLED and attempt < h.max_replans:
-                    attempt += 1
-                    self.info["replans"] += 1
-                    continue
-                status, message = res.status, f"target {ti + 1}: {res.message}"
+                if res.status in (Status.STALLED, Status.COLLISION, Status.MAX_ITERATIONS):
+                    t0 = time.perf_counter()
+                    link = self._connect(q, goal_q, target)
+                    extra += time.perf_counter() - t0
+                    if link is not None:
+                        parts.append(link)
+                        q = goal_q.copy()
+                        reached += 1
+                        self.info["connections"] += 1
+                        break
+                    if attempt < h.max_replans:
+                        attempt += 1
+                        self.info["replans"] += 1
+                        continue
+                    # the VF layer is out of retries: follow a fresh global path as it is
+                    t0 = time.perf_counter()
+                    gp = plan_global(self.robot, self.obstacles, q, goal_q, planner=h.global_planner,
+                                     time_limit=h.time_limit_s, seed=seed + 7919 * (attempt + 1) + 104729 * ti,
+                                     allowed_contacts=self.allowed_contacts, margin=h.path_margin_m)
+                    extra += time.perf_counter() - t0
+                    self.info["ompl_time_s"] += gp.planning_time_s + gp.simplify_time_s
+                    link = self._follow(gp.path, target) if gp.success else None
+                    if link is not None:
+                        parts.append(link)
+                        q = goal_q.copy()
+                        reached += 1
+                        self.info["ompl_segments"] += 1
+                        break
+                status, message = res.status, f"target {ti + 1}: {res.message} (after {attempt} replans)"
                 break
             if status is not Status.REACHED:
                 break
@@ -192,8 +230,49 @@ class HybridPlanner:
             parts.append(dataclasses.replace(res, target_steps=[]))
         if status is Status.REACHED:
             message = (f"reached {reached} target(s) in {sum(p.iterations for p in parts)} iterations, "
-                       f"{self.info['intermediate_goals']} intermediate goals, {self.info['replans']} replans")
+                       f"{self.info['intermediate_goals']} intermediate goals, {self.info['replans']} replans, "
+                       f"{self.info['connections']} final connections, {self.info['ompl_segments']} followed OMPL paths")
         return _concat(parts, "hybrid", status, message, len(targets), reached, extra)
+
+    def _connect(self, q: np.ndarray, goal_q: np.ndarray, target: Target) -> PlanResult | None:
+        """The straight joint segment to a goal configuration, if short and collision-free (dense Coal check)."""
+        if float(np.linalg.norm(goal_q - q)) > self.config.hybrid.connect_rad:
+            return None
+        return self._follow(np.array([q, goal_q]), target)
+
+    def _follow(self, waypoints: np.ndarray, target: Target) -> PlanResult | None:
+        """A joint path followed as it is (densified to 0.01 rad), if the dense Coal check passes."""
+        from .covers import joint_link_name
+        from .ompl import densify
+
+        seg = densify(np.asarray(waypoints, float))
+        clr, body = self.checker.path_distances(seg)
+        if not np.all(clr > 0.0):
+            return None
+        ee = np.array([self.robot.ee_position(x) for x in seg])
+        n = len(seg) - 1
+        nc = len(self.vf.field.carrier_joints)
+        return PlanResult(
+            status=Status.REACHED, path=seg, ee_path=ee, iterations=n, targets_reached=1, n_targets=1,
+            compute_time_s=0.0, step_times_s=np.zeros(n), final_error_m=float(np.linalg.norm(ee[-1] - target.position)),
+            clearance_m=clr, target_steps=[n], method="hybrid", body_clearance_m=body,
+            body_joints=self.checker.body_joints,
+            body_names=tuple(joint_link_name(self.robot, j) for j in self.checker.body_joints),
+            carrier_joints=self.vf.field.carrier_joints, carrier_names=self.vf.field.carrier_names,
+            ellipsoid_force_n=np.zeros((n, nc)), ellipsoid_min_cx=np.full((n, nc), np.inf),
+            attraction_n=np.zeros(n), repulsion_n=np.zeros(n), er=np.zeros(n))
+
+
+def _truncate(res: PlanResult, n: int) -> PlanResult:
+    """The first ``n`` iterations of a result (states 0..n)."""
+    n = max(0, min(n, res.iterations))
+    return dataclasses.replace(
+        res, path=res.path[: n + 1], ee_path=res.ee_path[: n + 1], iterations=n, clearance_m=res.clearance_m[: n + 1],
+        body_clearance_m=res.body_clearance_m[: n + 1], step_times_s=res.step_times_s[:n],
+        attraction_n=res.attraction_n[:n], repulsion_n=res.repulsion_n[:n], er=res.er[:n],
+        ellipsoid_force_n=res.ellipsoid_force_n[:n], ellipsoid_min_cx=res.ellipsoid_min_cx[:n],
+        target_steps=[t for t in res.target_steps if t <= n], collision_step=None,
+        targets_reached=len([t for t in res.target_steps if t <= n]))
 
 
 class OmplOnlyPlanner(HybridPlanner):

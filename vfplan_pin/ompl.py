@@ -49,6 +49,10 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
+# This OMPL build logs Debug and Info lines by default; vfplan's users see warnings and errors only.
+if ou.getLogLevel().value < ou.LOG_WARN.value:
+    ou.setLogLevel(ou.LOG_WARN)
+
 from .collision import CollisionChecker
 from .config import DynamicsParams, PlannerConfig
 from .dynamics import SpringDamperDynamics
