@@ -141,6 +141,10 @@ class HybridPlanner:
     def check_start(self, q, source: str = "<api>", key_path: str = "start") -> None:
         self.vf.check_start(q, source, key_path)
 
+    def _new_info(self) -> dict:
+        return {"global_planner": self.config.hybrid.global_planner, "ompl_time_s": 0.0, "replans": 0,
+                "intermediate_goals": 0, "ik_time_s": 0.0, "connections": 0, "ompl_segments": 0}
+
     def _goal(self, target: Target, q_near: np.ndarray, seed: int) -> np.ndarray | None:
         h = self.config.hybrid
         res = solve_ik(self.robot, target.position, self.checker, seed=seed, n_solutions=h.ik_solutions,
@@ -156,8 +160,7 @@ class HybridPlanner:
         seed = self.config.seed
         q = np.array(start, float)
         self.vf.check_start(q)
-        self.info = {"global_planner": h.global_planner, "ompl_time_s": 0.0, "replans": 0,
-                     "intermediate_goals": 0, "ik_time_s": 0.0, "connections": 0, "ompl_segments": 0}
+        self.info = self._new_info()
         parts: list[PlanResult] = []
         reached = 0
         extra = 0.0
@@ -286,16 +289,16 @@ class OmplOnlyPlanner(HybridPlanner):
     method = "ompl"
 
     def plan(self, start: np.ndarray, targets: Sequence[Target]) -> PlanResult:
-        from .ompl import densify, plan_global
+        from .ompl import plan_global
 
         h = self.config.hybrid
         seed = self.config.seed
         q = np.array(start, float)
         self.vf.check_start(q)
-        self.info = {"global_planner": h.global_planner, "ompl_time_s": 0.0, "replans": 0,
-                     "intermediate_goals": 0, "ik_time_s": 0.0}
+        self.info = self._new_info()
         t_start = time.perf_counter()
-        pieces = [q[None, :]]
+        waypoints = [q[None, :]]
+        steps: list[int] = []
         reached, status, message = 0, Status.REACHED, ""
         for ti, target in enumerate(targets):
             goal_q = self._goal(target, q, seed + 1000 * ti)
@@ -308,26 +311,31 @@ class OmplOnlyPlanner(HybridPlanner):
             if not gp.success:
                 status, message = Status.NO_PATH, f"global planner found no path to target {ti + 1}: {gp.message}"
                 break
-            pieces.append(densify(gp.path)[1:])
+            waypoints.append(gp.path[1:])
+            steps.append(sum(len(w) for w in waypoints) - 1)
             q = gp.path[-1].copy()
             reached += 1
         compute = time.perf_counter() - t_start
-        path = np.vstack(pieces)
-        t_chk = time.perf_counter()
-        clr, body = self.checker.path_distances(path)
-        check = time.perf_counter() - t_chk
-        ee = np.array([self.robot.ee_position(p) for p in path])
-        last_target = np.asarray(targets[min(reached, len(targets) - 1)].position)
-        n = len(path) - 1
+        path = np.vstack(waypoints)
+        if len(path) == 1:
+            path = np.vstack([path, path])
+        res = self._follow(path, targets[min(reached, len(targets) - 1)])
+        if res is None:  # cannot happen for dense-checked OMPL paths; never claim a colliding path
+            raise RuntimeError("an OMPL path failed the dense Coal re-check")
         if status is Status.REACHED:
-            message = f"reached {reached} target(s): {len(path)} configurations at <= 0.01 rad"
-        from .covers import joint_link_name
+            message = f"reached {reached} target(s): {len(res.path)} configurations at <= 0.01 rad"
+        return dataclasses.replace(res, status=status, targets_reached=reached, n_targets=len(targets),
+                                   compute_time_s=compute, method="ompl", message=message,
+                                   target_steps=[] if not steps else _dense_steps(path, steps))
 
-        return PlanResult(
-            status=status, path=path, ee_path=ee, iterations=n, targets_reached=reached, n_targets=len(targets),
-            compute_time_s=compute, step_times_s=np.zeros(0), final_error_m=float(np.linalg.norm(ee[-1] - last_target)),
-            clearance_m=clr, method="ompl", message=message, check_time_s=check, body_clearance_m=body,
-            body_joints=self.checker.body_joints,
-            body_names=tuple(joint_link_name(self.robot, j) for j in self.checker.body_joints),
-            ellipsoid_force_n=np.zeros((n, 0)), ellipsoid_min_cx=np.zeros((n, 0)),
-            attraction_n=np.zeros(n), repulsion_n=np.zeros(n), er=np.zeros(n))
+
+def _dense_steps(path: np.ndarray, steps: list[int]) -> list[int]:
+    """Indices in ``densify(path)`` of the given waypoint indices of ``path``."""
+    from .ompl import densify
+
+    out, base = [], 0
+    for i in range(len(path) - 1):
+        base += len(densify(path[i: i + 2])) - 1
+        if i + 1 in steps:
+            out.append(base)
+    return out
