@@ -86,6 +86,16 @@ class SpringDamperDynamics:
     def set_rest(self, q_rest: np.ndarray) -> None:
         self.q_rest = np.array(q_rest, dtype=float)
 
+    def set_stiffness(self, stiffness: np.ndarray) -> None:
+        """Change k_sp [N m/rad] (e.g. to settle on a joint-space goal)."""
+        k = np.asarray(stiffness, float)
+        if k.shape != self.stiffness.shape or not np.all(k >= 0):
+            raise ValueError(f"stiffness: expected {self.stiffness.size} values >= 0")
+        self.stiffness = k.copy()
+        dt = self.dt
+        self._lhs_diag = self.inertia + dt * self.damping + dt * dt * self.stiffness
+        self._extra_diag = dt * self.damping + dt * dt * self.stiffness
+
     def accelerationless_speed(self, tau: np.ndarray) -> np.ndarray:
         """Steady joint speed tau / beta [rad/s] (for diagnostics)."""
         with np.errstate(divide="ignore"):

@@ -146,6 +146,10 @@ class HybridPlanner:
                 "intermediate_goals": 0, "ik_time_s": 0.0, "connections": 0, "ompl_segments": 0}
 
     def _goal(self, target: Target, q_near: np.ndarray, seed: int) -> np.ndarray | None:
+        """The goal configuration: the target's own (joint-space goal), else a collision-free IK solution."""
+        if target.configuration is not None:
+            qg = np.asarray(target.configuration, float)
+            return qg if self.checker.clearance(qg).distance > 0.0 else None
         h = self.config.hybrid
         res = solve_ik(self.robot, target.position, self.checker, seed=seed, n_solutions=h.ik_solutions,
                        restarts=h.ik_restarts, tol=min(1e-4, 0.1 * target.tolerance), q_init=q_near,

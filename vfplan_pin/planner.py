@@ -38,7 +38,10 @@ from .result import PlanResult, Status, Target
 from .robot import Robot
 from .torque import PointForce, joint_torques
 
-__all__ = ["StepForces", "VirtualForcePlanner"]
+__all__ = ["StepForces", "VirtualForcePlanner", "CAPTURE_RADIUS_M"]
+
+#: For a joint-space goal: within this end-effector distance [m] the springs take the arm to the goal posture.
+CAPTURE_RADIUS_M = 0.05
 
 
 @dataclass
@@ -136,6 +139,16 @@ class VirtualForcePlanner:
             rests: Optional spring rest configuration per target [rad]: when
                 the run turns to target ``i`` the rest moves to ``rests[i]``
                 (the hybrid method puts it at each waypoint's configuration).
+
+        **Joint-space goals** (``Target.configuration``).  The end-effector is
+        pulled to the goal's forward-kinematics position as usual.  Once it is
+        within :data:`CAPTURE_RADIUS_M` of it, the springs' rest moves to the
+        goal configuration and their stiffness rises to ``I / (1 s)^2`` per
+        joint (critically damped with beta = I / 1 s), which brings the arm
+        into the goal posture; the field keeps acting.  The target is reached
+        when the end-effector is within its tolerance and every joint within
+        ``joint_tolerance``.  Progress (for the stall test) is the end-effector
+        error plus 0.1 m per radian of joint error.
         """
         cfg = self.config
         term = cfg.termination
@@ -153,6 +166,13 @@ class VirtualForcePlanner:
             dyn.set_rest(rests[0])
         goals = [np.asarray(t.position, float) for t in targets]
         tols = [float(t.tolerance) for t in targets]
+        qgoals = [None if t.configuration is None else np.asarray(t.configuration, float) for t in targets]
+        for i, qg in enumerate(qgoals):
+            if qg is not None and qg.shape != (robot.nq,):
+                raise InputError("<api>", f"targets[{i}].configuration", f"{robot.nq} joint values", f"{qg.size}")
+        base_stiffness = dyn.stiffness.copy()
+        capture_stiffness = dyn.inertia.copy()  # I / (1 s)^2
+        captured = False
         n_ell = len(self.field.carrier_joints)
 
         path = [q.copy()]
@@ -179,22 +199,32 @@ class VirtualForcePlanner:
             ee_path.append(state.ee.copy())
             d = goals[ti] - state.ee
             err = math.sqrt(float(d @ d))
-            while err <= tols[ti]:
+            jerr = 0.0 if qgoals[ti] is None else float(np.max(np.abs(q - qgoals[ti])))
+            while err <= tols[ti] and (qgoals[ti] is None or jerr <= targets[ti].joint_tolerance):
                 target_steps.append(it)
                 ti += 1
                 best, last_improve = math.inf, it
+                if captured:
+                    dyn.set_stiffness(base_stiffness)
+                    captured = False
                 if ti == len(goals):
                     break
                 if rests is not None:
                     dyn.set_rest(rests[ti])
                 d = goals[ti] - state.ee
                 err = math.sqrt(float(d @ d))
+                jerr = 0.0 if qgoals[ti] is None else float(np.max(np.abs(q - qgoals[ti])))
             if ti == len(goals):
                 ti -= 1
                 status = Status.REACHED
                 break
-            if err < best - term.stall_tolerance:
-                best, last_improve = err, it
+            if qgoals[ti] is not None and not captured and err <= CAPTURE_RADIUS_M:
+                dyn.set_rest(qgoals[ti])
+                dyn.set_stiffness(capture_stiffness)
+                captured = True
+            progress = err + 0.1 * jerr
+            if progress < best - term.stall_tolerance:
+                best, last_improve = progress, it
             elif it - last_improve >= term.stall_window:
                 status = Status.STALLED
                 break

@@ -32,10 +32,20 @@ class Status(str, enum.Enum):
 
 @dataclass(frozen=True, kw_only=True)
 class Target:
-    """An end-effector position target [m], reached when within ``tolerance`` [m]."""
+    """A target: an end-effector position [m], optionally with a goal configuration [rad].
+
+    A position target is reached when the end-effector is within ``tolerance``
+    [m].  A joint-space goal (``configuration``, e.g. from a MoveIt request)
+    has ``position`` = the forward kinematics of that configuration, and is
+    reached when, besides, every joint is within ``joint_tolerance`` [rad] of
+    it.  The rule the VF layer follows for it is in
+    :meth:`vfplan_pin.planner.VirtualForcePlanner.plan`.
+    """
 
     position: tuple[float, float, float]
     tolerance: float = 0.005
+    configuration: tuple[float, ...] | None = None
+    joint_tolerance: float = 0.01
 
     def __post_init__(self) -> None:
         p = tuple(float(x) for x in self.position)
@@ -43,7 +53,14 @@ class Target:
             raise ValueError(f"Target.position: expected 3 finite numbers, got {self.position!r}")
         if not (self.tolerance > 0 and math.isfinite(self.tolerance)):
             raise ValueError(f"Target.tolerance: expected a finite number > 0, got {self.tolerance!r}")
+        if not (self.joint_tolerance > 0 and math.isfinite(self.joint_tolerance)):
+            raise ValueError(f"Target.joint_tolerance: expected a finite number > 0, got {self.joint_tolerance!r}")
         object.__setattr__(self, "position", p)
+        if self.configuration is not None:
+            c = tuple(float(x) for x in self.configuration)
+            if not c or not all(math.isfinite(x) for x in c):
+                raise ValueError(f"Target.configuration: expected finite joint values, got {self.configuration!r}")
+            object.__setattr__(self, "configuration", c)
 
 
 @dataclass

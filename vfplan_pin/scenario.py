@@ -7,6 +7,7 @@ was expected; the CLI prints it as one line and exits with code 2.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from dataclasses import dataclass, field
@@ -126,10 +127,23 @@ def parse_scenario(data: object, source: str = "<api>", base_dir: Path | None = 
 
     targets = []
     for tn in root["targets"].sequence(1, MAX_TARGETS):
-        tn.mapping({"position", "tolerance", "name"})
-        pos = tn["position"].vector(3, max_abs=MAX_EXTENT)
+        tn.mapping({"position", "tolerance", "name", "configuration", "configuration_deg", "joint_tolerance"})
         tol = tn["tolerance"].number(positive=True, max_value=1.0) if tn.get("tolerance") else 0.005
-        targets.append(Target(position=pos, tolerance=tol))
+        conf = None
+        if tn.get("configuration") is not None and tn.get("configuration_deg") is not None:
+            raise tn["configuration"].fail("either configuration (rad) or configuration_deg, not both")
+        if tn.get("configuration") is not None:
+            conf = tn["configuration"].vector(max_abs=1e3)
+        elif tn.get("configuration_deg") is not None:
+            conf = tuple(math.radians(x) for x in tn["configuration_deg"].vector(max_abs=1e4))
+        if conf is None:
+            pos = tn["position"].vector(3, max_abs=MAX_EXTENT)
+        elif tn.get("position") is not None:
+            raise tn["position"].fail("no position with a configuration (it is the configuration's FK)")
+        else:
+            pos = (0.0, 0.0, 0.0)  # filled with the forward kinematics by build_problem
+        jtol = tn["joint_tolerance"].number(positive=True, max_value=1.0) if tn.get("joint_tolerance") else 0.01
+        targets.append(Target(position=pos, tolerance=tol, configuration=conf, joint_tolerance=jtol))
 
     planner = PlannerConfig.from_node(root.get("planner"))
     allowed = []
@@ -250,6 +264,20 @@ def build_problem(scenario: Scenario) -> Problem:
     for i, (link, ob) in enumerate(scenario.allowed_contacts):
         if ob not in names:
             raise ScenarioError(src, f"allowed_contacts[{i}]", f"an obstacle name; obstacles: {', '.join(sorted(names))}", ob)
+    targets = []
+    for i, t in enumerate(scenario.targets):
+        if t.configuration is not None:
+            qg = np.asarray(t.configuration, float)
+            key_t = f"targets[{i}].configuration"
+            if qg.shape != (robot.nq,):
+                raise ScenarioError(src, key_t, f"{robot.nq} joint values for {robot.name}", f"{qg.size} values")
+            if not robot.within_limits(qg):
+                j = int(np.argmax((qg < robot.lower - 1e-9) | (qg > robot.upper + 1e-9)))
+                raise ScenarioError(src, f"{key_t}[{j}]", f"{robot.joint_names[j]} within its limits",
+                                    f"{math.degrees(qg[j]):.2f} deg")
+            t = dataclasses.replace(t, position=tuple(robot.ee_position(qg)))
+        targets.append(t)
+    scenario = dataclasses.replace(scenario, targets=tuple(targets))
     reach, base = reach_bound(robot)
     for i, t in enumerate(scenario.targets):
         d = float(np.linalg.norm(np.asarray(t.position) - base))
