@@ -99,10 +99,12 @@ class VirtualForcePlanner:
     # ------------------------------------------------------------------
     def step_forces(self, q: np.ndarray, v: np.ndarray, target: np.ndarray) -> StepForces:
         """Build step: every force and the joint torque at state (q, v)."""
-        q = np.asarray(q, float)
-        v = np.asarray(v, float)
-        state = robot_state(self.robot, self.data, q, v)
-        f_att = self.attraction.force(state, np.asarray(target, float))
+        state = robot_state(self.robot, self.data, np.asarray(q, float), np.asarray(v, float))
+        return self._forces(state, np.asarray(target, float))
+
+    def _forces(self, state, target: np.ndarray) -> StepForces:
+        """Eqs (1)-(14), (21), (24) at one state: the one place the forces are assembled."""
+        f_att = self.attraction.force(state, target)
         activity: list[EllipsoidActivity] = []
         forces = [PointForce(self.robot.ee_joint, state.ee, f_att, "attraction")]
         forces += self.field.compute(state, f_att, activity)
@@ -184,13 +186,11 @@ class VirtualForcePlanner:
         ell_f: list[list[float]] = []
         ell_cx: list[list[float]] = []
         target_steps: list[int] = []
-        check_time = 0.0
         ti = 0
         best = math.inf
         last_improve = 0
         status = Status.MAX_ITERATIONS
         collision_step = None
-        err = math.inf
         it = 0
         t_start = time.perf_counter()
         while True:
@@ -234,12 +234,9 @@ class VirtualForcePlanner:
             if term.max_time_s is not None and t0 - t_start > term.max_time_s:
                 status = Status.TIME_LIMIT
                 break
-            f_att = self.attraction.force(state, goals[ti])
-            activity: list[EllipsoidActivity] = []
-            forces = [PointForce(robot.ee_joint, state.ee, f_att, "attraction")]
-            forces += self.field.compute(state, f_att, activity)
-            tau = joint_torques(robot.model, state.data, forces)
-            q, v = dyn.step(q, v, tau)
+            step = self._forces(state, goals[ti])
+            f_att, activity = step.attraction, step.activity
+            q, v = dyn.step(q, v, step.tau)
             it += 1
             hit = self.checker.in_collision(q)  # exact Coal test of the new configuration
             step_times.append(time.perf_counter() - t0)
