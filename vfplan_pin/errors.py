@@ -41,7 +41,12 @@ class InputError(VfplanError):
             if len(got) > 80:
                 got = got[:77] + "..."
             msg += f" (got {got})"
-        return msg.replace("\n", " ")
+        return _one_line(msg)
+
+
+def _one_line(text: str) -> str:
+    """Escape anything that is not printable (newlines, separators, controls): one line, always."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 class ScenarioError(InputError):
