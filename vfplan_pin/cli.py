@@ -36,6 +36,14 @@ def _parser() -> argparse.ArgumentParser:
     pp.add_argument("--velocity-scale", type=float, default=None, help="fraction of the velocity limits, (0, 1]")
     pp.add_argument("--acceleration-scale", type=float, default=None,
                     help="fraction of the acceleration and jerk limits, (0, 1]")
+    pp.add_argument("--html", action="store_true",
+                    help="also write DIR/report.html (3D replay, plots, metrics; opens offline) and the plots as PNGs")
+    pw = sub.add_parser("view", help="plan a scenario and replay it in a live meshcat viewer on 127.0.0.1")
+    pw.add_argument("scenario", type=Path)
+    pw.add_argument("--method", choices=METHODS, default=None, help="override planner.method")
+    pw.add_argument("--open", action="store_true", help="open the viewer page in the default browser")
+    pw.add_argument("--geometry", choices=("auto", "visual", "collision"), default="auto",
+                    help="robot links to draw: URDF visual, collision (the checked hulls), auto (default)")
     pv = sub.add_parser("validate", help="check a scenario file without planning")
     pv.add_argument("scenario", type=Path)
     pm = sub.add_parser("compare", help="run several methods on one scenario; print a table, write DIR/compare.json")
@@ -82,6 +90,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
     files = {"metrics.json": metrics_json(metrics), "trajectory.csv": trajectory_csv(problem.robot, result)}
     if timed is not None:
         files["timed_trajectory.csv"] = timed.csv(problem.robot.joint_names)
+    if args.html:
+        from .plots import plot_pngs
+        from .report import report_html
+
+        pngs = plot_pngs(result, problem.robot, scenario.planner)
+        files.update(pngs)
+        files["report.html"] = report_html(problem, result, metrics, pngs)
     write_result_dir(out, files)
     if not args.quiet:
         ref = scenario.paper_reference or {}
@@ -97,7 +112,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
             f" {result.check_time_s * 1e3:.0f} ms)",
             f"timed      {_fmt(metrics.get('duration_s'), ' s', 1.0, 2)} jerk-limited (Ruckig, "
             f"{timing.rate_hz:g} Hz), path deviation {_fmt(metrics.get('path_deviation_rad'), ' rad', 1.0, 3)}",
-            f"written    {out}/metrics.json, trajectory.csv" + (", timed_trajectory.csv" if timed else ""),
+            f"written    {out}/metrics.json, trajectory.csv" + (", timed_trajectory.csv" if timed else "")
+            + (", report.html, " + ", ".join(n for n in files if n.endswith(".png")) if args.html else ""),
         ]
         print("\n".join(lines))
     return 0 if result.success else 1
@@ -133,6 +149,26 @@ def _row(label: str, ours: str, paper: float | None, fmt: str) -> str:
     return s
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    from .viewer import view
+
+    scenario = load_scenario(args.scenario)
+    if args.method:
+        scenario = dataclasses.replace(scenario, planner=scenario.planner.replace(method=args.method))
+    problem = build_problem(scenario)
+    result = make_planner(problem).plan(problem.start, problem.targets)
+    print(f"scenario   {scenario.name} ({problem.robot.name}, method {result.method})")
+    print(f"status     {result.status}: {result.message}")
+    viewer = view(problem, result, open_browser=args.open, geometry=args.geometry)  # prints the URL
+    try:
+        viewer.wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        viewer.close()
+    return 0
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     problem = build_problem(scenario)
@@ -151,13 +187,17 @@ def cmd_compare(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     problem = build_problem(scenario)
     table: dict[str, dict] = {}
-    for m in methods:
-        sc = dataclasses.replace(scenario, planner=scenario.planner.replace(method=m))
-        pb = dataclasses.replace(problem, scenario=sc)
-        planner = make_planner(pb)
-        result = planner.plan(pb.start, pb.targets)
-        table[m] = metrics_dict(scenario.name, problem.robot, result, scenario.paper_reference,
-                                getattr(planner, "info", None))
+    from .progress import Progress
+
+    with Progress(len(methods), "compare", quiet=args.quiet) as bar:
+        for m in methods:
+            sc = dataclasses.replace(scenario, planner=scenario.planner.replace(method=m))
+            pb = dataclasses.replace(problem, scenario=sc)
+            planner = make_planner(pb)
+            result = planner.plan(pb.start, pb.targets)
+            table[m] = metrics_dict(scenario.name, problem.robot, result, scenario.paper_reference,
+                                    getattr(planner, "info", None))
+            bar.update(label=m)
     out = args.out or Path("results") / f"{scenario.name}-compare"
     import json
 
@@ -223,6 +263,8 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_covers(args)
         if args.command == "compare":
             return cmd_compare(args)
+        if args.command == "view":
+            return cmd_view(args)
         return cmd_validate(args)
     except InputError as exc:
         print(f"vfplan: error: {exc}", file=sys.stderr)

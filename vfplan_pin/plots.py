@@ -15,9 +15,11 @@ or date metadata in the PNG.
 
 from __future__ import annotations
 
+import io
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import BinaryIO, Union
 
 import numpy as np
 
@@ -30,12 +32,15 @@ __all__ = [
     "PLOT_FILES",
     "DEFAULT_ER_VALUES",
     "write_plots",
+    "plot_pngs",
     "plot_joint_angles",
     "plot_force_field",
     "plot_clearance",
     "plot_forces",
 ]
 
+#: Where a plot goes: a file path (written atomically) or a binary file object (e.g. ``io.BytesIO``).
+PlotTarget = Union[str, Path, BinaryIO]
 #: The files :func:`write_plots` writes, in order.
 PLOT_FILES = ("joint_angles.png", "force_field.png", "clearance.png", "forces.png")
 #: Er values of the force-field plot (the paper's Fig. 3 shows a family like it).
@@ -68,8 +73,12 @@ def _figure(w: float, h: float):
     return fig
 
 
-def _save(fig, path: Path) -> Path:
-    path = Path(path)
+def _save(fig, target):
+    """Save as PNG into ``target``: a path (written atomically) or a binary file object."""
+    if not isinstance(target, (str, Path)):
+        fig.savefig(target, format="png", dpi=DPI, metadata=_METADATA)
+        return target
+    path = Path(target)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     fig.savefig(tmp, format="png", dpi=DPI, metadata=_METADATA)
@@ -83,24 +92,32 @@ def _style():
     return matplotlib.rc_context(_RC)
 
 
+def _xmax(last: int) -> float:
+    """The right end of an iteration axis: the last iteration and 1.5 % more, so a target line there shows."""
+    return max(1.0, 1.015 * float(last))
+
+
 def _mark_targets(ax, target_steps: Sequence[int], *, label: bool = True) -> None:
+    """Dashed lines at the iterations where a target (or a hybrid waypoint) was reached; T1, T2, ... if few."""
+    label_each = label and len(target_steps) <= 10
     for k, s in enumerate(target_steps):
         ax.axvline(s, color="tab:green", ls="--", lw=1.0, alpha=0.8,
                    label="target reached" if (label and k == 0) else None)
-        if label:
+        if label_each:
             ax.annotate(f"T{k + 1}", (s, 1.0), xycoords=("data", "axes fraction"), xytext=(-3, -10),
                         textcoords="offset points", ha="right", color="tab:green", fontsize=8)
 
 
 # ----------------------------------------------------------------------
-def plot_joint_angles(path: Path, result: PlanResult, robot: Robot) -> Path:
+def plot_joint_angles(path: PlotTarget, result: PlanResult, robot: Robot) -> PlotTarget:
     """Joint angles [deg] against the iteration, one line per joint (paper Fig. 7)."""
     with _style():
         fig = _figure(8.0, 4.2)
         ax = fig.add_subplot()
         q = np.degrees(np.asarray(result.path, float))
         it = np.arange(len(q))
-        names = list(robot.joint_names) + [f"q{i}" for i in range(len(robot.joint_names), q.shape[1] if q.ndim == 2 else 0)]
+        nq = q.shape[1] if q.ndim == 2 else 0
+        names = list(robot.joint_names) + [f"q{i}" for i in range(len(robot.joint_names), nq)]
         if q.ndim == 2 and len(q):
             for j in range(q.shape[1]):
                 ax.plot(it, q[:, j], lw=1.6, label=names[j])
@@ -108,7 +125,7 @@ def plot_joint_angles(path: Path, result: PlanResult, robot: Robot) -> Path:
         ax.set_xlabel("iteration")
         ax.set_ylabel("joint angle [deg]")
         ax.set_title(f"Joint angles ({robot.name}, {result.method}, {result.status})")
-        ax.set_xlim(0, max(1, len(q) - 1))
+        ax.set_xlim(0, _xmax(len(q) - 1))
         ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
         return _save(fig, path)
 
@@ -118,8 +135,8 @@ def distinct_kps(robot: Robot, decimals: int = 3) -> list[float]:
     return sorted({round(float(e.kp), decimals) for e in robot.ellipsoids})
 
 
-def plot_force_field(path: Path, robot: Robot, config: PlannerConfig,
-                     er_values: Sequence[float] = DEFAULT_ER_VALUES, result: PlanResult | None = None) -> Path:
+def plot_force_field(path: PlotTarget, robot: Robot, config: PlannerConfig,
+                     er_values: Sequence[float] = DEFAULT_ER_VALUES, result: PlanResult | None = None) -> PlotTarget:
     """|F_rep| against Cx for several Er, one panel per distinct Kp (paper Fig. 3).
 
     Uses :func:`~vfplan_pin.ellipsoid_field.repulsion_magnitude` (eq (12), zero
@@ -181,7 +198,7 @@ def _carrier_forces(result: PlanResult) -> tuple[np.ndarray, list[str]]:
     return f, names
 
 
-def plot_clearance(path: Path, result: PlanResult, dt: float | None = None) -> Path:
+def plot_clearance(path: PlotTarget, result: PlanResult, dt: float | None = None) -> PlotTarget:
     """Exact minimum clearance [mm] per step; below it, |F_rep| on each carrier per iteration."""
     clr = np.asarray(result.clearance_m, float) * 1e3
     f, names = _carrier_forces(result)
@@ -209,7 +226,7 @@ def plot_clearance(path: Path, result: PlanResult, dt: float | None = None) -> P
         if dt:
             t += f"; dt = {dt:g} s per iteration"
         ax.set_title(t)
-        ax.legend(loc="upper right")
+        ax.legend(loc="lower left")
         if f.size:
             vmax = max(float(np.max(f)), 1e-9)
             # one row per carrier, iteration i covers [i, i + 1) (the force acting on step i -> i + 1)
@@ -224,11 +241,11 @@ def plot_clearance(path: Path, result: PlanResult, dt: float | None = None) -> P
             ax2.set_yticks([])
         ax2.set_xlabel("iteration")
         ax2.set_title("field force per carrier (in brackets: active iterations)", fontsize=9)
-        ax2.set_xlim(0, max(1, len(clr) - 1))
+        ax2.set_xlim(0, _xmax(len(clr) - 1))
         return _save(fig, path)
 
 
-def plot_forces(path: Path, result: PlanResult) -> Path:
+def plot_forces(path: PlotTarget, result: PlanResult) -> PlotTarget:
     """|F_att| and total |F_rep| [N] against the iteration."""
     att = np.asarray(result.attraction_n, float)
     rep = np.asarray(result.repulsion_n, float)
@@ -243,10 +260,25 @@ def plot_forces(path: Path, result: PlanResult) -> Path:
         ax.set_xlabel("iteration")
         ax.set_ylabel("force [N]")
         ax.set_title(f"Attractive and repulsive forces ({result.method})")
-        ax.set_xlim(0, max(1, len(att) - 1, len(rep) - 1))
-        ax.set_ylim(bottom=0.0)
-        ax.legend(loc="upper right")
+        ax.set_xlim(0, _xmax(max(len(att), len(rep), *result.target_steps, 1)))
+        top = max([1.0] + [float(np.max(a)) for a in (att, rep) if len(a)])
+        ax.set_ylim(0.0, 1.15 * top)
+        ax.legend(loc="center left")
         return _save(fig, path)
+
+
+def plot_pngs(result: PlanResult, robot: Robot, config: PlannerConfig,
+              er_values: Sequence[float] = DEFAULT_ER_VALUES) -> dict[str, bytes]:
+    """The four PNGs in memory, ``{file name: PNG bytes}`` in :data:`PLOT_FILES` order.
+
+    For an atomic result folder: ``write_result_dir(out, {**files, **plot_pngs(...)})``.
+    """
+    bufs = {name: io.BytesIO() for name in PLOT_FILES}
+    plot_joint_angles(bufs[PLOT_FILES[0]], result, robot)
+    plot_force_field(bufs[PLOT_FILES[1]], robot, config, er_values, result)
+    plot_clearance(bufs[PLOT_FILES[2]], result, config.dynamics.dt)
+    plot_forces(bufs[PLOT_FILES[3]], result)
+    return {name: b.getvalue() for name, b in bufs.items()}
 
 
 def write_plots(out_dir: Path, result: PlanResult, robot: Robot, config: PlannerConfig,

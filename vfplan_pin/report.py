@@ -19,6 +19,10 @@ AnimationMixer) over at most ``max_frames`` steps of the path; the page adds a
 play/pause button and a slider over the iterations (meshcat's own controls are
 in its "Open Controls" panel too).  ``report.html#iteration=N`` opens paused at
 iteration N.
+
+meshcat's orbit controls always look at the world origin (this meshcat has no
+command to move their target), so the scene under ``/meshcat`` is shifted to put
+the middle of the workspace there, and the camera is placed relative to it.
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ import json
 import math
 import uuid
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
@@ -49,6 +53,8 @@ __all__ = [
     "report_html",
     "write_report",
     "meshcat_bundle_path",
+    "chromium_args",
+    "screenshot",
 ]
 
 #: Scene colours, RGB in [0, 1] (the report test looks for ``link`` and ``dmin`` pixels).
@@ -284,37 +290,57 @@ def _pick(arr: np.ndarray, i: int, default: float = 0.0) -> float:
     return float(a[min(i, len(a) - 1)])
 
 
-def _camera(problem, result: PlanResult, positions: np.ndarray, fov_deg: float):
-    """Camera target and offset [m] (world): the workspace swept by the arm, seen from the base's side."""
+def _camera(problem, result: PlanResult, positions: np.ndarray, fov_deg: float, azimuth_deg: float = 60.0,
+            elevation_deg: float = 25.0, aspect: float = 1.8, margin: float = 1.08):
+    """Camera target and offset [m] (world) that frame what the arm sweeps.
+
+    The box around the joints, cover tips, end-effector path and targets over
+    the replay (obstacles clipped to it grown by 5 cm, so a big bench does not
+    push the camera away) is seen from the base's far side (opposite its first
+    target), swung ``azimuth_deg`` to the right and ``elevation_deg`` up, at the
+    distance where those points fit a view of ``fov_deg`` high and ``aspect``
+    times as wide (with a ``margin``).
+    """
     pts = [np.asarray(positions, float).reshape(-1, 3)]
     if len(result.ee_path):
         pts.append(np.asarray(result.ee_path, float))
     pts += [np.asarray(t.position, float)[None, :] for t in problem.targets]
     allp = np.vstack(pts)
     lo, hi = allp.min(axis=0), allp.max(axis=0)
-    # obstacles, clipped to the workspace grown by 0.15 m (a 1.2 m bench must not zoom the arm away)
-    glo, ghi = lo - 0.15, hi + 0.15
+    glo, ghi = lo - 0.05, hi + 0.05
+    corners = []
     for ob in problem.obstacles:
         for a, b in zip(np.atleast_2d(ob.aabb_min), np.atleast_2d(ob.aabb_max)):
             a, b = np.maximum(a, glo), np.minimum(b, ghi)
             if np.all(b >= a):
                 lo, hi = np.minimum(lo, a), np.maximum(hi, b)
+                corners += [[x, y, z] for x in (a[0], b[0]) for y in (a[1], b[1]) for z in (a[2], b[2])]
+    if corners:
+        allp = np.vstack([allp, np.array(corners)])
     target = 0.5 * (lo + hi)
-    radius = max(0.25, 0.5 * float(np.linalg.norm(hi - lo)))
     base = positions.reshape(-1, 3)[0] if len(positions) else np.zeros(3)
     goal = np.asarray(problem.targets[0].position, float) if problem.targets else target
     u = goal[:2] - base[:2]
     u = u / np.linalg.norm(u) if np.linalg.norm(u) > 1e-6 else np.array([1.0, 0.0])
-    az = math.atan2(-u[1], -u[0]) + math.radians(50.0)  # behind the base, swung 50 deg to its right
-    el = math.radians(28.0)
-    d = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
-    dist = radius / math.tan(math.radians(fov_deg) / 2.0) * 1.0
-    return target, d * dist
+    az = math.atan2(-u[1], -u[0]) + math.radians(azimuth_deg)
+    el = math.radians(elevation_deg)
+    d = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])  # target -> camera
+    right = np.cross(-d, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, -d)
+    tv = math.tan(math.radians(fov_deg) / 2.0)
+    th = tv * aspect
+    need = 0.3
+    r = allp - target
+    depth = r @ d
+    need = max(need, float(np.max(depth + np.abs(r @ up) / tv)), float(np.max(depth + np.abs(r @ right) / th)))
+    return target, d * need * margin
 
 
 def scene_commands(problem, result: PlanResult, *, max_frames: int = MAX_FRAMES, geometry: str = "auto",
                    camera: tuple[Sequence[float], Sequence[float]] | None = None, play: bool = True,
-                   duration_s: float | None = None, fov_deg: float = 40.0) -> Scene:
+                   duration_s: float | None = None, fov_deg: float = 40.0, azimuth_deg: float = 60.0,
+                   elevation_deg: float = 25.0) -> Scene:
     """Build the meshcat commands of a plan's scene and its replay.
 
     Args:
@@ -329,6 +355,9 @@ def scene_commands(problem, result: PlanResult, *, max_frames: int = MAX_FRAMES,
         play: Start the replay at once.
         duration_s: Replay length [s]; default ``clamp(iterations / 20, 5, 20)``.
         fov_deg: Vertical field of view of the camera [deg].
+        azimuth_deg, elevation_deg: Default camera direction: from behind the
+            robot's base (opposite its first target), swung ``azimuth_deg``
+            to the right, ``elevation_deg`` up.
     """
     mc = _meshcat()
     g, c = mc.g, mc.c
@@ -342,18 +371,17 @@ def scene_commands(problem, result: PlanResult, *, max_frames: int = MAX_FRAMES,
 
     def mat(color_key: str | Sequence[float], opacity: float = 1.0, **kw):
         rgb = COLORS[color_key] if isinstance(color_key, str) else color_key
-        m = g.MeshPhongMaterial(color=_hex(rgb), opacity=float(opacity), **kw)
-        return m
+        return g.MeshPhongMaterial(color=_hex(rgb), opacity=float(opacity), **kw)
+
+    def path_of(s: str):
+        return P(tuple(s.strip("/").split("/")))
 
     def set_object(path: str, geom, material, matrix: np.ndarray | None = None, kind: str = "mesh") -> None:
         obj = g.Points(geom, material) if kind == "points" else g.Mesh(geom, material)
         uid(obj, geom, material)
-        cmds.append(c.SetObject(obj, path=P(tuple(path.strip("/").split("/")))))
+        cmds.append(c.SetObject(obj, path=path_of(path)))
         if matrix is not None:
-            cmds.append(c.SetTransform(np.asarray(matrix, float), P(tuple(path.strip("/").split("/")))))
-
-    def path_of(s: str):
-        return P(tuple(s.strip("/").split("/")))
+            cmds.append(c.SetTransform(np.asarray(matrix, float), path_of(path)))
 
     # ---- viewer set-up: no grid (the bench top is at z = 0), no axes, a fitted camera
     cmds.append(c.SetProperty("visible", False, path_of("/Grid")))
@@ -387,7 +415,7 @@ def scene_commands(problem, result: PlanResult, *, max_frames: int = MAX_FRAMES,
         ee = np.asarray(result.ee_path, float)
         if len(ee) > 2000:
             ee = ee[np.unique(np.round(np.linspace(0, len(ee) - 1, 2000)).astype(int))]
-        tube = _tube_mesh(ee, 0.0035)
+        tube = _tube_mesh(ee, 0.005)
         if tube is not None:
             set_object("/meshcat/path/ee", g.TriangularMeshGeometry(*tube), mat("path"), np.eye(4))
 
@@ -461,6 +489,11 @@ def scene_commands(problem, result: PlanResult, *, max_frames: int = MAX_FRAMES,
             positions.append(data.oMi[j].translation.copy())
             if fi == 0:
                 cmds.append(c.SetTransform(M, path_of(joint_path[j])))
+        for k in range(len(robot.ellipsoids)):  # the covers' tips, so the camera sees them whole
+            oMj = data.oMi[robot.ellipsoid_joint[k]]
+            f1, f2 = robot.ellipsoid_foci[k]
+            mid, half = 0.5 * (f1 + f2), 0.5 * ell_dims[k][1] * (f2 - f1)
+            positions += [oMj.act(mid + half), oMj.act(mid - half)]
         er = _pick(result.er, i) if i < len(result.path) else 0.0
         on = active[min(i, len(active) - 1)] if len(active) else np.zeros(len(ell_paths), bool)
         for k, (base, (L, kp)) in enumerate(zip(ell_paths, ell_dims)):
@@ -476,18 +509,21 @@ def scene_commands(problem, result: PlanResult, *, max_frames: int = MAX_FRAMES,
                 o.set_property("material.opacity", "number", OPACITY[k2])
             if fi == 0:
                 cmds.append(c.SetTransform(np.diag([a, b, b, 1.0]), path_of(f"{base}/dmax")))
+                cmds.append(c.SetProperty("visible", bool(er > 1e-3), path_of(f"{base}/dmax")))
         info["it"].append(int(i))
         info["er"].append(round(er, 4))
         info["clr"].append(round(float(clr[i]) * 1e3, 2) if i < len(clr) and math.isfinite(clr[i]) else None)
         info["act"].append([ell_names[k] for k in range(len(ell_paths)) if on[k]])
     if camera is None:
-        target, offset = _camera(problem, result, np.array(positions), fov_deg)
+        target, offset = _camera(problem, result, np.array(positions), fov_deg, azimuth_deg, elevation_deg)
     else:
         target = np.asarray(camera[0], float)
         offset = np.asarray(camera[1], float) - target
-    cam = np.eye(4)
-    cam[:3, 3] = target
-    cmds.append(c.SetTransform(cam, path_of("/Cameras/default")))
+    # meshcat's orbit controls always look at (and turn about) the world origin, and it has no command to
+    # move their target: so the scene moves instead, with the target at the origin
+    shift = np.eye(4)
+    shift[:3, 3] = -target
+    cmds.append(c.SetTransform(shift, path_of("/meshcat")))
     cam_obj = path_of("/Cameras/default/rotated/<object>")
     # the camera lives in meshcat's y-up frame "rotated" (world x, y, z -> x, z, -y)
     cmds.append(c.SetProperty("position", [float(offset[0]), float(offset[2]), float(-offset[1])], cam_obj))
@@ -496,7 +532,7 @@ def scene_commands(problem, result: PlanResult, *, max_frames: int = MAX_FRAMES,
         cmds.append(_set_animation(mc, anim, play=play))
     info.update({
         "fps": fps,
-        "iterations": int(n_it),
+        "iterations": int(max(0, len(result.path) - 1)),
         "ellipsoids": ell_names,
         "targets": [int(s) for s in result.target_steps],
     })
@@ -576,7 +612,7 @@ _PAGE = """<!DOCTYPE html>
     style="background:%(c_tgt)s"></span>target<span style="background:%(c_path)s"></span>end-effector path</div>
 </div>
 <div id="controls">
-  <button id="play" type="button">Pause</button>
+  <button id="play" type="button">Play</button>
   <input id="scrub" type="range" min="0" max="%(iterations)d" step="1" value="0" aria-label="iteration">
   <span id="itlabel">iteration 0 / %(iterations)d</span>
 </div>
@@ -587,10 +623,17 @@ _PAGE = """<!DOCTYPE html>
 %(bundle)s
 </script>
 <script>
+var VFPLAN_INFO = %(info)s;
+var VFPLAN_CMDS = %(commands)s;
 (function () {
   "use strict";
-  var INFO = %(info)s;
-  var CMDS = %(commands)s;
+  var INFO = VFPLAN_INFO, CMDS = VFPLAN_CMDS;
+  var hud = document.getElementById("hud");
+  try { start(); } catch (e) {
+    hud.textContent = "replay error: " + e;
+    console.error("vfplan-report: error " + e);
+  }
+  function start() {
   var pane = document.getElementById("meshcat-pane");
   var viewer = new MeshCat.Viewer(pane);
   window.viewer = viewer;
@@ -608,7 +651,7 @@ _PAGE = """<!DOCTYPE html>
   viewer.set_3d_pane_size();
   var anim = viewer.animator, fps = INFO.fps, n = INFO.it.length;
   var btn = document.getElementById("play"), scrub = document.getElementById("scrub");
-  var label = document.getElementById("itlabel"), hud = document.getElementById("hud");
+  var label = document.getElementById("itlabel");
   function frameAt(iter) {  // the last frame at or before an iteration
     var lo = 0, hi = n - 1;
     while (lo < hi) { var mid = (lo + hi + 1) >> 1; if (INFO.it[mid] <= iter) lo = mid; else hi = mid - 1; }
@@ -666,7 +709,14 @@ _PAGE = """<!DOCTYPE html>
     show(0);
   }
   window.vfplanReplay = { seek: seek, info: INFO };
+  console.log("vfplan-report: ready, " + CMDS.length + " commands, " + n + " frames, animation " +
+              (hasAnim ? anim.actions.length + " clips" : "none"));
+  if (m && hasAnim) {
+    var f0 = frameAt(Number(m[1]));
+    console.log("vfplan-report: at iteration " + INFO.it[f0] + ", field on: " + (INFO.act[f0].join(",") || "-"));
+  }
   tick();
+  }
 })();
 </script>
 </body>
@@ -712,9 +762,14 @@ _CAPTIONS = {
 }
 
 
-def report_html(problem, result: PlanResult, metrics: dict | None = None, pngs: Sequence[Path | str] = (), *,
+def report_html(problem, result: PlanResult, metrics: dict | None = None,
+                pngs: Sequence[Path | str] | Mapping[str, bytes] = (), *,
                 scene: Scene | None = None, title: str | None = None, **scene_kw) -> str:
-    """The text of ``report.html`` (see :func:`write_report`)."""
+    """The text of ``report.html`` (see :func:`write_report`).
+
+    ``pngs``: PNG files, or ``{file name: PNG bytes}`` (:func:`vfplan_pin.plots.plot_pngs`), so a
+    caller can put the page and the plots into one atomic result folder.
+    """
     scene = scene or scene_commands(problem, result, **scene_kw)
     metrics = dict(metrics or {})
     packed = [base64.b64encode(b).decode("ascii") for b in pack_commands(scene.commands)]
@@ -732,18 +787,20 @@ def report_html(problem, result: PlanResult, metrics: dict | None = None, pngs: 
     parts = []
     if pngs:
         figs = []
-        for p in pngs:
-            p = Path(p)
-            b64 = base64.b64encode(p.read_bytes()).decode("ascii")
-            cap = _CAPTIONS.get(p.name, p.name)
-            figs.append(f'<figure><img alt="{html.escape(p.name)}" src="data:image/png;base64,{b64}">'
-                        f"<figcaption>{html.escape(p.name)}: {html.escape(cap)}</figcaption></figure>")
+        items = pngs.items() if isinstance(pngs, Mapping) else ((Path(p).name, Path(p)) for p in pngs)
+        for fname, content in items:
+            data = content if isinstance(content, (bytes, bytearray)) else Path(content).read_bytes()
+            b64 = base64.b64encode(bytes(data)).decode("ascii")
+            cap = _CAPTIONS.get(fname, fname)
+            figs.append(f'<figure><img alt="{html.escape(fname)}" src="data:image/png;base64,{b64}">'
+                        f"<figcaption>{html.escape(fname)}: {html.escape(cap)}</figcaption></figure>")
         parts.append("<h2>Plots</h2>\n<div class=\"plots\">\n" + "\n".join(figs) + "\n</div>")
     if metrics:
         parts.append("<h2>Metrics</h2>\n<table>\n" + _metric_rows(metrics) + "\n</table>")
     notes = [
         f"Replay: {len(scene.frames)} frames of {result.iterations + 1} steps, {scene.fps:.3g} iterations per second."
-        " Drag to orbit, scroll to zoom, right-drag to pan; meshcat's own panel (\"Open Controls\") has the scene tree.",
+        " Drag to orbit, scroll to zoom, right-drag to pan;"
+        " meshcat's own panel (\"Open Controls\") has the scene tree.",
         "D_min (violet) has major axis L Kp; D_max has major axis L (Kp + Er), Er of that step, and the same foci;"
         " both turn red/orange while the field on their link is on.",
     ]
@@ -764,7 +821,7 @@ def report_html(problem, result: PlanResult, metrics: dict | None = None, pngs: 
 
 
 def write_report(path: Path | str, problem, result: PlanResult, metrics: dict | None = None,
-                 pngs: Sequence[Path | str] = (), **scene_kw) -> Path:
+                 pngs: Sequence[Path | str] | Mapping[str, bytes] = (), **scene_kw) -> Path:
     """Write ONE self-contained ``report.html``: the 3D replay, the PNGs (inlined), the metrics table.
 
     Args:
@@ -772,7 +829,8 @@ def write_report(path: Path | str, problem, result: PlanResult, metrics: dict | 
         problem: The :class:`~vfplan_pin.scenario.Problem`.
         result: Its plan.
         metrics: ``metrics.json``'s content (:func:`~vfplan_pin.output.metrics_dict`), shown as a table.
-        pngs: PNG files to embed (e.g. :func:`vfplan_pin.plots.write_plots`' paths).
+        pngs: PNG files to embed (e.g. :func:`vfplan_pin.plots.write_plots`' paths), or
+            ``{file name: PNG bytes}`` (:func:`vfplan_pin.plots.plot_pngs`).
         **scene_kw: Passed to :func:`scene_commands` (``max_frames``, ``geometry``, ``camera``, ...).
 
     Returns:
@@ -785,3 +843,48 @@ def write_report(path: Path | str, problem, result: PlanResult, metrics: dict | 
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(path)
     return path
+
+
+# ----------------------------------------------------------------------
+def chromium_args(url: str, png: Path | str, profile_dir: Path | str, *, window: tuple[int, int] = (1280, 900),
+                  virtual_time_ms: int = 3000, chromium: str = "chromium", offline: bool = True,
+                  extra: Sequence[str] = ()) -> list[str]:
+    """A headless Chromium command line that renders ``url`` (WebGL by SwiftShader) into ``png``.
+
+    Without a virtual-time budget only meshcat's first frame (the grid) would be captured.  The
+    flags keep Chromium quiet on the network (no QUIC, background or component-update requests) and
+    in a fresh profile ``profile_dir``; ``offline`` also makes every host unreachable
+    (``MAP * ~NOTFOUND``, which catches 127.0.0.1 too: use ``offline=False`` for the live viewer).
+    """
+    return [chromium, "--headless", "--no-sandbox", "--enable-unsafe-swiftshader",
+            f"--virtual-time-budget={int(virtual_time_ms)}", "--disable-quic", "--no-first-run",
+            "--disable-background-networking", "--disable-component-update", "--disable-sync",
+            f"--user-data-dir={profile_dir}", f"--window-size={int(window[0])},{int(window[1])}", "--hide-scrollbars",
+            *(["--host-resolver-rules=MAP * ~NOTFOUND"] if offline else []), *extra, f"--screenshot={png}", url]
+
+
+def screenshot(html_path: Path | str, png: Path | str, *, iteration: int | None = None,
+               window: tuple[int, int] = (1280, 900), chromium: str | None = None, timeout_s: float = 120.0) -> Path:
+    """Render a report (optionally paused at ``iteration``) with headless Chromium into ``png``.
+
+    Raises:
+        FileNotFoundError: no ``chromium`` on the PATH.
+        RuntimeError: Chromium failed or wrote no image.
+    """
+    import shutil
+    import subprocess
+    import tempfile
+
+    exe = chromium or shutil.which("chromium") or shutil.which("chromium-browser")
+    if not exe:
+        raise FileNotFoundError("chromium is not installed (Debian: apt-get install -y chromium)")
+    url = Path(html_path).resolve().as_uri() + (f"#iteration={int(iteration)}" if iteration is not None else "")
+    png = Path(png).resolve()
+    png.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="vfplan-chromium-") as profile:
+        proc = subprocess.run(chromium_args(url, png, profile, window=window, chromium=exe),
+                              stdin=subprocess.DEVNULL, capture_output=True, text=True, errors="replace",
+                              timeout=timeout_s)
+    if proc.returncode != 0 or not png.is_file():
+        raise RuntimeError(f"chromium failed ({proc.returncode}) on {url}: {proc.stderr[-500:]}")
+    return png
