@@ -47,6 +47,10 @@ def test_hybrid_solves_task2_unseeded(unseeded):
     assert _dense_clear(pb, res.path) > 0.0  # independent dense re-check between steps
     assert pl.info["intermediate_goals"] > 0 and pl.info["ompl_time_s"] > 0
     assert res.method == "hybrid"
+    # target_steps are the real targets only, in order, each reached there
+    assert len(res.target_steps) == 2 and res.target_steps == sorted(res.target_steps)
+    for k, t in zip(res.target_steps, pb.targets):
+        assert np.linalg.norm(res.ee_path[k] - np.asarray(t.position)) <= t.tolerance
 
 
 def test_hybrid_is_deterministic(unseeded):

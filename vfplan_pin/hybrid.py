@@ -74,8 +74,12 @@ def cut_waypoints(path: np.ndarray, spacing: float) -> np.ndarray:
 
 
 def _concat(parts: list[PlanResult], method: str, status: Status, message: str, n_targets: int,
-            targets_reached: int, extra_time: float) -> PlanResult:
-    """One result from consecutive VF runs (each starts where the previous one ended)."""
+            targets_reached: int, extra_time: float, target_parts: list[int] | None = None) -> PlanResult:
+    """One result from consecutive VF runs (each starts where the previous one ended).
+
+    ``target_parts``: indices of the parts that ended on a real target (not an
+    intermediate goal); their last steps are the result's ``target_steps``.
+    """
     first = parts[0]
     path = [first.path]
     ee = [first.ee_path]
@@ -90,9 +94,12 @@ def _concat(parts: list[PlanResult], method: str, status: Status, message: str, 
     iters = sum(p.iterations for p in parts)
     steps: list[int] = []
     base = 0
-    for p in parts:
-        steps.extend(base + s for s in p.target_steps)
+    for i, p in enumerate(parts):
         base += p.iterations
+        if target_parts is None:
+            steps.extend(base - p.iterations + s for s in p.target_steps)
+        elif i in target_parts:
+            steps.append(base)
     last = parts[-1]
     collision_step = None
     if last.collision_step is not None:
@@ -166,6 +173,7 @@ class HybridPlanner:
         self.vf.check_start(q)
         self.info = self._new_info()
         parts: list[PlanResult] = []
+        target_parts: list[int] = []
         reached = 0
         extra = 0.0
         status, message = Status.REACHED, ""
@@ -199,6 +207,7 @@ class HybridPlanner:
                 q = res.path[-1].copy()
                 if res.status is Status.REACHED:
                     reached += 1
+                    target_parts.append(len(parts) - 1)
                     break
                 if res.status in (Status.STALLED, Status.COLLISION, Status.MAX_ITERATIONS):
                     t0 = time.perf_counter()
@@ -206,6 +215,7 @@ class HybridPlanner:
                     extra += time.perf_counter() - t0
                     if link is not None:
                         parts.append(link)
+                        target_parts.append(len(parts) - 1)
                         q = goal_q.copy()
                         reached += 1
                         self.info["connections"] += 1
@@ -224,6 +234,7 @@ class HybridPlanner:
                     link = self._follow(gp.path, target) if gp.success else None
                     if link is not None:
                         parts.append(link)
+                        target_parts.append(len(parts) - 1)
                         q = goal_q.copy()
                         reached += 1
                         self.info["ompl_segments"] += 1
@@ -239,7 +250,7 @@ class HybridPlanner:
             message = (f"reached {reached} target(s) in {sum(p.iterations for p in parts)} iterations, "
                        f"{self.info['intermediate_goals']} intermediate goals, {self.info['replans']} replans, "
                        f"{self.info['connections']} final connections, {self.info['ompl_segments']} followed OMPL paths")
-        return _concat(parts, "hybrid", status, message, len(targets), reached, extra)
+        return _concat(parts, "hybrid", status, message, len(targets), reached, extra, target_parts)
 
     def _connect(self, q: np.ndarray, goal_q: np.ndarray, target: Target) -> PlanResult | None:
         """The straight joint segment to a goal configuration, if short and collision-free (dense Coal check)."""
