@@ -80,24 +80,31 @@ def cmd_plan(args: argparse.Namespace) -> int:
                 raise InputError("<command line>", "--" + key.replace("_hz", "").replace("_", "-"),
                                  f"a number in (0, {hi:g}]", flag)
             timing = dataclasses.replace(timing, **{key: float(flag)})
-    problem = build_problem(scenario)
-    planner = make_planner(problem)
-    result = planner.plan(problem.start, problem.targets)
-    timed, timing_metrics = time_result(problem, result, timing)
-    metrics = metrics_dict(scenario.name, problem.robot, result, scenario.paper_reference,
-                           {**(getattr(planner, "info", None) or {}), **timing_metrics})
-    out = args.out or Path("results") / scenario.name
-    files = {"metrics.json": metrics_json(metrics), "trajectory.csv": trajectory_csv(problem.robot, result)}
-    if timed is not None:
-        files["timed_trajectory.csv"] = timed.csv(problem.robot.joint_names)
-    if args.html:
-        from .plots import plot_pngs
-        from .report import report_html
+    from .progress import Progress
 
-        pngs = plot_pngs(result, problem.robot, scenario.planner)
-        files.update(pngs)
-        files["report.html"] = report_html(problem, result, metrics, pngs)
-    write_result_dir(out, files)
+    with Progress(4 if args.html else 3, "plan", quiet=args.quiet) as bar:
+        problem = build_problem(scenario)
+        planner = make_planner(problem)
+        result = planner.plan(problem.start, problem.targets)
+        bar.update(label="timing")
+        timed, timing_metrics = time_result(problem, result, timing)
+        metrics = metrics_dict(scenario.name, problem.robot, result, scenario.paper_reference,
+                               {**(getattr(planner, "info", None) or {}), **timing_metrics})
+        out = args.out or Path("results") / scenario.name
+        files = {"metrics.json": metrics_json(metrics), "trajectory.csv": trajectory_csv(problem.robot, result)}
+        if timed is not None:
+            files["timed_trajectory.csv"] = timed.csv(problem.robot.joint_names)
+        bar.update(label="report" if args.html else "write")
+        if args.html:
+            from .plots import plot_pngs
+            from .report import report_html
+
+            pngs = plot_pngs(result, problem.robot, scenario.planner)
+            files.update(pngs)
+            files["report.html"] = report_html(problem, result, metrics, pngs)
+            bar.update(label="write")
+        write_result_dir(out, files)
+        bar.update()
     if not args.quiet:
         ref = scenario.paper_reference or {}
         lines = [
