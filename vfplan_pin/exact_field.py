@@ -39,7 +39,7 @@ from .collision import CollisionChecker
 from .config import FieldParams
 from .covers import joint_link_name, link_surface_points
 from .ellipsoid_field import repulsion_magnitude
-from .forces import EllipsoidActivity, RobotState
+from .forces import EllipsoidActivity, RobotState, dmin_cancellations, support_velocity_indices
 from .obstacles import Obstacle
 from .robot import Robot
 from .torque import PointForce
@@ -96,6 +96,7 @@ class ExactDistanceForce:
         self.carrier_joints = tuple(j for j in self.checker.body_joints if j in margins)
         self.carrier_names = tuple(joint_link_name(robot, j) for j in self.carrier_joints)
         self._margins = [margins[j] for j in self.carrier_joints]
+        self._support_v = [support_velocity_indices(robot.model, j) for j in self.carrier_joints]
         # pairs grouped by (carrier, obstacle)
         pj, po = self.checker.pair_joint, self.checker.pair_obstacle
         self._groups: list[list[tuple[int, np.ndarray]]] = []
@@ -118,6 +119,7 @@ class ExactDistanceForce:
         p = self.params
         er = state.er
         out: list[PointForce] = []
+        hits: list[tuple[str, int, np.ndarray, tuple[int, ...]]] = []
         for c, joint in enumerate(self.carrier_joints):
             kp, s, ell = self._margins[c]
             act = EllipsoidActivity() if activity is not None else None
@@ -149,9 +151,8 @@ class ExactDistanceForce:
             if deepest is not None and deepest[0] <= kp:
                 if act is not None:
                     act.in_dmin = True
-                if p.cancel_attraction:
-                    out.append(PointForce(joint, deepest[1], -f_att, f"cancel:{c}"))
+                hits.append((str(c), joint, deepest[1], self._support_v[c]))
             if act is not None:
                 act.force = float(np.linalg.norm(total))
                 activity.append(act)
-        return out
+        return out + dmin_cancellations(p.cancel_attraction, f_att, hits, self.robot.ee_joint, state.ee)

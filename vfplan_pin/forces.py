@@ -23,7 +23,8 @@ from .proximity import ObstacleProximity
 from .robot import Robot
 from .torque import PointForce
 
-__all__ = ["RobotState", "EllipsoidActivity", "AttractiveForce", "EllipsoidFieldForce", "robot_state"]
+__all__ = ["RobotState", "EllipsoidActivity", "AttractiveForce", "EllipsoidFieldForce", "robot_state",
+           "dmin_cancellations", "support_velocity_indices"]
 
 
 @dataclass
@@ -96,6 +97,30 @@ class EllipsoidActivity:
     contributions: list[tuple[str, float, float]] = field(default_factory=list)
 
 
+def support_velocity_indices(model: pin.Model, joint: int) -> tuple[int, ...]:
+    """Velocity indices of the joints that carry ``joint``'s body (its support, the base excluded)."""
+    return tuple(model.joints[j].idx_v + i for j in model.supports[joint] if j > 0 for i in range(model.joints[j].nv))
+
+
+def dmin_cancellations(mode: bool | str, f_att: np.ndarray, hits: list[tuple[str, int, np.ndarray, tuple[int, ...]]],
+                       ee_joint: int, ee: np.ndarray) -> list[PointForce]:
+    """Eq (24), second case, for the links whose D_min is hit (see :class:`EllipsoidFieldForce`).
+
+    Args:
+        mode: ``FieldParams.cancel_attraction`` (``True``, ``"support"`` or ``False``).
+        f_att: The attraction [N].
+        hits: ``(label, joint, point, support)`` per hit link: its deepest
+            repulsion's application point and the velocity indices carrying it.
+        ee_joint, ee: The end-effector's joint and position (``support`` mode).
+    """
+    if not hits or not mode:
+        return []
+    if mode == "support":
+        carried = sorted({i for *_, sup in hits for i in sup})
+        return [PointForce(ee_joint, ee, -f_att, "cancel", only=tuple(carried))]
+    return [PointForce(joint, point, -f_att, f"cancel:{label}") for label, joint, point, _ in hits]
+
+
 class EllipsoidFieldForce:
     """Eqs (10)-(14) and (24): repulsion of the 3D-F2 field on every covered link.
 
@@ -131,12 +156,7 @@ class EllipsoidFieldForce:
         self.proximity = ObstacleProximity(self.obstacles, self.lengths, self.kp)
         self.carrier_joints = tuple(robot.ellipsoid_joint)
         self.carrier_names = tuple(e.name for e in robot.ellipsoids)
-        m = robot.model
-        # velocity indices of the joints that carry each ellipsoid's link (its support)
-        self._support_v = [
-            tuple(m.joints[j].idx_v + i for j in m.supports[jk] if j > 0 for i in range(m.joints[j].nv))
-            for jk in robot.ellipsoid_joint
-        ]
+        self._support_v = [support_velocity_indices(robot.model, j) for j in robot.ellipsoid_joint]
         self._centres = [
             np.mean([pl.translation for pl in ob.placements], axis=0) if ob.points is None
             else ob.points.mean(axis=0) for ob in self.obstacles
@@ -160,7 +180,7 @@ class EllipsoidFieldForce:
         foci = self.all_world_foci(state.data)
         reaches = 0.5 * self.lengths * (self.kp + er)
         candidates = self.proximity.nearest_all(foci, reaches)
-        cancel: set[int] = set()
+        hits: list[tuple[str, int, np.ndarray, tuple[int, ...]]] = []
         for k, joint in enumerate(self.robot.ellipsoid_joint):
             cands = candidates[k]
             act = EllipsoidActivity() if activity is not None else None
@@ -209,14 +229,9 @@ class EllipsoidFieldForce:
             if deepest is not None and deepest[0] <= kp:
                 if act is not None:
                     act.in_dmin = True
-                if p.cancel_attraction == "support":
-                    cancel.update(self._support_v[k])
-                elif p.cancel_attraction:
-                    out.append(PointForce(joint, deepest[1], -f_att, f"cancel:{k}"))
+                hits.append((str(k), joint, deepest[1], self._support_v[k]))
             if act is not None:
                 act.force = math.sqrt(tx * tx + ty * ty + tz * tz)
                 activity.append(act)
-        if cancel and p.cancel_attraction:
-            # eq (24), second case: no attraction on the joints that carry a link whose D_min is hit
-            out.append(PointForce(self.robot.ee_joint, state.ee, -f_att, "cancel", only=tuple(sorted(cancel))))
+        out += dmin_cancellations(p.cancel_attraction, f_att, hits, self.robot.ee_joint, state.ee)
         return out
