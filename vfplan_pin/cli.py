@@ -57,6 +57,10 @@ def _parser() -> argparse.ArgumentParser:
     pc.add_argument("--json", action="store_true", help="print JSON instead of a table")
     pc.add_argument("--fit", action="store_true", help="also fit least-volume covers (free Kp, and the file's Kp)")
     pc.add_argument("--samples", type=int, default=4000, help="surface points per link (default 4000)")
+    from . import bench, moveit
+
+    moveit.add_subparsers(sub)  # vfplan import-moveit SCENE.yaml REQUEST.yaml -o scenario.yaml
+    bench.add_subparsers(sub)  # vfplan bench mbm ...
     return p
 
 
@@ -264,6 +268,8 @@ def cmd_covers(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
+        if getattr(args, "vfplan_run", None) is not None:  # import-moveit, bench
+            return args.vfplan_run(args)
         if args.command == "plan":
             return cmd_plan(args)
         if args.command == "covers":

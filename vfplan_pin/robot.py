@@ -207,15 +207,18 @@ def load_robot(name_or_path: str, source: str = "<api>", key_path: str = "robot"
         RobotError: unknown name, malformed robot file, unknown frame.
     """
     f = resolve_robot_file(name_or_path, source, key_path)
-    return _load_robot_cached(str(f), f.stat().st_mtime_ns)
+    explicit = f.parent.parent.resolve() != robots_dir().resolve()
+    return _load_robot_cached(str(f), f.stat().st_mtime_ns, explicit)
 
 
 @lru_cache(maxsize=16)
-def _load_robot_cached(file: str, _mtime: int) -> Robot:
-    return _load_robot_file(Path(file))
+def _load_robot_cached(file: str, _mtime: int, explicit: bool) -> Robot:
+    return _load_robot_file(Path(file), explicit)
 
 
-def _load_robot_file(f: Path) -> Robot:
+def _load_robot_file(f: Path, explicit: bool = True) -> Robot:
+    """``explicit``: the robot file was named by path (not by a shipped robot's name); only
+    then may its ``urdf:`` be an absolute path outside its folder."""
     src = str(f)
     root = Node(load_yaml(f, RobotError), src, "", RobotError)
     root.mapping({"name", "urdf", "end_effector_frame", "vmax", "ellipsoids", "locked_joints",
@@ -230,17 +233,26 @@ def _load_robot_file(f: Path) -> Robot:
         if share.resolve() not in urdf.parents:
             raise urdf_node.fail("a path inside example-robot-data's robots folder", urdf_s)
         package_dirs = [str(share)]
+    elif Path(urdf_s).is_absolute() and explicit:
+        # an absolute path is the user's explicit choice (as for scenario mesh and point files)
+        urdf = Path(urdf_s).resolve()
+        package_dirs = [str(urdf.parent)]
     else:
         urdf = (f.parent / urdf_s).resolve()
         if f.parent.resolve() not in urdf.parents:
-            raise urdf_node.fail("a URDF path inside the robot file's folder", urdf_s)
+            raise urdf_node.fail("a URDF path inside the robot file's folder, or an absolute path", urdf_s)
         package_dirs = [str(f.parent)]
     if not urdf.is_file():
         raise urdf_node.fail("a readable URDF file", str(urdf))
     try:
-        model, cmodel, vmodel = pin.buildModelsFromUrdf(str(urdf), package_dirs=package_dirs)
+        model = pin.buildModelFromUrdf(str(urdf))
+        cmodel = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION, package_dirs=package_dirs)
     except Exception as exc:  # pinocchio raises ValueError/RuntimeError with long texts
         raise urdf_node.fail(f"a URDF Pinocchio can parse ({str(exc).splitlines()[0][:120]})") from None
+    try:
+        vmodel = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.VISUAL, package_dirs=package_dirs)
+    except Exception:  # no visual meshes shipped (e.g. MotionBenchMaker): show the collision geometry
+        vmodel = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION, package_dirs=package_dirs)
 
     locked: dict[str, float] = {}
     if (ln := root.get("locked_joints")) is not None:
