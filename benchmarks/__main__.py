@@ -142,6 +142,34 @@ def mbm_main(argv: list[str] | None = None) -> int:
     return bench_main(["mbm", *(argv or [])])
 
 
+def soak_main(argv: list[str] | None = None) -> int:
+    """Random problems for every shipped robot and method, checked independently (vfplan_pin/soak.py)."""
+    import argparse
+    import json
+
+    from vfplan_pin.soak import ROBOTS, soak
+
+    ap = argparse.ArgumentParser(prog="python -m benchmarks soak", description=soak_main.__doc__)
+    ap.add_argument("--per-robot", type=int, default=1000)
+    ap.add_argument("--robots", default=",".join(ROBOTS))
+    ap.add_argument("--methods", default="vf,vf-exact,hybrid,ompl")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args(argv)
+    out = soak(robots=tuple(args.robots.split(",")), methods=tuple(args.methods.split(",")),
+               per_robot=args.per_robot, seed0=args.seed)
+    print(f"{out['runs']} runs, {len(out['violations'])} violations (NaN/inf, budget, false collision-free, "
+          "timed limits)")
+    for key, counts in out["status_counts"].items():
+        print(f"  {key:<24} " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+    for v in out["violations"][:20]:
+        print("  VIOLATION", v)
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(out, fh, indent=1)
+    return 0 if not out["violations"] else 1
+
+
 COMMANDS = {
     "iteration": SCRIPTS["iteration"][1],
     "paper": "the paper's Tasks 1 and 2 beside the paper's numbers",
@@ -150,6 +178,7 @@ COMMANDS = {
     "points": SCRIPTS["points"][1],
     "timing": SCRIPTS["timing"][1],
     "ompl": SCRIPTS["ompl"][1],
+    "soak": "random problems, every robot and method, independent dense checks",
 }
 
 
@@ -170,6 +199,8 @@ def main(argv: list[str] | None = None) -> int:
         return dof_main(rest)
     if cmd == "mbm":
         return mbm_main(rest)
+    if cmd == "soak":
+        return soak_main(rest)
     mod = importlib.import_module(f"benchmarks.{SCRIPTS[cmd][0]}")
     return int(mod.main(rest) or 0)
 
