@@ -726,9 +726,20 @@ def _check_out_dir(out: Path) -> None:
                          "(one with results.json); refusing to write into it", str(out))
 
 
+def _checkpoint_path(out: Path) -> Path:
+    return out.parent / f".{out.name}.partial.jsonl"
+
+
 def run_bench(settings: BenchSettings, families: list[str] | None = None, limit: int | None = None,
-              workers: int = 1, out: str | Path | None = None, progress=None) -> dict:
+              workers: int = 1, out: str | Path | None = None, progress=None, resume: bool = False) -> dict:
     """Run the benchmark; write ``out`` (if given); the summary (``results.json`` content).
+
+    Nothing half-written: every finished problem is appended to a checkpoint
+    file beside ``out`` (``.<out>.partial.jsonl``); the result folder itself is
+    written at the end, all at once (temporary folder, then rename), and the
+    checkpoint removed.  Interrupted, the run leaves no result folder (or the
+    previous complete one) and its checkpoint; ``resume=True`` then skips the
+    problems already done, with identical results.
 
     Args:
         settings: Robot, data, methods, seed, budgets.
@@ -737,9 +748,9 @@ def run_bench(settings: BenchSettings, families: list[str] | None = None, limit:
         workers: Processes (``spawn`` context); 1 runs in this process.
         out: Output folder.
         progress: ``callable(done, total, record)`` after each problem.
+        resume: Continue from ``out``'s checkpoint (same settings required).
     """
     from .moveit import problem_archive
-    from .output import atomic_write_text
 
     arch = problem_archive(settings.robot, settings.data_dir)
     known = arch.families()
@@ -758,35 +769,73 @@ def run_bench(settings: BenchSettings, families: list[str] | None = None, limit:
     if "pyroboplan" in settings.methods and not pyroboplan_available():
         skipped["pyroboplan"] = PYROBOPLAN_MISSING
     run_settings = dataclasses.replace(settings, methods=tuple(m for m in settings.methods if m not in skipped))
-    tasks = [(run_settings, f, i) for f in fams for i in arch.indices(f)[:limit]]
+    all_tasks = [(run_settings, f, i) for f in fams for i in arch.indices(f)[:limit]]
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
+    header = {"settings": dataclasses.asdict(run_settings), "families": fams, "limit": limit}
+    done: dict[tuple[str, int], dict] = {}
+    ckpt = _checkpoint_path(outp) if outp is not None else None
+    if ckpt is not None and ckpt.exists():
+        if not resume:
+            raise InputError("<command line>", "--out", f"no unfinished run there, or --resume (found {ckpt.name})",
+                             str(outp))
+        lines = ckpt.read_text(encoding="utf-8").splitlines()
+        if not lines or json.loads(lines[0]) != json.loads(json.dumps(header)):
+            raise InputError("<command line>", "--resume", "the same settings as the interrupted run", str(ckpt))
+        for line in lines[1:]:
+            try:
+                rec = json.loads(line)
+            except json.JSONDecodeError:  # a line cut by the interruption
+                continue
+            done[(rec["family"], int(rec["index"]))] = rec
+    elif ckpt is not None:
+        ckpt.parent.mkdir(parents=True, exist_ok=True)
+        ckpt.write_text(json.dumps(header) + "\n", encoding="utf-8")
+    tasks = [t for t in all_tasks if (t[1], t[2]) not in done]
     t0 = time.perf_counter()
-    records: list[dict] = []
+    new: dict[tuple[str, int], dict] = {}
+
+    def record(rec: dict, k: int) -> None:
+        new[(rec["family"], int(rec["index"]))] = rec
+        if ckpt is not None:
+            with open(ckpt, "a", encoding="utf-8") as fh:
+                fh.write(json.dumps(rec, allow_nan=True) + "\n")
+                fh.flush()
+                os.fsync(fh.fileno())
+        if progress:
+            progress(len(done) + k + 1, len(all_tasks), rec)
+
     if workers == 1 or len(tasks) <= 1:
         for k, t in enumerate(tasks):
-            records.append(_task(t))
-            if progress:
-                progress(k + 1, len(tasks), records[-1])
+            record(_task(t), k)
     else:
         import multiprocessing as mp
 
         ctx = mp.get_context("spawn")
         with ctx.Pool(min(workers, len(tasks)), initializer=_init_worker) as pool:
             for k, rec in enumerate(pool.imap(_task, tasks, chunksize=1)):
-                records.append(rec)
-                if progress:
-                    progress(k + 1, len(tasks), rec)
+                record(rec, k)
     wall = time.perf_counter() - t0
+    records = [done.get((f, i)) or new[(f, i)] for _, f, i in all_tasks]
     summary = summarize(records, settings, fams, skipped, wall)
     summary["settings_workers"] = workers
+    summary["resumed_problems"] = len(done)
     if outp is not None:
-        outp.mkdir(parents=True, exist_ok=True)
-        md = markdown_table(summary)
-        atomic_write_text(outp / "results.md", md)
-        atomic_write_text(outp / "results.json", json.dumps(summary, indent=1, allow_nan=False) + "\n")
-        atomic_write_text(outp / "benchmark.log", ompl_log_text(summary))
-        summary["sqlite_tables"] = log_to_sqlite(outp / "benchmark.log", outp / "benchmark.db")
+        import tempfile
+
+        from .output import write_result_dir
+
+        with tempfile.TemporaryDirectory(prefix=".bench-", dir=outp.parent) as tmp:
+            log = Path(tmp) / "benchmark.log"
+            log.write_text(ompl_log_text(summary), encoding="utf-8")
+            summary["sqlite_tables"] = log_to_sqlite(log, Path(tmp) / "benchmark.db")
+            files = {"results.md": markdown_table(summary),
+                     "results.json": json.dumps(summary, indent=1, allow_nan=False) + "\n",
+                     "benchmark.log": log.read_text(encoding="utf-8"),
+                     "benchmark.db": (Path(tmp) / "benchmark.db").read_bytes()}
+            write_result_dir(outp, files)  # replaces a previous complete bench folder whole
+        if ckpt is not None and ckpt.exists():
+            ckpt.unlink()
     return summary
 
 
@@ -826,6 +875,8 @@ def _add_mbm_args(p: argparse.ArgumentParser) -> None:
                         "when the iteration budgets are 0")
     p.add_argument("--max-replans", type=int, default=3, help="hybrid: OMPL replans when VF stalls (default 3)")
     p.add_argument("--quiet", action="store_true", help="print only the table")
+    p.add_argument("--resume", action="store_true",
+                   help="continue an interrupted run into the same --out (its .partial.jsonl checkpoint)")
 
 
 def add_subparsers(sub) -> None:
@@ -874,7 +925,7 @@ def run(args: argparse.Namespace) -> int:
                              for m, r in rec["runs"].items())
         print(f"[{done}/{total}] {rec['family']}/{rec['index']:04d}: {what}", file=sys.stderr, flush=True)
 
-    summary = run_bench(settings, families, args.limit, args.workers, out, progress)
+    summary = run_bench(settings, families, args.limit, args.workers, out, progress, resume=args.resume)
     print(markdown_table(summary), end="")
     print(f"written    {out}/results.md, results.json, benchmark.log, benchmark.db "
           f"(tables: {', '.join(summary.get('sqlite_tables', []))})")

@@ -97,7 +97,7 @@ def write_result_dir(out_dir: Path, files: dict[str, str | bytes]) -> None:
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     if out_dir.exists() and not is_replaceable_result_dir(out_dir):
         raise OutputError(str(out_dir), "--out", "a new folder, an empty one, or a previous vfplan result folder "
-                          "(one with metrics.json); refusing to replace it")
+                          "(one with metrics.json, compare.json or results.json); refusing to replace it")
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
     umask = os.umask(0)
     os.umask(umask)
@@ -122,11 +122,15 @@ def write_result_dir(out_dir: Path, files: dict[str, str | bytes]) -> None:
 
 
 def is_replaceable_result_dir(path: Path) -> bool:
-    """An existing folder we may replace: empty, or holding a previous result (metrics.json)."""
+    """An existing folder we may replace: empty, or a previous vfplan result
+    (``metrics.json`` from plan, ``compare.json`` from compare, ``results.json`` from bench)."""
     p = Path(path)
     if not p.is_dir():
         return False
-    return (p / "metrics.json").is_file() or not any(p.iterdir())
+    return any((p / n).is_file() for n in RESULT_MARKERS) or not any(p.iterdir())
+
+
+RESULT_MARKERS = ("metrics.json", "compare.json", "results.json")
 
 
 def metrics_json(metrics: dict) -> str:
