@@ -14,6 +14,7 @@ exact to the voxel, not to the point.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -24,6 +25,16 @@ from .obstacles import Obstacle
 from .robot import Robot
 
 __all__ = ["Clearance", "CollisionChecker"]
+
+
+def _chain_length(model: pin.Model, ancestor: int, joint: int) -> float:
+    """Sum of the joint offsets from ``ancestor`` down to ``joint`` [m] (0 when equal)."""
+    total = 0.0
+    j = joint
+    while j != ancestor and j > 0:
+        total += float(np.linalg.norm(model.jointPlacements[j].translation))
+        j = int(model.parents[j])
+    return total
 
 
 @dataclass(frozen=True)
@@ -88,6 +99,7 @@ class CollisionChecker:
         #: the moving bodies (joint ids) that have collision geometry, in order
         self.body_joints = tuple(sorted({j for j in joints if j > 0}))
         self.geometry_model = gm
+        self._sweep = None
         self.data = robot.model.createData()
         self.geometry_data = pin.GeometryData(gm)
         for req in self.geometry_data.distanceRequests:
@@ -121,6 +133,58 @@ class CollisionChecker:
             return False
         return bool(pin.computeCollisions(self.robot.model, self.data, self.geometry_model,
                                           self.geometry_data, np.asarray(q, float), True))
+
+    #: Security margin [m] of :meth:`segment_in_collision`'s one-call test.
+    SWEEP_MARGIN = 0.02
+
+    def segment_in_collision(self, qa: np.ndarray, qb: np.ndarray, resolution: float = 0.01) -> bool:
+        """Does the straight joint motion qa -> qb touch anything?
+
+        No point of the robot moves further than ``sum_i r_i |qb_i - qa_i|``
+        during the motion (``r_i``: the largest distance from joint i to any
+        geometry it carries).  When that bound is within :data:`SWEEP_MARGIN`
+        and the robot at ``qb`` inflated by the margin touches nothing, the
+        whole motion is free: one Coal call.  Otherwise every configuration
+        ``resolution`` [rad] apart (max over joints) is tested exactly.
+        """
+        qa = np.asarray(qa, float)
+        qb = np.asarray(qb, float)
+        if not self._pair_names:
+            return False
+        if self._sweep is None:
+            self._sweep = self._build_sweep()
+        radii, gd_margin = self._sweep
+        bound = float(radii @ np.abs(qb - qa))
+        if bound <= self.SWEEP_MARGIN and not pin.computeCollisions(
+                self.robot.model, self.data, self.geometry_model, gd_margin, qb, True):
+            return False
+        if self.in_collision(qb):
+            return True
+        n = int(math.ceil(float(np.max(np.abs(qb - qa))) / resolution - 1e-12))
+        return any(self.in_collision(qa + (k / n) * (qb - qa)) for k in range(1, n))
+
+    def _build_sweep(self):
+        model = self.robot.model
+        data = model.createData()
+        pin.forwardKinematics(model, data, pin.neutral(model))
+        radii = np.zeros(model.nv)
+        gm = self.robot.collision_model
+        for g in gm.geometryObjects:
+            geom = g.geometry
+            geom.computeLocalAABB()
+            j = int(g.parentJoint)
+            reach_local = float(np.linalg.norm(g.placement.translation)) + float(geom.aabb_radius)
+            # every joint carrying this body: distance to that joint's origin, bounded by the chain
+            while j > 0:
+                pass_len = reach_local + _chain_length(model, j, int(g.parentJoint))
+                iv = model.joints[j].idx_v
+                radii[iv] = max(radii[iv], pass_len)
+                j = int(model.parents[j])
+        gd = pin.GeometryData(self.geometry_model)
+        for req in gd.collisionRequests:
+            req.security_margin = self.SWEEP_MARGIN
+            req.enable_contact = False
+        return radii, gd
 
     def path_clearance(self, path: np.ndarray) -> np.ndarray:
         """Minimum signed distance [m] at every configuration of ``path`` (N, nq)."""

@@ -42,6 +42,8 @@ __all__ = ["StepForces", "VirtualForcePlanner", "CAPTURE_RADIUS_M"]
 
 #: For a joint-space goal: within this end-effector distance [m] the springs take the arm to the goal posture.
 CAPTURE_RADIUS_M = 0.05
+#: The in-loop collision test checks every step at this joint spacing [rad] (max over joints).
+STEP_CHECK_RAD = 0.01
 
 
 @dataclass
@@ -110,6 +112,13 @@ class VirtualForcePlanner:
         forces += self.field.compute(state, f_att, activity)
         tau = joint_torques(self.robot.model, state.data, forces)
         return StepForces(attraction=f_att, forces=forces, tau=tau, er=state.er, ee=state.ee, activity=activity)
+
+    def _segment_hits(self, qa: np.ndarray, qb: np.ndarray) -> bool:
+        """Does the step qa -> qb touch anything?  (Coal, the whole motion: see
+        :meth:`CollisionChecker.segment_in_collision`.)  Checking the new
+        configuration alone let a fast Panda link tunnel through a thin box
+        between two steps in the soak."""
+        return self.checker.segment_in_collision(qa, qb, STEP_CHECK_RAD)
 
     def check_start(self, q: np.ndarray, source: str = "<api>", key_path: str = "start") -> None:
         """Raise :class:`InputError` for a start outside the limits or in collision."""
@@ -236,9 +245,10 @@ class VirtualForcePlanner:
                 break
             step = self._forces(state, goals[ti])
             f_att, activity = step.attraction, step.activity
+            q_prev = q
             q, v = dyn.step(q, v, step.tau)
             it += 1
-            hit = self.checker.in_collision(q)  # exact Coal test of the new configuration
+            hit = self._segment_hits(q_prev, q)  # exact Coal test of the step, <= 0.01 rad apart
             step_times.append(time.perf_counter() - t0)
             path.append(q.copy())
             att_n.append(math.sqrt(float(f_att @ f_att)))

@@ -123,7 +123,8 @@ class PlanResult:
 
     @property
     def collision_free(self) -> bool:
-        return bool(len(self.clearance_m)) and self.min_clearance_m > 0.0
+        """No state collides and no step was found colliding between its states."""
+        return bool(len(self.clearance_m)) and self.min_clearance_m > 0.0 and self.collision_step is None
 
     @property
     def success(self) -> bool:
