@@ -164,9 +164,17 @@ class HybridPlanner:
         self.info["ik_time_s"] = self.info.get("ik_time_s", 0.0) + res.time_s
         return res.q
 
-    def plan(self, start: np.ndarray, targets: Sequence[Target]) -> PlanResult:
+    def _global(self, q: np.ndarray, goal_q: np.ndarray, seed: int):
+        """One dense-checked global plan q -> goal_q; its OMPL time is added to ``info``."""
         from .ompl import plan_global
 
+        h = self.config.hybrid
+        gp = plan_global(self.robot, self.obstacles, q, goal_q, planner=h.global_planner, time_limit=h.time_limit_s,
+                         seed=seed, allowed_contacts=self.allowed_contacts, margin=h.path_margin_m)
+        self.info["ompl_time_s"] += gp.planning_time_s + gp.simplify_time_s
+        return gp
+
+    def plan(self, start: np.ndarray, targets: Sequence[Target]) -> PlanResult:
         h = self.config.hybrid
         seed = self.config.seed
         q = np.array(start, float)
@@ -187,11 +195,8 @@ class HybridPlanner:
             attempt = 0
             while True:
                 t0 = time.perf_counter()
-                gp = plan_global(self.robot, self.obstacles, q, goal_q, planner=h.global_planner,
-                                 time_limit=h.time_limit_s, seed=seed + 7919 * attempt + 104729 * ti,
-                                 allowed_contacts=self.allowed_contacts, margin=h.path_margin_m)
+                gp = self._global(q, goal_q, seed + 7919 * attempt + 104729 * ti)
                 extra += time.perf_counter() - t0
-                self.info["ompl_time_s"] += gp.planning_time_s + gp.simplify_time_s
                 if not gp.success:
                     status, message = Status.NO_PATH, f"global planner found no path to target {ti + 1}: {gp.message}"
                     break
@@ -226,11 +231,8 @@ class HybridPlanner:
                         continue
                     # the VF layer is out of retries: follow a fresh global path as it is
                     t0 = time.perf_counter()
-                    gp = plan_global(self.robot, self.obstacles, q, goal_q, planner=h.global_planner,
-                                     time_limit=h.time_limit_s, seed=seed + 7919 * (attempt + 1) + 104729 * ti,
-                                     allowed_contacts=self.allowed_contacts, margin=h.path_margin_m)
+                    gp = self._global(q, goal_q, seed + 7919 * (attempt + 1) + 104729 * ti)
                     extra += time.perf_counter() - t0
-                    self.info["ompl_time_s"] += gp.planning_time_s + gp.simplify_time_s
                     link = self._follow(gp.path, target) if gp.success else None
                     if link is not None:
                         parts.append(link)
@@ -304,9 +306,6 @@ class OmplOnlyPlanner(HybridPlanner):
     method = "ompl"
 
     def plan(self, start: np.ndarray, targets: Sequence[Target]) -> PlanResult:
-        from .ompl import plan_global
-
-        h = self.config.hybrid
         seed = self.config.seed
         q = np.array(start, float)
         self.vf.check_start(q)
@@ -320,9 +319,7 @@ class OmplOnlyPlanner(HybridPlanner):
             if goal_q is None:
                 status, message = Status.UNREACHABLE, f"no collision-free IK configuration for target {ti + 1}"
                 break
-            gp = plan_global(self.robot, self.obstacles, q, goal_q, planner=h.global_planner,
-                             time_limit=h.time_limit_s, seed=seed + 104729 * ti, allowed_contacts=self.allowed_contacts)
-            self.info["ompl_time_s"] += gp.planning_time_s + gp.simplify_time_s
+            gp = self._global(q, goal_q, seed + 104729 * ti)
             if not gp.success:
                 status, message = Status.NO_PATH, f"global planner found no path to target {ti + 1}: {gp.message}"
                 break
