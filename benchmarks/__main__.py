@@ -137,7 +137,7 @@ def dof_main(argv: list[str] | None = None) -> int:
 
 # ----------------------------------------------------------------------
 def mbm_main(argv: list[str] | None = None) -> int:
-    from vfplan_pin.bench import main as bench_main
+    from vfplan_pin.bench.mbm import main as bench_main
 
     return bench_main(["mbm", *(argv or [])])
 
@@ -147,7 +147,7 @@ def soak_main(argv: list[str] | None = None) -> int:
     import argparse
     import json
 
-    from vfplan_pin.soak import ROBOTS, soak
+    from vfplan_pin.bench.soak import ROBOTS, soak
 
     ap = argparse.ArgumentParser(prog="python -m benchmarks soak", description=soak_main.__doc__)
     ap.add_argument("--per-robot", type=int, default=1000)
@@ -207,7 +207,7 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     try:
-        from vfplan_pin.ompl import silence_leak_warnings
+        from vfplan_pin.adapters.ompl import silence_leak_warnings
 
         silence_leak_warnings()
     except ImportError:

@@ -58,7 +58,7 @@ if str(ROOT) not in sys.path:  # works without the editable install too
 import numpy as np  # noqa: E402
 
 from vfplan_pin import ObstacleSpec, Pose, build_problem, load_scenario, make_planner  # noqa: E402
-from vfplan_pin.dynamics import SpringDamperDynamics  # noqa: E402
+from vfplan_pin.engine.eq15_dynamics import SpringDamperDynamics  # noqa: E402
 
 TASK1 = ROOT / "scenarios" / "paper_task1.yaml"
 

@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from vfplan_pin import CollisionChecker, build_problem, load_scenario, make_planner  # noqa: E402
-from vfplan_pin.ompl import densify, silence_leak_warnings  # noqa: E402
+from vfplan_pin.adapters.ompl import densify, silence_leak_warnings  # noqa: E402
 
 SCENES = ("paper_task1", "paper_task2", "paper_task2_unseeded")
 H = 0.01

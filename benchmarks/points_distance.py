@@ -36,8 +36,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from vfplan_pin import CollisionChecker, ObstacleSpec, build_obstacle, build_problem, load_scenario, make_planner  # noqa: E402
-from vfplan_pin import obstacles as obstacles_mod  # noqa: E402
-from vfplan_pin.covers import link_surface_points  # noqa: E402
+from vfplan_pin.model import obstacles as obstacles_mod  # noqa: E402
+from vfplan_pin.model.covers import link_surface_points  # noqa: E402
 
 
 def plate_points(n: int, rng: np.random.Generator) -> np.ndarray:

@@ -62,7 +62,7 @@ if str(ROOT) not in sys.path:  # works without the editable install too
 import numpy as np  # noqa: E402
 
 from vfplan_pin import CollisionChecker, build_problem, load_scenario, make_planner  # noqa: E402
-from vfplan_pin.timing import DEFAULT_CORNER_TOL, TimingLimits, _polyline_distance, time_path  # noqa: E402
+from vfplan_pin.adapters.timing import DEFAULT_CORNER_TOL, TimingLimits, _polyline_distance, time_path  # noqa: E402
 
 TASKS = ("paper_task1", "paper_task2")
 RUCKIG_METHODS = (("ruckig corners", "auto"), ("ruckig waypoints", "waypoints"), ("ruckig through", "through"))

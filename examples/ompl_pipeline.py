@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     from ompl import util as ou
 
     from vfplan_pin import build_problem, load_scenario
-    from vfplan_pin import ompl as vo
+    from vfplan_pin.adapters import ompl as vo
 
     vo.silence_leak_warnings()
     ou.setLogLevel(ou.LOG_ERROR)

@@ -9,7 +9,7 @@ import pytest
 
 import vfplan_pin
 from vfplan_pin import build_problem, load_robot, load_scenario
-from vfplan_pin.robot import robot_names
+from vfplan_pin.io.robot_file import robot_names
 
 REPO = Path(__file__).resolve().parent.parent
 

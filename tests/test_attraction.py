@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from vfplan_pin.attraction import attraction_magnitude, attractive_force, target_distance
+from vfplan_pin.forces.eq01_04_attraction import attraction_magnitude, attractive_force, target_distance
 from vfplan_pin.config import AttractionParams
 
 K_ATT, K_S, K_ZERO = 200.0, 1.0e4, 1.0e-3

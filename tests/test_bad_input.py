@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 import yaml
 
-from vfplan_pin.cli import main
+from vfplan_pin.cli.main import main
 
 REPO = Path(__file__).resolve().parent.parent
 TASK1 = REPO / "scenarios" / "paper_task1.yaml"
@@ -203,7 +203,7 @@ def test_bad_scenario_one_line_exit_2_nothing_written(tmp_path, capfd, content, 
 
 def test_start_collision_case_really_collides():
     """The 'start-in-collision' box does enclose the end-effector at the start pose."""
-    from vfplan_pin.robot import load_robot
+    from vfplan_pin.io.robot_file import load_robot
 
     robot = load_robot(BASE["robot"])
     ee = robot.ee_position(np.radians(BASE["start_deg"]))

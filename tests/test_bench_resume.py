@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from vfplan_pin.bench import strip_timing
-from vfplan_pin.cli import main
+from vfplan_pin.bench.mbm import strip_timing
+from vfplan_pin.cli.main import main
 
 REPO = Path(__file__).resolve().parent.parent
 DATA = Path(os.environ.get("VFPLAN_MBM_DATA", REPO.parent / "shared" / "data" / "motionbenchmaker"))

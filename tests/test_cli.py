@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from vfplan_pin.cli import main
+from vfplan_pin.cli.main import main
 
 REPO = Path(__file__).resolve().parent.parent
 TASK1 = REPO / "scenarios" / "paper_task1.yaml"

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from vfplan_pin import CollisionChecker, ObstacleSpec, Pose, Status, build_obstacle, load_robot, load_scenario, plan
-from vfplan_pin.checks import ellipsoid_check
-from vfplan_pin.cli import main
-from vfplan_pin.covers import (
+from vfplan_pin.engine.checks import ellipsoid_check
+from vfplan_pin.cli.main import main
+from vfplan_pin.model.covers import (
     coverage,
     cover_report,
     ellipsoid_volume,
@@ -21,7 +21,7 @@ from vfplan_pin.covers import (
     link_surface_points,
     volume_ratio,
 )
-from vfplan_pin.result import PlanResult
+from vfplan_pin.engine.result import PlanResult
 
 REPO = Path(__file__).resolve().parent.parent
 SCENARIOS = REPO / "scenarios"

@@ -12,8 +12,8 @@ import pinocchio as pin
 import pytest
 
 from vfplan_pin.config import DynamicsParams
-from vfplan_pin.dynamics import SpringDamperDynamics
-from vfplan_pin.robot import load_robot
+from vfplan_pin.engine.eq15_dynamics import SpringDamperDynamics
+from vfplan_pin.io.robot_file import load_robot
 
 PAPER_I = np.array([200.0, 200.0, 200.0, 100.0, 100.0, 1.0])
 PAPER_K = np.array([0.5, 0.5, 0.5, 0.001, 0.001, 0.001])

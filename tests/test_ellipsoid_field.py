@@ -17,7 +17,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from vfplan_pin.ellipsoid_field import (
+from vfplan_pin.forces.eq10_14_ellipsoid_field import (
     application_point,
     distance_ratio,
     repulsion_direction,

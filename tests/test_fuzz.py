@@ -18,7 +18,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from vfplan_pin.cli import main
+from vfplan_pin.cli.main import main
 
 REPO = Path(__file__).resolve().parent.parent
 BASE = yaml.safe_load((REPO / "scenarios" / "panda_box.yaml").read_text())

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from vfplan_pin.errors import ScenarioError
-from vfplan_pin.obstacles import MAX_POINTS, load_points
+from vfplan_pin.model.obstacles import MAX_POINTS, load_points
 
 
 def test_a_billion_point_cloud_is_refused_from_its_header(tmp_path):

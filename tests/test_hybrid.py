@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from vfplan_pin import CollisionChecker, Status, build_problem, load_scenario, make_planner, parse_scenario, plan
-from vfplan_pin.cli import main
-from vfplan_pin.hybrid import HybridPlanner, cut_waypoints
-from vfplan_pin.ompl import densify
+from vfplan_pin.cli.main import main
+from vfplan_pin.methods.hybrid import HybridPlanner, cut_waypoints
+from vfplan_pin.adapters.ompl import densify
 
 REPO = Path(__file__).resolve().parent.parent
 SCENARIOS = REPO / "scenarios"
@@ -91,7 +91,7 @@ def test_stall_then_replan(monkeypatch):
         calls.append(np.array(q))
         if len(calls) == 1:  # pretend the first drive got stuck half-way
             k = max(1, res.iterations // 2)
-            from vfplan_pin.hybrid import _truncate
+            from vfplan_pin.methods.hybrid import _truncate
 
             return dataclasses.replace(_truncate(res, k), status=Status.STALLED, message="stalled (test)")
         return res

@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from vfplan_pin import InputError, load_scenario, parse_scenario
-from vfplan_pin import bench, moveit
+from vfplan_pin.bench import mbm as bench
+from vfplan_pin.io import moveit
 
 REPO = Path(__file__).resolve().parent.parent
 DATA = Path(os.environ.get(moveit.DATA_ENV) or REPO.parent / "shared" / "data" / "motionbenchmaker")

@@ -19,8 +19,8 @@ from ompl import geometric as og  # noqa: E402
 from ompl import util as ou  # noqa: E402
 
 from vfplan_pin import CollisionChecker, load_robot  # noqa: E402
-from vfplan_pin import ompl as vo  # noqa: E402
-from vfplan_pin.ik import solve_ik  # noqa: E402
+from vfplan_pin.adapters import ompl as vo  # noqa: E402
+from vfplan_pin.model.ik import solve_ik  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 TASK1_TARGET = (0.57, 0.0, 0.50)

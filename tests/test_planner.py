@@ -23,7 +23,7 @@ from vfplan_pin import (
     parse_scenario,
     plan,
 )
-from vfplan_pin.ellipsoid_field import distance_ratio
+from vfplan_pin.forces.eq10_14_ellipsoid_field import distance_ratio
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 
@@ -192,7 +192,7 @@ def test_inside_dmin_cancels_attraction(task1_problem):
 
 def test_support_mode_removes_attraction_from_carrying_joints(task1_problem):
     """Eq (24) in the paper's recursion: no attraction torque on the joints carrying a hit link."""
-    from vfplan_pin.torque import joint_torques
+    from vfplan_pin.forces.eq17_21_torques import joint_torques
 
     sc = task1_problem.scenario
     pl = VirtualForcePlanner(task1_problem.robot, task1_problem.obstacles,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vfplan_pin.soak import random_problem, soak, soak_one
+from vfplan_pin.bench.soak import random_problem, soak, soak_one
 
 
 def test_soak_sample_has_no_violations():
@@ -26,18 +26,18 @@ def test_random_problems_are_seeded():
 
 def test_a_false_collision_free_claim_is_caught(monkeypatch):
     """The soak's own check must be able to fail: a planner that lies is reported."""
-    from vfplan_pin.result import PlanResult
+    from vfplan_pin.engine.result import PlanResult
 
     monkeypatch.setattr(PlanResult, "collision_free", property(lambda self: True))
     pb = random_problem("denso_vs6556", 0)
     # a path straight through the first box: the dense re-check must flag it
     box = pb.obstacles[1].placements[0].translation
-    from vfplan_pin import ik
+    from vfplan_pin.model import ik
 
     sol = ik.solve_ik(pb.robot, box, None, seed=0)
     if not sol.ok:
         pytest.skip("the box centre is out of reach for this draw")
-    import vfplan_pin.soak as soak_mod
+    import vfplan_pin.bench.soak as soak_mod
 
     real = soak_mod.make_planner
 

@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from vfplan_pin import TimingLimits, load_robot
-from vfplan_pin.cli import main
+from vfplan_pin.cli.main import main
 
 REPO = Path(__file__).resolve().parent.parent
 TASK1 = REPO / "scenarios" / "paper_task1.yaml"

@@ -17,8 +17,8 @@ from hypothesis import strategies as st
 
 import vfplan_pin
 from vfplan_pin import CollisionChecker, InputError, build_problem, load_robot, load_scenario
-from vfplan_pin import timing
-from vfplan_pin.timing import (
+from vfplan_pin.adapters import timing
+from vfplan_pin.adapters.timing import (
     DEFAULT_CORNER_TOL,
     FALLBACK_ACCELERATION_TIME_S,
     FALLBACK_JERK_TIME_S,

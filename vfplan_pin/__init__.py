@@ -10,17 +10,18 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-from .api import make_planner, plan
-from .collision import Clearance, CollisionChecker
-from .config import AttractionParams, DynamicsParams, FieldParams, PlannerConfig, TerminationParams
-from .errors import InputError, RobotError, ScenarioError, VfplanError
-from .ik import IKResult, solve_ik
-from .obstacles import Obstacle, ObstacleSpec, Pose, build_obstacle
-from .planner import StepForces, VirtualForcePlanner
-from .result import PlanResult, Status, Target
-from .robot import EllipsoidSpec, Robot, load_robot
-from .scenario import Problem, Scenario, TimingOptions, build_problem, load_scenario, parse_scenario
-from .timing import TimedTrajectory, TimingLimits, time_path
+from vfplan_pin.api import make_planner, plan
+from vfplan_pin.model.collision import Clearance, CollisionChecker
+from vfplan_pin.config import AttractionParams, DynamicsParams, FieldParams, PlannerConfig, TerminationParams
+from vfplan_pin.errors import InputError, RobotError, ScenarioError, VfplanError
+from vfplan_pin.model.ik import IKResult, solve_ik
+from vfplan_pin.model.obstacles import Obstacle, ObstacleSpec, Pose, build_obstacle
+from vfplan_pin.methods.vf import StepForces, VirtualForcePlanner
+from vfplan_pin.engine.result import PlanResult, Status, Target
+from vfplan_pin.io.robot_file import load_robot
+from vfplan_pin.model.robot import EllipsoidSpec, Robot
+from vfplan_pin.io.scenario import Problem, Scenario, TimingOptions, build_problem, load_scenario, parse_scenario
+from vfplan_pin.adapters.timing import TimedTrajectory, TimingLimits, time_path
 
 __all__ = [
     "__version__",

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .planner import VirtualForcePlanner
-from .result import PlanResult
-from .scenario import Problem, Scenario, build_problem, load_scenario
+from vfplan_pin.methods.vf import VirtualForcePlanner
+from vfplan_pin.engine.result import PlanResult
+from vfplan_pin.io.scenario import Problem, Scenario, build_problem, load_scenario
 
 __all__ = ["make_planner", "plan"]
 
@@ -18,7 +18,7 @@ def make_planner(problem: Problem):
     """
     sc = problem.scenario
     if sc.planner.method in ("hybrid", "ompl"):
-        from .hybrid import HybridPlanner, OmplOnlyPlanner
+        from vfplan_pin.methods.hybrid import HybridPlanner, OmplOnlyPlanner
 
         cls = HybridPlanner if sc.planner.method == "hybrid" else OmplOnlyPlanner
         return cls(problem.robot, problem.obstacles, sc.planner, sc.allowed_contacts)

@@ -30,8 +30,6 @@ from dataclasses import dataclass
 from dataclasses import field as dc_field
 from typing import Literal
 
-from .errors import InputError
-from .schema import Node
 
 __all__ = [
     "AttractionParams",
@@ -282,94 +280,9 @@ class PlannerConfig:
     def replace(self, **changes) -> PlannerConfig:
         return dataclasses.replace(self, **changes)
 
-    # ------------------------------------------------------------------
-    @classmethod
-    def from_node(cls, node: Node | None) -> PlannerConfig:
-        """Build from a scenario's ``planner:`` mapping (``None`` = defaults)."""
-        if node is None:
-            return cls()
-        node.mapping({"method", "preset", "max_iterations", "stall_window", "stall_tolerance",
-                      "max_time_s", "seed", "attraction", "field", "dynamics", "hybrid"})
-        method = node["method"].string(METHODS) if node.get("method") else "vf"
-        preset = node["preset"].string(PRESETS) if node.get("preset") else "paper"
-        term = {}
-        if (n := node.get("max_iterations")) is not None:
-            term["max_iterations"] = n.integer(min_value=1, max_value=10_000_000)
-        if (n := node.get("stall_window")) is not None:
-            term["stall_window"] = n.integer(min_value=2, max_value=10_000_000)
-        if (n := node.get("stall_tolerance")) is not None:
-            term["stall_tolerance"] = n.number(positive=True)
-        if (n := node.get("max_time_s")) is not None:
-            term["max_time_s"] = n.number(positive=True)
-        seed = node["seed"].integer(min_value=0) if node.get("seed") else 0
-        att = _dataclass_from_node(AttractionParams, node.get("attraction"))
-        fld = _dataclass_from_node(FieldParams, node.get("field"))
-        dyn = _dynamics_from_node(node.get("dynamics"))
-        hyb = _hybrid_from_node(node.get("hybrid"))
-        return cls(method=method, preset=preset, attraction=att, field=fld, dynamics=dyn,
-                   termination=TerminationParams(**term), hybrid=hyb, seed=seed)
-
 
 def _check_positive(obj: object, names: tuple[str, ...]) -> None:
     for name in names:
         v = getattr(obj, name)
         if not (isinstance(v, (int, float)) and v > 0 and v < float("inf")):
             raise ValueError(f"{type(obj).__name__}.{name}: expected a finite number > 0, got {v!r}")
-
-
-def _dataclass_from_node(cls, node: Node | None):
-    if node is None:
-        return cls()
-    names = {f.name for f in dataclasses.fields(cls)}
-    node.mapping(names)
-    kwargs = {}
-    for key, child in node.items():
-        default = getattr(cls(), key)
-        if key == "cancel_attraction" and child.value == "support":
-            kwargs[key] = "support"
-        elif isinstance(default, bool):
-            kwargs[key] = child.boolean()
-        else:
-            kwargs[key] = child.number(positive=True)
-    return _build(cls, node, kwargs)
-
-
-def _dynamics_from_node(node: Node | None) -> DynamicsParams:
-    if node is None:
-        return DynamicsParams()
-    node.mapping({"mode", "dt", "inertia", "stiffness", "damping"})
-    kwargs: dict = {}
-    if (n := node.get("mode")) is not None:
-        kwargs["mode"] = n.string(("paper", "rigid_body"))
-    if (n := node.get("dt")) is not None:
-        kwargs["dt"] = n.number(positive=True, max_value=10.0)
-    for key in ("inertia", "stiffness"):
-        if (n := node.get(key)) is not None:
-            kwargs[key] = n.vector(nonnegative=True)
-    if (n := node.get("damping")) is not None:
-        kwargs["damping"] = n.vector(nonnegative=True) if isinstance(n.value, list) else n.number(min_value=0.0)
-    return _build(DynamicsParams, node, kwargs)
-
-
-def _hybrid_from_node(node: Node | None) -> HybridParams:
-    if node is None:
-        return HybridParams()
-    node.mapping({f.name for f in dataclasses.fields(HybridParams)})
-    kwargs: dict = {}
-    for key, child in node.items():
-        if key == "global_planner":
-            kwargs[key] = child.string()
-        elif key in ("max_replans",):
-            kwargs[key] = child.integer(min_value=0, max_value=100)
-        elif key in ("ik_restarts", "ik_solutions"):
-            kwargs[key] = child.integer(min_value=1, max_value=10_000)
-        else:
-            kwargs[key] = child.number(positive=True, max_value=1e4)
-    return _build(HybridParams, node, kwargs)
-
-
-def _build(cls, node: Node, kwargs: dict):
-    try:
-        return cls(**kwargs)
-    except ValueError as exc:
-        raise InputError(node.file, node.path, str(exc)) from None

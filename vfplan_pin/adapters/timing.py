@@ -1,0 +1,799 @@
+"""Timed, jerk-limited joint trajectories from any joint path, with offline Ruckig.
+
+The planner's output is geometric: joint angles per iteration of a pseudo-time
+step.  A controller needs positions, velocities and accelerations at its own
+rate, within the arm's velocity, acceleration and jerk limits.  :func:`time_path`
+turns any joint path (an ``(N, nq)`` array: a :class:`~vfplan_pin.PlanResult`'s
+``path``, an OMPL path, ...) into a :class:`TimedTrajectory`.
+
+How (method ``"corners"``, the default; chosen by measurement, see
+``benchmarks/timing.py``):
+
+1. **Corner reduction.**  Ramer-Douglas-Peucker in joint space: a waypoint is
+   kept where the straight chord between kept neighbours would pass more than
+   ``corner_tol`` [rad, Euclidean joint-space distance] from the original
+   path.  The kept polyline and the original one are then within
+   ``corner_tol`` of each other in both directions (the chord between two kept
+   points is covered, point by point, by the original path between them: each
+   chord point has an original-path point that projects on it, at distance
+   <= ``corner_tol``).
+2. **Rest-to-rest segments.**  One offline Ruckig solve per pair of
+   consecutive corners, with phase synchronization
+   (``Synchronization.Phase``), starting from the exact target state of the
+   previous segment (the corner, zero velocity, zero acceleration) and ending
+   at rest on the next corner.  A phase-synchronized rest-to-rest profile is
+   one scalar profile scaled per joint, so the arm moves along the straight
+   chord: the timed trajectory stays on the corner polyline, hence within
+   ``corner_tol`` of the original path.  Ruckig falls back to time
+   synchronization (which leaves the chord) when the slowest joint's scaled
+   profile would break another joint's limit, which can happen when the
+   joints' limits are not proportional to each other (about half of the
+   segments with random limits; none on the shipped tasks); we detect
+   that (the per-joint profiles then have different phase durations) and
+   solve the segment instead as one degree of freedom ``s`` in [0, 1] along
+   the chord, with the limits ``min_i(limit_i / |dq_i|)``: still Ruckig, still
+   straight, time-optimal for a straight rest-to-rest motion, and equal to the
+   phase-synchronized result whenever that one exists.  Joint position limits
+   are boxes, so a chord between two in-limit waypoints stays in the limits.
+3. **Collision-aware retry** (method ``"auto"`` with a ``checker``): the timed
+   samples are checked with Coal at the control rate.  If a corner cut
+   collides, ``corner_tol`` is halved (down to :data:`RETRY_MIN_TOL`) and
+   finally set to 0 (every waypoint that is not exactly collinear is kept: the
+   original polyline, the most faithful option), and the path is timed again.  The tolerance used and
+   the ones tried are reported.
+
+Other methods, kept to be measured against: ``"waypoints"`` stops at every
+waypoint (no reduction; 4.7x and 5.5x longer on the paper's Tasks 1 and 2) and
+``"through"`` chains the corners with non-zero target velocities and time
+synchronization (shorter stops, but Ruckig's segments then overshoot and leave
+the path; not checked against joint position limits).
+
+Only the **offline** community Ruckig is used: one ``Ruckig(dofs).calculate``
+per segment.  Ruckig's intermediate-waypoint feature calls a cloud service in
+the community version; this module never uses it (a test checks).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import ruckig as _ruckig
+
+from vfplan_pin.errors import InputError
+
+__all__ = [
+    "TimingLimits",
+    "TimedTrajectory",
+    "time_path",
+    "reduce_corners",
+    "FALLBACK_ACCELERATION_TIME_S",
+    "FALLBACK_JERK_TIME_S",
+    "DEFAULT_CORNER_TOL",
+    "RETRY_MIN_TOL",
+    "METHODS",
+]
+
+#: Fallback when a robot file has no ``acceleration_limits``: a joint reaches its
+#: full URDF speed in this time, i.e. acceleration = velocity / 0.2 s.  Arms of
+#: the Denso / UR / Panda class do it in 0.1-0.3 s at their hardware limits
+#: (Panda: 0.15-0.29 s from Franka's published velocity and acceleration
+#: limits); 0.2 s is within that range, and a robot file should override it
+#: with the vendor's figure where one exists.
+FALLBACK_ACCELERATION_TIME_S = 0.2
+#: Fallback when a robot file has no ``jerk_limits``: the acceleration ramps to
+#: its limit in this time, i.e. jerk = acceleration / 0.05 s.  A jerk-limited
+#: ramp of length T acts on the acceleration like a moving average of length T,
+#: whose first spectral zero is at 1/T = 20 Hz, around the first structural
+#: mode of arms of this size, so the motion does not excite it; Franka's
+#: published jerk limits (2 ms ramps) are protective bounds, not a target.
+FALLBACK_JERK_TIME_S = 0.05
+#: Default corner tolerance [rad] (joint-space Euclidean distance).
+DEFAULT_CORNER_TOL = 0.015
+METHODS = ("auto", "corners", "waypoints", "through")
+
+_PHASE_RTOL = 1e-9  # phase-synchronized: per-joint phase durations agree to this fraction of the duration
+#: ``auto`` with a checker halves ``corner_tol`` after a collision while it is at least this [rad], then tries 0
+RETRY_MIN_TOL = 1e-3
+_SHRINK = (0.0, 1e-9, 1e-7, 1e-5, 1e-3)  # relative limit reductions tried when Ruckig fails
+_MERGE_TOL = 1e-12  # consecutive waypoints closer than this [rad, every joint] are one waypoint
+_END_MERGE = 1e-3  # a grid sample closer than this many periods to the final time is replaced by it
+
+
+def _positive_tuple(name: str, values) -> tuple[float, ...]:
+    try:
+        t = tuple(float(x) for x in np.asarray(values, dtype=float).reshape(-1))
+    except (TypeError, ValueError):
+        raise ValueError(f"TimingLimits.{name}: expected a sequence of numbers, got {values!r}") from None
+    if not t:
+        raise ValueError(f"TimingLimits.{name}: expected at least one joint")
+    for i, x in enumerate(t):
+        if not (math.isfinite(x) and x > 0.0):
+            raise ValueError(f"TimingLimits.{name}[{i}]: expected a finite number > 0, got {x!r}")
+    return t
+
+
+def _scale(name: str, s: float) -> float:
+    s = float(s)
+    if not (math.isfinite(s) and 0.0 < s <= 1.0):
+        raise ValueError(f"{name}: expected a number in (0, 1], got {s!r}")
+    return s
+
+
+@dataclass(frozen=True, kw_only=True)
+class TimingLimits:
+    """Per-joint limits a timed trajectory must respect.
+
+    Attributes:
+        velocity: Maximum |joint speed| per joint [rad/s].
+        acceleration: Maximum |joint acceleration| per joint [rad/s^2].
+        jerk: Maximum |joint jerk| per joint [rad/s^3].
+        source: Where each came from (for reports).
+    """
+
+    velocity: tuple[float, ...]
+    acceleration: tuple[float, ...]
+    jerk: tuple[float, ...]
+    source: str = "explicit"
+
+    def __post_init__(self) -> None:
+        v = _positive_tuple("velocity", self.velocity)
+        a = _positive_tuple("acceleration", self.acceleration)
+        j = _positive_tuple("jerk", self.jerk)
+        if not len(v) == len(a) == len(j):
+            raise ValueError(f"TimingLimits: velocity, acceleration and jerk need one value per joint each, "
+                             f"got {len(v)}, {len(a)} and {len(j)}")
+        object.__setattr__(self, "velocity", v)
+        object.__setattr__(self, "acceleration", a)
+        object.__setattr__(self, "jerk", j)
+
+    @property
+    def nq(self) -> int:
+        return len(self.velocity)
+
+    def scaled(self, velocity_scale: float = 1.0, acceleration_scale: float = 1.0) -> TimingLimits:
+        """These limits scaled like MoveIt's ``max_velocity_scaling_factor`` and
+        ``max_acceleration_scaling_factor`` (both in (0, 1]); jerk is scaled by
+        the acceleration factor, so the jerk ramps keep their duration."""
+        vs = _scale("velocity_scale", velocity_scale)
+        acs = _scale("acceleration_scale", acceleration_scale)
+        src = self.source
+        if vs != 1.0 or acs != 1.0:
+            src += f"; scaled: velocity x{vs:g}, acceleration and jerk x{acs:g}"
+        return TimingLimits(velocity=tuple(x * vs for x in self.velocity),
+                            acceleration=tuple(x * acs for x in self.acceleration),
+                            jerk=tuple(x * acs for x in self.jerk), source=src)
+
+    @classmethod
+    def for_robot(cls, robot, velocity_scale: float = 1.0, acceleration_scale: float = 1.0) -> TimingLimits:
+        """The limits of a :class:`~vfplan_pin.Robot`.
+
+        Velocity from the URDF (``robot.velocity_limit``); acceleration and
+        jerk from the robot file (``acceleration_limits``, ``jerk_limits``),
+        or where it has none: acceleration = velocity /
+        :data:`FALLBACK_ACCELERATION_TIME_S`, jerk = acceleration /
+        :data:`FALLBACK_JERK_TIME_S`.  Then scaled (see :meth:`scaled`).
+
+        Raises:
+            ValueError: a URDF velocity limit is zero or missing, or a scale is
+                outside (0, 1].
+        """
+        v = np.asarray(robot.velocity_limit, dtype=float)
+        if v.size == 0 or not np.all(np.isfinite(v) & (v > 0)):
+            raise ValueError(f"TimingLimits.for_robot: {robot.name}'s URDF has no positive velocity limit for "
+                             f"every joint ({v.tolist()})")
+        src = ["velocity: URDF"]
+        a = robot.extra.get("acceleration_limits")
+        if a is None:
+            a = v / FALLBACK_ACCELERATION_TIME_S
+            src.append(f"acceleration: velocity / {FALLBACK_ACCELERATION_TIME_S:g} s (fallback)")
+        else:
+            src.append("acceleration: robot file")
+        a = np.asarray(a, dtype=float)
+        j = robot.extra.get("jerk_limits")
+        if j is None:
+            j = a / FALLBACK_JERK_TIME_S
+            src.append(f"jerk: acceleration / {FALLBACK_JERK_TIME_S:g} s (fallback)")
+        else:
+            src.append("jerk: robot file")
+        base = cls(velocity=tuple(v), acceleration=tuple(a), jerk=tuple(np.asarray(j, dtype=float)),
+                   source="; ".join(src))
+        return base.scaled(velocity_scale, acceleration_scale)
+
+
+# ---------------------------------------------------------------------------------------------
+# segments
+
+
+def _piece_peaks(t, j, a0, v0) -> np.ndarray:
+    """Exact peak |v|, |a|, |j| over constant-jerk pieces, rows = DOFs, shape (3, n).
+
+    A piece of duration t starts at (v0, a0) and has constant jerk j: its
+    acceleration is linear (peaks at the ends), its velocity quadratic (peaks at
+    the ends or where the acceleration crosses zero inside the piece).
+    """
+    live = t > 0.0
+    a1 = a0 + j * t
+    v1 = v0 + a0 * t + 0.5 * j * t * t
+    jn = np.where(j != 0.0, j, 1.0)
+    tau = np.where(j != 0.0, -a0 / jn, -1.0)
+    vmid = np.where((tau > 0.0) & (tau < t), np.abs(v0 - 0.5 * a0 * a0 / jn), 0.0)
+    pv = np.where(live, np.maximum(np.maximum(np.abs(v0), np.abs(v1)), vmid), 0.0).max(axis=1)
+    pa = np.where(live, np.maximum(np.abs(a0), np.abs(a1)), 0.0).max(axis=1)
+    pj = np.where(live, np.abs(j), 0.0).max(axis=1)
+    return np.array([pv, pa, pj])
+
+
+class _Segment:
+    """One Ruckig trajectory, either over all joints or over s in [0, 1] along a chord (``scalar``).
+
+    ``pieces``: the constant-jerk pieces of every joint, ``(t, p, v, a, j)``,
+    each of shape (nq, 7): durations, and position, velocity, acceleration at
+    each piece's start and its jerk (joint space, a scalar segment mapped onto
+    its chord); None when a Ruckig profile has a brake or accel phase (never for
+    the inputs of :func:`time_path`, which start within the limits): then
+    samples come from Ruckig's ``at_time``.
+    """
+
+    __slots__ = ("traj", "duration", "q0", "delta", "scalar", "pieces", "_extra_peaks")
+
+    def __init__(self, traj, q0: np.ndarray, delta: np.ndarray, scalar: bool):
+        self.traj = traj
+        self.duration = float(traj.duration)
+        self.q0 = q0
+        self.delta = delta
+        self.scalar = scalar
+        self._extra_peaks = None
+        sections = traj.profiles
+        section = sections[0]
+        simple = len(sections) == 1 and all(p.brake.duration == 0.0 and p.accel.duration == 0.0 for p in section)
+        if not simple:
+            self.pieces = None
+            self._extra_peaks = _slow_peaks(sections)
+            if scalar:
+                self._extra_peaks = self._extra_peaks[:, :1] * np.abs(delta)
+            return
+        t = np.array([p.t for p in section], dtype=float)
+        j = np.array([p.j for p in section], dtype=float)
+        pp = np.array([p.p for p in section], dtype=float)[:, :7]
+        v = np.array([p.v for p in section], dtype=float)[:, :7]
+        a = np.array([p.a for p in section], dtype=float)[:, :7]
+        if scalar:
+            d = delta[:, None]
+            t, pp, v, a, j = np.repeat(t, len(delta), axis=0), q0[:, None] + pp * d, v * d, a * d, j * d
+        self.pieces = (t, pp, v, a, j)
+
+    def at(self, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, qd, qdd) at segment time ``tau``, from Ruckig's ``at_time``."""
+        p, v, a = self.traj.at_time(min(max(float(tau), 0.0), self.duration))
+        p, v, a = np.asarray(p, float), np.asarray(v, float), np.asarray(a, float)
+        if self.scalar:
+            return self.q0 + p[0] * self.delta, v[0] * self.delta, a[0] * self.delta
+        return p, v, a
+
+
+def _slow_peaks(sections) -> np.ndarray:
+    """Peaks of Ruckig profiles with brake / accel phases, shape (3, dofs)."""
+    out = None
+    for section in sections:
+        rows_t, rows_j, rows_a, rows_v, owner = [], [], [], [], []
+        for i, p in enumerate(section):
+            rows_t.append(list(p.t))
+            rows_j.append(list(p.j))
+            rows_a.append(list(p.a[:7]))
+            rows_v.append(list(p.v[:7]))
+            owner.append(i)
+            for br in (p.brake, p.accel):
+                if br.duration > 0.0:
+                    rows_t.append(list(br.t) + [0.0] * 5)
+                    rows_j.append(list(br.j) + [0.0] * 5)
+                    rows_a.append(list(br.a) + [0.0] * 5)
+                    rows_v.append(list(br.v) + [0.0] * 5)
+                    owner.append(i)
+        pk = _piece_peaks(*(np.array(x, dtype=float) for x in (rows_t, rows_j, rows_a, rows_v)))
+        res = np.zeros((3, len(section)))
+        for r, i in enumerate(owner):
+            res[:, i] = np.maximum(res[:, i], pk[:, r])
+        out = res if out is None else np.maximum(out, res)
+    return out
+
+
+def _peaks(segments: list[_Segment], nq: int) -> np.ndarray:
+    """Exact peak |qd|, |qdd|, |qddd| per joint over all segments, shape (3, nq)."""
+    out = np.zeros((3, nq))
+    simple = [s.pieces for s in segments if s.pieces is not None]
+    if simple:
+        t, _, v, a, j = (np.concatenate([pc[k] for pc in simple]) for k in range(5))
+        out = np.maximum(out, _piece_peaks(t, j, a, v).reshape(3, len(simple), nq).max(axis=1))
+    for s in segments:
+        if s._extra_peaks is not None:
+            out = np.maximum(out, s._extra_peaks)
+    return out
+
+
+class _Solver:
+    """Offline Ruckig, reused for every segment of one path."""
+
+    def __init__(self, limits: TimingLimits):
+        self.nq = limits.nq
+        self.vmax = np.array(limits.velocity)
+        self.amax = np.array(limits.acceleration)
+        self.jmax = np.array(limits.jerk)
+        self.otg = _ruckig.Ruckig(self.nq)  # no control cycle: offline calculate() only
+        self.inp = _ruckig.InputParameter(self.nq)
+        self.limits = (self.vmax.tolist(), self.amax.tolist(), self.jmax.tolist())
+        self.inp.max_velocity, self.inp.max_acceleration, self.inp.max_jerk = self.limits
+        self.otg1 = _ruckig.Ruckig(1)
+        self.inp1 = _ruckig.InputParameter(1)
+        self.fallbacks = 0  # segments where Ruckig left phase synchronization
+        self.ruckig_time = 0.0  # wall time inside Ruckig's calculate [s]
+        self.shrunk = 0  # Ruckig solves retried with slightly smaller limits
+
+    def _solve(self, otg, inp, dofs: int, limits: tuple[list, list, list]):
+        """Ruckig's offline ``calculate``; on a failure, again with the limits shrunk a little.
+
+        Ruckig 0.19 can fail ("error in step 1") on inputs exactly at a boundary
+        between two profile types (e.g. a rest-to-rest move whose length is, to
+        the last bit, the one that just reaches the acceleration limit with no
+        constant-acceleration phase); slightly smaller limits move it off the
+        boundary and stay within the original ones.
+        """
+        traj = _ruckig.Trajectory(dofs)
+        ok = (_ruckig.Result.Working, _ruckig.Result.Finished)
+        for k, eps in enumerate(_SHRINK):
+            if k:
+                inp.max_velocity, inp.max_acceleration, inp.max_jerk = ([x * (1.0 - eps) for x in lim]
+                                                                        for lim in limits)
+                self.shrunk += 1
+            t0 = time.perf_counter()
+            try:
+                res = otg.calculate(inp, traj)
+            except _ruckig.RuckigError:
+                res = None
+            self.ruckig_time += time.perf_counter() - t0
+            if res in ok:
+                break
+        else:
+            raise RuntimeError(f"Ruckig failed ({res}) on {inp}")
+        if k:
+            inp.max_velocity, inp.max_acceleration, inp.max_jerk = limits
+        return traj
+
+    def rest_to_rest(self, q0: np.ndarray, q1: np.ndarray) -> _Segment:
+        """Straight-line motion from rest at ``q0`` to rest at ``q1``."""
+        inp, z = self.inp, [0.0] * self.nq
+        inp.current_position, inp.current_velocity, inp.current_acceleration = q0.tolist(), z, z
+        inp.target_position, inp.target_velocity, inp.target_acceleration = q1.tolist(), z, z
+        inp.synchronization = _ruckig.Synchronization.Phase
+        traj = self._solve(self.otg, inp, self.nq, self.limits)
+        delta = q1 - q0
+        # joints moving less than 1e-12 rad do not constrain the chord (and would overflow the limits below)
+        moving = np.abs(delta) > 1e-12
+        ts = np.array([p.t for p in traj.profiles[0]])[moving]
+        if not moving.any() or np.all(np.abs(ts - ts[0]) <= _PHASE_RTOL * max(float(traj.duration), 1e-300)):
+            return _Segment(traj, q0, delta, scalar=False)
+        # Ruckig fell back to time synchronization: solve along the chord instead
+        self.fallbacks += 1
+        ad = np.abs(delta[moving])
+        i1 = self.inp1
+        i1.current_position, i1.current_velocity, i1.current_acceleration = [0.0], [0.0], [0.0]
+        i1.target_position, i1.target_velocity, i1.target_acceleration = [1.0], [0.0], [0.0]
+        lim1 = tuple([float(np.min(x[moving] / ad))] for x in (self.vmax, self.amax, self.jmax))
+        i1.max_velocity, i1.max_acceleration, i1.max_jerk = lim1
+        return _Segment(self._solve(self.otg1, i1, 1, lim1), q0, delta, scalar=True)
+
+    def through(self, q0, v0, q1, v1) -> _Segment:
+        """From (q0, v0, 0) to (q1, v1, 0), time-synchronized (leaves the chord)."""
+        inp, z = self.inp, [0.0] * self.nq
+        inp.current_position, inp.current_velocity, inp.current_acceleration = q0.tolist(), v0.tolist(), z
+        inp.target_position, inp.target_velocity, inp.target_acceleration = q1.tolist(), v1.tolist(), z
+        inp.synchronization = _ruckig.Synchronization.Time
+        return _Segment(self._solve(self.otg, inp, self.nq, self.limits), q0, q1 - q0, scalar=False)
+
+
+def _through_velocities(w: np.ndarray, solver: _Solver, speed: float) -> np.ndarray:
+    """Waypoint velocities for ``method="through"``.
+
+    At an interior waypoint: along the bisector of the incoming and outgoing
+    directions, at ``speed`` x the fastest speed the joints allow along it,
+    times max(cos(turn angle), 0) (a full stop at a right-angle or sharper
+    turn), and at most sqrt(a_max * shorter neighbouring chord) so the arm can
+    reach it without a long overshoot.  Rest at both ends.
+    """
+    vel = np.zeros_like(w)
+    for k in range(1, len(w) - 1):
+        d_in, d_out = w[k] - w[k - 1], w[k + 1] - w[k]
+        n_in, n_out = np.linalg.norm(d_in), np.linalg.norm(d_out)
+        u = d_in / n_in + d_out / n_out
+        nu = np.linalg.norm(u)
+        cos = float(d_in @ d_out / (n_in * n_out))
+        if nu < 1e-12 or cos <= 0.0:
+            continue
+        u /= nu
+        au = np.abs(u)
+        m = au > 1e-12
+        s_v = float(np.min(solver.vmax[m] / au[m]))
+        s_a = float(np.min(solver.amax[m] / au[m]))
+        s = min(speed * s_v * cos, math.sqrt(s_a * min(n_in, n_out)))
+        vel[k] = s * u
+    return vel
+
+
+# ---------------------------------------------------------------------------------------------
+# corner reduction
+
+
+def _dedupe(path: np.ndarray, tol: float = _MERGE_TOL) -> np.ndarray:
+    """Consecutive waypoints within ``tol`` [rad, every joint] merged; the path's first and last stay exact."""
+    if len(path) < 2:
+        return path
+    keep = [0]
+    for i in range(1, len(path)):
+        if np.max(np.abs(path[i] - path[keep[-1]])) > tol:
+            keep.append(i)
+    if keep[-1] != len(path) - 1:  # the end merged into the waypoint before it: end on the path's end
+        if len(keep) > 1:
+            keep[-1] = len(path) - 1
+    return path[keep]
+
+
+def _point_segment_distance(pts: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    ab = b - a
+    L2 = float(ab @ ab)
+    if L2 == 0.0:
+        return np.linalg.norm(pts - a, axis=1)
+    s = np.clip((pts - a) @ ab / L2, 0.0, 1.0)
+    return np.linalg.norm(pts - a - s[:, None] * ab, axis=1)
+
+
+def reduce_corners(path: np.ndarray, tol: float) -> np.ndarray:
+    """Indices of the waypoints Ramer-Douglas-Peucker keeps at tolerance ``tol`` [rad].
+
+    Every dropped waypoint is within ``tol`` (joint-space Euclidean distance)
+    of the chord between the kept waypoints around it; the first and the last
+    are always kept.  ``tol = 0`` keeps every waypoint that is not exactly on
+    the chord of its kept neighbours.
+    """
+    path = np.asarray(path, dtype=float)
+    n = len(path)
+    if n <= 2:
+        return np.arange(n)
+    keep = np.zeros(n, dtype=bool)
+    keep[0] = keep[-1] = True
+    stack = [(0, n - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j - i < 2:
+            continue
+        d = _point_segment_distance(path[i + 1:j], path[i], path[j])
+        k = int(np.argmax(d))
+        if d[k] > tol:
+            m = i + 1 + k
+            keep[m] = True
+            stack.append((i, m))
+            stack.append((m, j))
+    return np.flatnonzero(keep)
+
+
+def _polyline_distance(points: np.ndarray, poly: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """Distance from each point to the polyline ``poly`` (joint space, Euclidean)."""
+    points = np.asarray(points, float)
+    poly = np.asarray(poly, float)
+    if len(poly) == 1:
+        return np.linalg.norm(points - poly[0], axis=1)
+    a, ab = poly[:-1], np.diff(poly, axis=0)
+    L2 = np.einsum("ij,ij->i", ab, ab)
+    L2s = np.where(L2 > 0, L2, 1.0)
+    out = np.empty(len(points))
+    for s in range(0, len(points), chunk):
+        p = points[s:s + chunk]
+        rel = p[:, None, :] - a[None, :, :]  # (m, S, nq)
+        u = np.clip(np.einsum("msk,sk->ms", rel, ab) / L2s, 0.0, 1.0)
+        u = np.where(L2 > 0, u, 0.0)
+        d = np.linalg.norm(rel - u[..., None] * ab[None], axis=2)
+        out[s:s + chunk] = d.min(axis=1)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# the result
+
+
+@dataclass
+class TimedTrajectory:
+    """A trajectory sampled at the control rate.
+
+    Attributes:
+        t: Sample times [s], shape (M,): multiples of 1 / rate_hz, then the
+            exact final time.
+        q, qd, qdd: Joint positions [rad], velocities [rad/s], accelerations
+            [rad/s^2] at the samples, shape (M, nq).
+        duration_s: Final time [s].
+        compute_time_s: Wall time of :func:`time_path` [s] (corner reduction,
+            Ruckig, sampling, every retry; collision checks not included).
+        waypoints_used: How many waypoints the trajectory stops at or passes
+            (start and end included).
+        corner_tol: Corner tolerance used [rad] (0: every non-collinear waypoint).
+        method: ``"corners"``, ``"waypoints"`` or ``"through"``.
+        waypoints: The waypoints used, shape (waypoints_used, nq).
+        waypoint_times_s: When each is reached [s] (the segment joins).
+        peak_velocity, peak_acceleration, peak_jerk: Exact per-joint maxima of
+            |qd|, |qdd|, |qddd| over the whole trajectory, from Ruckig's
+            piecewise-cubic profiles (not only at the samples), shape (nq,).
+        phase_fallbacks: Segments where Ruckig's phase synchronization was not
+            possible and the segment was solved along its chord instead.
+        tolerances_tried: Every ``corner_tol`` timed (``auto`` with a checker).
+        check_time_s: Wall time of the collision checks [s].
+        min_clearance_m: Smallest exact Coal clearance over the samples [m]
+            (None: not checked).
+        message: One human line.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    duration_s: float
+    compute_time_s: float
+    waypoints_used: int
+    corner_tol: float
+    method: str
+    waypoints: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    waypoint_times_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    peak_velocity: np.ndarray | None = None
+    peak_acceleration: np.ndarray | None = None
+    peak_jerk: np.ndarray | None = None
+    solve_time_s: float = 0.0  #: corner reduction + Ruckig solves of the result returned [s] (no sampling)
+    ruckig_time_s: float = 0.0  #: time inside Ruckig's ``calculate`` for the result returned [s]
+    phase_fallbacks: int = 0
+    tolerances_tried: tuple[float, ...] = ()
+    check_time_s: float = 0.0
+    min_clearance_m: float | None = None
+    message: str = ""
+    _segments: list = field(default_factory=list, repr=False, compare=False)
+
+    @property
+    def nq(self) -> int:
+        return int(self.q.shape[1])
+
+    @property
+    def collision_free(self) -> bool | None:
+        """True/False when checked with Coal at the samples, None when not checked."""
+        return None if self.min_clearance_m is None else self.min_clearance_m > 0.0
+
+    def state_at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, qd, qdd) at any time ``t`` [s] (clipped to [0, duration_s]), from Ruckig."""
+        if not self._segments:
+            i = int(np.clip(np.searchsorted(self.t, t), 0, len(self.t) - 1))
+            return self.q[i].copy(), self.qd[i].copy(), self.qdd[i].copy()
+        starts = self.waypoint_times_s[:-1]
+        k = int(np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(self._segments) - 1))
+        return self._segments[k].at(float(t) - float(starts[k]))
+
+    def max_ratios(self, limits: TimingLimits) -> dict[str, float]:
+        """Largest |qd|/v_max, |qdd|/a_max, |qddd|/j_max over all joints.
+
+        From the samples, and from the exact profile peaks when known; jerk
+        from finite differences of qdd between samples (by the mean-value
+        theorem never above the true peak) and the exact peaks.
+        """
+        v, a, j = (np.asarray(x, float) for x in (limits.velocity, limits.acceleration, limits.jerk))
+        rv = float(np.max(np.abs(self.qd) / v)) if len(self.t) else 0.0
+        ra = float(np.max(np.abs(self.qdd) / a)) if len(self.t) else 0.0
+        rj = 0.0
+        if len(self.t) > 1:
+            dt = np.diff(self.t)
+            ok = dt > 0
+            if ok.any():
+                fd = np.abs(np.diff(self.qdd, axis=0)[ok]) / dt[ok, None]
+                rj = float(np.max(fd / j))
+        if self.peak_velocity is not None:
+            rv = max(rv, float(np.max(self.peak_velocity / v)))
+            ra = max(ra, float(np.max(self.peak_acceleration / a)))
+            rj = max(rj, float(np.max(self.peak_jerk / j)))
+        return {"max_velocity_ratio": rv, "max_acceleration_ratio": ra, "max_jerk_ratio": rj}
+
+    def path_deviation(self, path: np.ndarray) -> float:
+        """Largest joint-space distance [rad] from a sample to the polyline of ``path``."""
+        path = np.asarray(path, dtype=float)
+        return float(np.max(_polyline_distance(self.q, path))) if len(self.q) else 0.0
+
+    def csv(self, joint_names: Sequence[str] | None = None) -> str:
+        """CSV text: header ``t,q_<joint>...,qd_<joint>...,qdd_<joint>...``, one row per sample."""
+        names = list(joint_names) if joint_names is not None else [f"j{i + 1}" for i in range(self.nq)]
+        if len(names) != self.nq:
+            raise ValueError(f"csv: expected {self.nq} joint names, got {len(names)}")
+        header = ["t"] + [f"{p}_{n}" for p in ("q", "qd", "qdd") for n in names]
+        data = np.column_stack([self.t, self.q, self.qd, self.qdd])
+        rows = [",".join(header)]
+        rows += [",".join(f"{x:.10g}" for x in row) for row in data]
+        return "\n".join(rows) + "\n"
+
+
+# ---------------------------------------------------------------------------------------------
+# time_path
+
+
+def _check_path(path, limits: TimingLimits) -> np.ndarray:
+    try:
+        p = np.array(path, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("<api>", "time_path.path", "an (N, nq) array of joint positions [rad]",
+                         type(path).__name__) from None
+    if p.ndim == 1 and limits.nq == 1:
+        p = p[:, None]
+    if p.ndim != 2 or p.shape[0] < 1 or p.shape[1] != limits.nq:
+        raise InputError("<api>", "time_path.path",
+                         f"an (N, {limits.nq}) array (one column per joint of the limits)", p.shape)
+    if not np.all(np.isfinite(p)):
+        raise InputError("<api>", "time_path.path", "finite joint positions")
+    return p
+
+
+def _time_waypoints(w: np.ndarray, solver: _Solver, method: str, through_speed: float) -> list[_Segment]:
+    if method == "through":
+        vel = _through_velocities(w, solver, through_speed)
+        return [solver.through(w[k], vel[k], w[k + 1], vel[k + 1]) for k in range(len(w) - 1)]
+    return [solver.rest_to_rest(w[k], w[k + 1]) for k in range(len(w) - 1)]
+
+
+def _sample(segments: list[_Segment], w: np.ndarray, rate_hz: float):
+    """Samples at multiples of 1 / rate_hz, then the exact final time; both ends exact, at rest."""
+    durations = np.array([s.duration for s in segments])
+    knots = np.concatenate([[0.0], np.cumsum(durations)])
+    total = float(knots[-1])
+    n = int(math.floor(total * rate_hz + 1e-9)) + 1
+    t = np.arange(n) / rate_hz
+    t = t[(t == 0.0) | (t < total - _END_MERGE / rate_hz)]
+    if total > 0.0:
+        t = np.append(t, total)
+    nq = w.shape[1]
+    q, qd, qdd = np.tile(w[0], (len(t), 1)), np.zeros((len(t), nq)), np.zeros((len(t), nq))
+    if segments:
+        seg = np.clip(np.searchsorted(knots[:-1], t, side="right") - 1, 0, len(segments) - 1)
+        tau = np.clip(t - knots[seg], 0.0, durations[seg])
+        simple = np.array([s.pieces is not None for s in segments])
+        if simple.any():
+            # every simple segment's pieces stacked, (S, nq, 7); samples gathered in one pass
+            rank = np.cumsum(simple) - 1
+            T, P, V, A, J = (np.stack([s.pieces[k] for s in segments if s.pieces is not None]) for k in range(5))
+            ends = np.cumsum(T, axis=2)
+            sel = np.flatnonzero(simple[seg])
+            r, ts = rank[seg[sel]], tau[sel]
+            # piece index per (sample, joint): the pieces ended by then (the last runs to the end)
+            k = np.minimum((ts[:, None, None] >= ends[r]).sum(axis=2), 6)[..., None]
+
+            def g(X):
+                return np.take_along_axis(X[r], k, axis=2)[..., 0]
+
+            dt = ts[:, None] - (g(ends) - g(T))
+            jk, ak, vk = g(J), g(A), g(V)
+            q[sel] = g(P) + dt * (vk + dt * (ak / 2.0 + dt * jk / 6.0))
+            qd[sel] = vk + dt * (ak + dt * jk / 2.0)
+            qdd[sel] = ak + dt * jk
+        for i in np.flatnonzero(~simple[seg]):
+            q[i], qd[i], qdd[i] = segments[seg[i]].at(tau[i])
+    # both ends exact: the path's first and last waypoints, at rest
+    q[0], q[-1] = w[0], w[-1]
+    qd[0] = qd[-1] = qdd[0] = qdd[-1] = 0.0
+    return t, q, qd, qdd, knots
+
+
+def _clearance(checker, q: np.ndarray, margin: float, stop_early: bool) -> float:
+    """Smallest exact clearance over the samples (stops at the first one <= margin if ``stop_early``)."""
+    m = math.inf
+    for x in q:
+        m = min(m, checker.clearance(x).distance)
+        if stop_early and m <= margin:
+            break
+    return m
+
+
+def time_path(path, limits: TimingLimits, *, rate_hz: float = 250.0, checker=None, method: str = "auto",
+              corner_tol: float = DEFAULT_CORNER_TOL, clearance_margin: float = 0.0,
+              through_speed: float = 0.5) -> TimedTrajectory:
+    """Time a joint path into a jerk-limited trajectory with offline Ruckig.
+
+    Args:
+        path: Joint positions, shape (N, nq) [rad]; ours (``PlanResult.path``)
+            or any other planner's (e.g. an OMPL path as an array).  Starts and
+            ends at rest, on the path's first and last waypoints exactly.
+            Consecutive waypoints within 1e-12 rad (every joint) count as one.
+        limits: Per-joint velocity, acceleration and jerk limits
+            (:meth:`TimingLimits.for_robot`).
+        rate_hz: Sample rate of the result [Hz]; the exact final time is
+            always the last sample.
+        checker: A :class:`~vfplan_pin.CollisionChecker`: the samples are
+            checked with Coal (``min_clearance_m``); with ``method="auto"`` a
+            colliding corner cut is retried with a smaller ``corner_tol``.
+        method: ``"auto"`` (``"corners"``, retried on collision when a checker
+            is given), ``"corners"`` (one tolerance), ``"waypoints"`` (stop at
+            every waypoint) or ``"through"`` (pass the corners with velocity).
+        corner_tol: Corner tolerance [rad], joint-space Euclidean distance
+            (``"corners"``, ``"auto"``, ``"through"``).
+        clearance_margin: ``"auto"`` with a checker: a trajectory is accepted
+            when its smallest clearance over the samples exceeds this [m].
+        through_speed: ``"through"`` only: fraction of the fastest feasible
+            speed to pass a straight-ahead waypoint at, in (0, 1].
+
+    Returns:
+        A :class:`TimedTrajectory`; a colliding result is reported
+        (``collision_free`` False, ``message``), never raised.
+
+    Raises:
+        InputError: a path of the wrong shape or with non-finite values, an
+            unknown method, a bad rate or tolerance.
+    """
+    t_start = time.perf_counter()
+    p = _check_path(path, limits)
+    if method not in METHODS:
+        raise InputError("<api>", "time_path.method", f"one of {', '.join(METHODS)}", method)
+    if not (math.isfinite(rate_hz) and rate_hz > 0):
+        raise InputError("<api>", "time_path.rate_hz", "a finite rate > 0 [Hz]", rate_hz)
+    if not (math.isfinite(corner_tol) and corner_tol >= 0):
+        raise InputError("<api>", "time_path.corner_tol", "a finite tolerance >= 0 [rad]", corner_tol)
+    if not (math.isfinite(clearance_margin) and clearance_margin >= 0):
+        raise InputError("<api>", "time_path.clearance_margin", "a finite margin >= 0 [m]", clearance_margin)
+    if not (math.isfinite(through_speed) and 0 < through_speed <= 1):
+        raise InputError("<api>", "time_path.through_speed", "a number in (0, 1]", through_speed)
+    p = _dedupe(p)
+    solver = _Solver(limits)
+
+    if method == "waypoints":
+        tols = [0.0]
+    elif method == "auto" and checker is not None:
+        tols = []
+        tol = corner_tol
+        while tol >= RETRY_MIN_TOL:
+            tols.append(tol)
+            tol /= 2.0
+        tols.append(0.0)
+    else:
+        tols = [corner_tol]
+    tried: list[float] = []
+    check = 0.0
+    prev_idx = None
+    for attempt, tol in enumerate(tols):
+        last = attempt == len(tols) - 1
+        solver.fallbacks, solver.ruckig_time, solver.shrunk = 0, 0.0, 0
+        t0 = time.perf_counter()
+        idx = np.arange(len(p)) if method == "waypoints" else reduce_corners(p, tol)
+        if prev_idx is not None and not last and np.array_equal(idx, prev_idx):
+            tried.append(tol)  # same corners as the colliding attempt before: same result
+            continue
+        prev_idx = idx
+        w = _dedupe(p[idx])  # a path that comes back to a corner could make two kept corners equal
+        segments = _time_waypoints(w, solver, "through" if method == "through" else "rest", through_speed)
+        solve_time = time.perf_counter() - t0
+        t, q, qd, qdd, knots = _sample(segments, w, rate_hz)
+        tried.append(tol)
+        if checker is None:
+            clearance = None
+            break
+        t1 = time.perf_counter()
+        clearance = _clearance(checker, q, clearance_margin, stop_early=not last)
+        check += time.perf_counter() - t1
+        if clearance > clearance_margin or last:
+            break
+    peaks = _peaks(segments, p.shape[1])
+    name = {"auto": "corners"}.get(method, method)
+    msg = f"{name}: {len(w)} waypoints (corner_tol {tol:g} rad), {t[-1]:.3f} s"
+    if clearance is not None:
+        msg += (f", collision-free at the samples (min clearance {clearance * 1000:.1f} mm)" if clearance > 0
+                else f", COLLIDES at the samples (clearance {clearance * 1000:.1f} mm)")
+    if solver.shrunk:
+        msg += f"; {solver.shrunk} Ruckig solve(s) retried with limits shrunk by <= 0.1 %"
+    if solver.fallbacks:
+        msg += f"; {solver.fallbacks} segment(s) solved along the chord (no phase synchronization)"
+    compute_time = time.perf_counter() - t_start - check
+    return TimedTrajectory(
+        t=t, q=q, qd=qd, qdd=qdd, duration_s=float(t[-1]), compute_time_s=compute_time,
+        waypoints_used=len(w), corner_tol=float(tol), method=name, waypoints=w.copy(), solve_time_s=solve_time,
+        ruckig_time_s=solver.ruckig_time,
+        waypoint_times_s=knots, peak_velocity=peaks[0], peak_acceleration=peaks[1], peak_jerk=peaks[2],
+        phase_fallbacks=solver.fallbacks, tolerances_tried=tuple(tried), check_time_s=check,
+        min_clearance_m=None if clearance is None else float(clearance), message=msg, _segments=segments,
+    )

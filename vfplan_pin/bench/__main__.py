@@ -1,0 +1,9 @@
+"""``python -m vfplan_pin.bench mbm ...``: the same as ``vfplan bench mbm``."""
+
+import sys
+
+from vfplan_pin.adapters.ompl import silence_leak_warnings
+from vfplan_pin.bench.mbm import main
+
+silence_leak_warnings()
+sys.exit(main())

@@ -1,0 +1,946 @@
+"""``vfplan bench mbm``: every method on the MotionBenchMaker problems, re-checked with Coal.
+
+For one robot (Panda or UR5) and the chosen scene families, each problem is
+read from the data's ``problems.tar.bz2`` (in place; :mod:`vfplan_pin.moveit`),
+made into a :class:`~vfplan_pin.Problem` from :func:`~vfplan_pin.moveit.mbm_robot`
+(no robot or scenario file involved) and:
+
+1. **checked**: a problem counts only when its start and goal are within the
+   joint limits and collision-free under our exact Coal model (robot against
+   the scene; self-collision is not modelled);
+2. **planned** by every method on the same problem: ``vf``, ``vf-exact``,
+   ``ompl``, ``hybrid`` (through :func:`vfplan_pin.make_planner`, the scenario's
+   ``planner.method`` set) and, if installed, ``pyroboplan`` (its RRT-Connect,
+   on the same robot model and the same Coal scene, our checker's
+   ``GeometryModel``, at the same 0.01 rad motion-check resolution and a
+   budget of about the same time as OMPL's; its path is not shortcut, see
+   :func:`_run_pyroboplan`);
+3. **re-checked** here, whatever the method claims: the path is densified to
+   <= 0.01 rad (:func:`vfplan_pin.ompl.densify`) and every configuration is
+   tested with :meth:`CollisionChecker.path_clearance` and the joint limits; a
+   run succeeds when that passes and the path ends within 0.01 rad (every
+   joint) of the goal.
+
+Outputs in ``--out DIR``: ``results.md`` (printed too), ``results.json``
+(``{"robot", "valid_problems", "methods": {M: {"success_rate",
+"median_time_s", "p95_time_s", ..., "families": {F: {...}}}}, "problems":
+[...]}``), ``benchmark.log`` in OMPL's benchmark log format (one experiment,
+one run per valid problem and method) and ``benchmark.db``, the SQLite
+database ``ompl.tools.readBenchmarkLog`` makes of it (for Planner Arena).
+
+Times are wall-clock seconds of the planner's ``plan`` call (for ``ompl``
+that includes ``plan_global``'s dense Coal checks); medians and 95th
+percentiles are over the successful runs.
+
+**Budgets are counted in iterations, not seconds**, so that a result does not
+depend on the machine's speed or load: the VF methods stop after
+``--max-iterations`` steps (or on a stall), each OMPL solve (``ompl``, and
+every global plan of ``hybrid``) after ``--ompl-iterations`` RRTConnect
+iterations (termination-condition polls; measured here, where nothing is
+found: 1500 = 2.0 s for the Panda, 2-6 s for the UR5, whose iterations check
+more geometry), and pyroboplan after ``--peer-iterations`` RRT iterations
+(1000 = 1.4-2.1 s here).  ``--time-limit`` is only a wall-clock safety cap per
+plan (30 s); a run that reaches it is flagged (``time_cap_hit``) and is the
+only kind whose outcome can depend on timing.
+With ``--ompl-iterations 0 --peer-iterations 0`` the budgets are wall-clock
+seconds (``--time-limit``), as OMPL and pyroboplan have them.
+
+``--workers N`` runs problems in N spawned processes; every problem's seed
+comes from ``--seed`` and the problem's own name, never from the worker, so
+the results, all but the times, are those of ``--workers 1``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import dataclasses
+import importlib.util
+import io
+import json
+import math
+import os
+import platform
+import sqlite3
+import sys
+import time
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from vfplan_pin.errors import InputError
+
+__all__ = [
+    "METHODS",
+    "PEER_METHODS",
+    "BenchSettings",
+    "problem_seed",
+    "load_mbm_problem",
+    "run_problem",
+    "run_bench",
+    "summarize",
+    "markdown_table",
+    "ompl_log_text",
+    "log_to_sqlite",
+    "strip_timing",
+    "add_subparsers",
+    "run",
+    "main",
+]
+
+#: vfplan's own methods, then the external peer.
+OWN_METHODS: tuple[str, ...] = ("vf", "vf-exact", "ompl", "hybrid")
+PEER_METHODS: tuple[str, ...] = ("pyroboplan",)
+METHODS: tuple[str, ...] = OWN_METHODS + PEER_METHODS
+
+#: Dense re-check spacing [rad] and goal tolerance [rad, every joint].
+RESOLUTION = 0.01
+GOAL_TOLERANCE = 0.01
+
+PYROBOPLAN_MISSING = ("pyroboplan is not installed: method skipped. Every pyroboplan release pins an exact "
+                      "Pinocchio (1.3.1: pin==4.0.0, and drake), so install it without its dependencies: "
+                      "pip install --no-deps pyroboplan==1.3.1 (its RRT needs only numpy, pinocchio, meshcat)")
+
+#: OMPL's planner status enum (``ompl::base::PlannerStatus``), as its benchmark logs write it.
+_STATUS_ENUM = ["Unknown status", "Invalid start", "Invalid goal", "Unrecognized goal type", "Timeout",
+                "Approximate solution", "Exact solution", "Crash", "Unknown status", "Unknown status"]
+_STATUS_CODE = {"reached": 6, "stalled": 5, "collision": 5, "max_iterations": 5, "time_limit": 4,
+                "no_path": 4, "unreachable": 2, "timeout": 4, "error": 7}
+
+
+@dataclass(frozen=True)
+class BenchSettings:
+    """One benchmark run's settings (picklable: workers rebuild everything from it).
+
+    Attributes:
+        robot: ``panda`` or ``ur5``.
+        data_dir: The MotionBenchMaker data folder.
+        methods: Methods to run, in order.
+        seed: Base seed; each problem's seed is :func:`problem_seed`.
+        max_iterations: VF iteration cap (``vf``, ``vf-exact``, and each VF run inside ``hybrid``).
+        vf_time_s: VF wall-clock safety budget [s] (rarely reached: the iteration cap comes first).
+        ompl_iterations: RRTConnect iterations per OMPL solve (``ompl``, ``hybrid``); 0: no cap.
+        peer_iterations: pyroboplan RRT iterations; 0: no cap.
+        time_limit_s: Wall-clock cap per OMPL solve and per pyroboplan plan [s] (a safety net when
+            the iteration budgets are on; the budget itself when they are 0).
+        max_replans: ``hybrid``: OMPL replans allowed when the VF layer stalls.
+    """
+
+    robot: str
+    data_dir: str
+    methods: tuple[str, ...]
+    seed: int = 0
+    max_iterations: int = 2000
+    vf_time_s: float = 20.0
+    ompl_iterations: int = 1500
+    peer_iterations: int = 1000
+    time_limit_s: float = 30.0
+    max_replans: int = 3
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def problem_seed(seed: int, robot: str, family: str, index: int) -> int:
+    """The seed of one problem: from the base seed and the problem's name only (not its position in the run)."""
+    return int((int(seed) * 1_000_003 + zlib.crc32(f"{robot}/{family}/{index}".encode())) % (2**31 - 1))
+
+
+# ----------------------------------------------------------------------
+# one problem
+def load_mbm_problem(robot_name: str, family: str, index: int, data_dir: str | None = None):
+    """``(Problem, goal, validity)`` of one MotionBenchMaker problem, built without any file of ours.
+
+    ``validity`` is ``{"valid", "reason", "start_clearance_m", "goal_clearance_m"}``
+    (exact Coal, robot against the scene).
+    """
+    from vfplan_pin.model.collision import CollisionChecker
+    from vfplan_pin.io.moveit import import_moveit, mbm_robot, problem_archive
+    from vfplan_pin.model.obstacles import build_obstacle
+    from vfplan_pin.io.scenario import Problem, parse_scenario
+
+    robot = mbm_robot(robot_name, data_dir)
+    arch = problem_archive(robot_name, data_dir)
+    scene, request, sname, rname = arch.problem(family, index)
+    mapping = import_moveit(scene, request, robot, name=f"{family}_{robot_name}_{index:04d}",
+                            scene_source=sname, request_source=rname)
+    sc = parse_scenario(mapping, source=sname)
+    obstacles = [build_obstacle(spec, sname, f"obstacles[{i}]") for i, spec in enumerate(sc.obstacles)]
+    start = np.asarray(sc.start, float)
+    goal = np.asarray(sc.targets[0].configuration, float)
+    targets = tuple(dataclasses.replace(t, position=tuple(robot.ee_position(np.asarray(t.configuration))))
+                    for t in sc.targets)
+    sc = dataclasses.replace(sc, targets=targets)
+    problem = Problem(scenario=sc, robot=robot, obstacles=obstacles, start=start, targets=targets)
+    chk = CollisionChecker(robot, obstacles)
+    cs, cg = chk.clearance(start), chk.clearance(goal)
+    reasons = []
+    for what, q, c in (("start", start, cs), ("goal", goal, cg)):
+        if not robot.within_limits(q):
+            j = int(np.argmax((q < robot.lower - 1e-9) | (q > robot.upper + 1e-9)))
+            reasons.append(f"{what} outside the limits of {robot.joint_names[j]}")
+        if not c.distance > 0.0:
+            reasons.append(f"{what} in collision: {c.link} with {c.obstacle}, {max(-c.distance, 0) * 1000:.1f} mm")
+    validity = {"valid": not reasons, "reason": "; ".join(reasons) or None,
+                "start_clearance_m": _f(cs.distance), "goal_clearance_m": _f(cg.distance)}
+    return problem, goal, validity, chk
+
+
+def _f(x) -> float | None:
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _recheck(robot, checker, path: np.ndarray, goal: np.ndarray) -> dict:
+    """Our own verdict on a path: dense Coal clearance, joint limits, end at the goal."""
+    from vfplan_pin.adapters.ompl import densify, path_length
+
+    path = np.asarray(path, float)
+    if path.ndim != 2 or len(path) == 0 or path.shape[1] != robot.nq or not np.all(np.isfinite(path)):
+        return {"collision_free": False, "within_limits": False, "at_goal": False, "goal_error_rad": None,
+                "min_clearance_m": None, "joint_length_rad": None, "cartesian_length_m": None, "checked": 0}
+    dense = densify(path, RESOLUTION)
+    clr = checker.path_clearance(dense)
+    inside = bool(np.all((dense >= robot.lower - 1e-9) & (dense <= robot.upper + 1e-9)))
+    data = robot.model.createData()
+    ee = np.array([robot.ee_position(q, data) for q in dense])
+    err = float(np.max(np.abs(path[-1] - goal)))
+    return {
+        "collision_free": bool(np.all(clr > 0.0)),
+        "within_limits": inside,
+        "at_goal": err <= GOAL_TOLERANCE + 1e-12,
+        "goal_error_rad": err,
+        "min_clearance_m": _f(np.min(clr)),
+        "joint_length_rad": path_length(path),
+        "cartesian_length_m": float(np.sum(np.linalg.norm(np.diff(ee, axis=0), axis=1))) if len(ee) > 1 else 0.0,
+        "checked": int(len(dense)),
+    }
+
+
+class _Budget:
+    """What the iteration budgets did during one method run (for the record)."""
+
+    def __init__(self) -> None:
+        self.solves = 0
+        self.iterations = 0
+        self.exhausted = 0
+        self.cap_hit = False
+
+
+@contextlib.contextmanager
+def _ompl_iteration_budget(iterations: int, budget: _Budget):
+    """Every OMPL solve of :func:`vfplan_pin.ompl.plan_global` stops after ``iterations`` iterations.
+
+    ``plan_global`` calls ``og.SimpleSetup(si).solve(time_limit)``; for the
+    duration of the block the module's ``og`` is a copy of ``ompl.geometric``
+    whose ``SimpleSetup.solve(time_limit)`` solves with a termination condition
+    that counts its own polls (RRTConnect polls once per iteration: a
+    deterministic count for a given seed) and keeps the wall-clock cap.
+    ``iterations <= 0``: unchanged (wall-clock budget only).
+    """
+    import types
+
+    from ompl import base as ob
+    from ompl import geometric as og
+
+    from vfplan_pin.adapters import ompl as vo
+
+    if iterations <= 0:
+        yield
+        return
+
+    class BudgetSetup(og.SimpleSetup):
+        def solve(self, time_limit: float = 1.0):
+            n = 0
+            t0 = time.perf_counter()
+
+            def stop() -> bool:
+                nonlocal n
+                n += 1
+                if time.perf_counter() - t0 > time_limit:
+                    budget.cap_hit = True
+                    return True
+                return n > iterations
+
+            st = og.SimpleSetup.solve(self, ob.PlannerTerminationCondition(stop))
+            budget.solves += 1
+            budget.iterations += min(n, iterations)
+            budget.exhausted += int(n > iterations)
+            return st
+
+    proxy = types.ModuleType("ompl.geometric")
+    proxy.__dict__.update(vars(og))
+    proxy.SimpleSetup = BudgetSetup
+    old, vo.og = vo.og, proxy
+    try:
+        yield
+    finally:
+        vo.og = old
+
+
+class _IterationClock:
+    """Stands in for the ``time`` module of ``pyroboplan.planning.rrt`` during one plan.
+
+    Its RRT reads ``time.time()`` once at the start and once per iteration
+    against ``max_planning_time``; this clock advances ``max_planning_time /
+    iterations`` per read, so the plan stops after ``iterations`` iterations
+    whatever the machine's speed, or at once past the wall-clock cap.
+    """
+
+    def __init__(self, iterations: int, planning_time: float, wall_cap_s: float, budget: _Budget):
+        self.tick = planning_time / iterations
+        self.reads = 0
+        self.t0 = time.perf_counter()
+        self.cap = wall_cap_s
+        self.budget = budget
+
+    def time(self) -> float:
+        self.reads += 1
+        if time.perf_counter() - self.t0 > self.cap:
+            self.budget.cap_hit = True
+            return 1e18
+        return self.reads * self.tick
+
+    def __getattr__(self, name):  # anything else of the time module
+        return getattr(time, name)
+
+
+def _planner_config(problem, method: str, seed: int, s: BenchSettings):
+    from vfplan_pin.config import TerminationParams
+
+    cfg = problem.scenario.planner
+    term = TerminationParams(max_iterations=s.max_iterations, stall_window=cfg.termination.stall_window,
+                             stall_tolerance=cfg.termination.stall_tolerance, max_time_s=s.vf_time_s)
+    hyb = dataclasses.replace(cfg.hybrid, time_limit_s=s.time_limit_s, max_replans=s.max_replans)
+    return cfg.replace(method=method, seed=seed, termination=term, hybrid=hyb)
+
+
+def _run_own(problem, method: str, seed: int, s: BenchSettings) -> tuple[np.ndarray, dict]:
+    from vfplan_pin.api import make_planner
+
+    sc = dataclasses.replace(problem.scenario, planner=_planner_config(problem, method, seed, s))
+    pb = dataclasses.replace(problem, scenario=sc)
+    planner = make_planner(pb)
+    budget = _Budget()
+    with _ompl_iteration_budget(s.ompl_iterations, budget):
+        t0 = time.perf_counter()
+        res = planner.plan(pb.start, pb.targets)
+        wall = time.perf_counter() - t0
+    info = getattr(planner, "info", None) or {}
+    vf_like = method in ("vf", "vf-exact", "hybrid")
+    return res.path, {
+        "status": str(res.status),
+        "reported_success": bool(res.success),
+        "time_s": wall,
+        "compute_time_s": float(res.compute_time_s),
+        "iterations": int(res.iterations) if vf_like else None,
+        "replans": int(info.get("replans", 0)) if method == "hybrid" else None,
+        "time_per_iteration_us": float(res.time_per_iteration_us) if method in ("vf", "vf-exact") else None,
+        "ompl_time_s": float(info["ompl_time_s"]) if "ompl_time_s" in info else None,
+        "ompl_solves": budget.solves if method in ("ompl", "hybrid") else None,
+        "ompl_iterations": budget.iterations if method in ("ompl", "hybrid") and s.ompl_iterations > 0 else None,
+        "ompl_budget_exhausted": budget.exhausted if method in ("ompl", "hybrid") else None,
+        "time_cap_hit": budget.cap_hit,
+        "message": res.message,
+    }
+
+
+def pyroboplan_available() -> bool:
+    return importlib.util.find_spec("pyroboplan") is not None
+
+
+def _run_pyroboplan(problem, goal: np.ndarray, checker, seed: int, s: BenchSettings) -> tuple[np.ndarray | None, dict]:
+    """pyroboplan's RRT-Connect (bidirectional, connect mode) on our robot model and Coal scene.
+
+    Its raw path is used: pyroboplan 1.3.1's ``shortcut_path`` returns colliding
+    paths (after a shortcut it joins the waypoint *before* the checked segment's
+    start to its end, an unchecked segment; on the first four Panda problems we
+    tried, 4 of 4 shortcut paths collided, by up to 11 cm, and pyroboplan's own
+    ``check_collisions_along_path`` agrees).  Motion checks every
+    :data:`RESOLUTION` rad, OMPL RRTConnect's default range (0.2 x the joint
+    space's extent), no goal bias, the OMPL time limit, seeded.
+    """
+    import pyroboplan.planning.rrt as prr
+    from pyroboplan.planning.rrt import RRTPlanner, RRTPlannerOptions
+
+    robot = problem.robot
+    extent = float(np.linalg.norm(robot.upper - robot.lower))
+    opts = RRTPlannerOptions(max_step_size=RESOLUTION, max_connection_dist=0.2 * extent, rrt_connect=True,
+                             bidirectional_rrt=True, rrt_star=False, max_planning_time=s.time_limit_s,
+                             rng_seed=seed % (2**32), fast_return=True, goal_biasing_probability=0.0)
+    budget = _Budget()
+    old_time = prr.time
+    if s.peer_iterations > 0:
+        prr.time = _IterationClock(s.peer_iterations, s.time_limit_s, s.time_limit_s, budget)
+    t0 = time.perf_counter()
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):  # it prints its progress
+            rrt = RRTPlanner(robot.model, checker.geometry_model, opts)
+            path = rrt.plan(np.array(problem.start, float), np.array(goal, float))
+    finally:
+        clock, prr.time = prr.time, old_time
+    wall = time.perf_counter() - t0
+    if s.peer_iterations <= 0:
+        budget.cap_hit = not path and wall >= s.time_limit_s
+    ok = bool(path)
+    return (np.array(path, float) if ok else None), {
+        "status": "reached" if ok else "no_path",
+        "reported_success": ok,
+        "time_s": wall,
+        "compute_time_s": wall,
+        "iterations": None,
+        "replans": None,
+        "time_per_iteration_us": None,
+        "ompl_time_s": None,
+        "ompl_solves": None,
+        "ompl_iterations": None,
+        "ompl_budget_exhausted": None,
+        "peer_iterations": max(clock.reads - 1, 0) if s.peer_iterations > 0 else None,
+        "time_cap_hit": budget.cap_hit,
+        "message": f"RRT-Connect path of {len(path)} waypoints (not shortcut)" if ok else
+                   "no path within the budget",
+    }
+
+
+def run_problem(settings: BenchSettings, family: str, index: int) -> dict:
+    """Check one problem and run every method on it; a JSON-ready record."""
+    seed = problem_seed(settings.seed, settings.robot, family, index)
+    problem, goal, validity, checker = load_mbm_problem(settings.robot, family, index, settings.data_dir)
+    rec = {"family": family, "index": index, "seed": seed, **validity, "runs": {}}
+    if not validity["valid"]:
+        return rec
+    for m in settings.methods:
+        try:
+            if m == "pyroboplan":
+                path, r = _run_pyroboplan(problem, goal, checker, seed, settings)
+            else:
+                path, r = _run_own(problem, m, seed, settings)
+        except Exception as exc:  # a method that crashes is a failed run, reported, not a crashed benchmark
+            path, r = None, {"status": "error", "reported_success": False, "time_s": None, "compute_time_s": None,
+                             "iterations": None, "replans": None, "time_per_iteration_us": None,
+                             "ompl_time_s": None, "time_cap_hit": False,
+                             "message": f"{type(exc).__name__}: {str(exc)[:200]}"}
+        chk = _recheck(problem.robot, checker, path if path is not None else np.zeros((0, problem.robot.nq)), goal)
+        r.update(chk)
+        r["success"] = bool(chk["collision_free"] and chk["within_limits"] and chk["at_goal"])
+        r["time_s"] = _f(r["time_s"])
+        rec["runs"][m] = r
+    return rec
+
+
+def _task(args: tuple) -> dict:
+    settings, family, index = args
+    return run_problem(settings, family, index)
+
+
+def _init_worker() -> None:
+    from vfplan_pin.adapters.ompl import silence_leak_warnings
+
+    silence_leak_warnings()
+
+
+# ----------------------------------------------------------------------
+# statistics and reports
+def _stats(runs: list[dict]) -> dict:
+    n = len(runs)
+    ok = [r for r in runs if r["success"]]
+    times = [r["time_s"] for r in ok if r.get("time_s") is not None]
+
+    def med(key):
+        v = [r[key] for r in ok if r.get(key) is not None]
+        return float(np.median(v)) if v else None
+
+    statuses: dict[str, int] = {}
+    for r in runs:
+        if not r["success"]:
+            key = r["status"] if r["status"] != "reached" else "reached_but_rejected"
+            statuses[key] = statuses.get(key, 0) + 1
+    reps = [r["replans"] for r in runs if r.get("replans") is not None]
+    clr = [r["min_clearance_m"] for r in ok if r.get("min_clearance_m") is not None]
+    return {
+        "runs": n,
+        "solved": len(ok),
+        "success_rate": (len(ok) / n) if n else None,
+        "median_time_s": float(np.median(times)) if times else None,
+        "p95_time_s": float(np.percentile(times, 95)) if times else None,
+        "median_joint_length_rad": med("joint_length_rad"),
+        "median_cartesian_length_m": med("cartesian_length_m"),
+        "median_min_clearance_m": float(np.median(clr)) if clr else None,
+        "min_clearance_m": float(np.min(clr)) if clr else None,
+        "median_iterations": med("iterations"),
+        "total_replans": int(sum(reps)) if reps else None,
+        "claimed_but_rejected": sum(1 for r in runs if r["reported_success"] and not r["success"]),
+        "time_cap_hits": sum(1 for r in runs if r.get("time_cap_hit")),
+        "failures": dict(sorted(statuses.items())),
+    }
+
+
+def summarize(records: list[dict], settings: BenchSettings, families: list[str], skipped: dict[str, str],
+              wall_time_s: float | None = None) -> dict:
+    """The ``results.json`` content."""
+    valid = [r for r in records if r["valid"]]
+    methods = {}
+    for m in settings.methods:
+        if m in skipped:
+            continue
+        runs = [r["runs"][m] for r in valid if m in r["runs"]]
+        entry = _stats(runs)
+        entry["families"] = {f: _stats([r["runs"][m] for r in valid if r["family"] == f and m in r["runs"]])
+                             for f in families}
+        methods[m] = entry
+    return {
+        "robot": settings.robot,
+        "valid_problems": len(valid),
+        "problems": len(records),
+        "families": {f: {"problems": sum(1 for r in records if r["family"] == f),
+                         "valid": sum(1 for r in valid if r["family"] == f)} for f in families},
+        "invalid": [{"family": r["family"], "index": r["index"], "reason": r["reason"]}
+                    for r in records if not r["valid"]],
+        "validity_model": "exact Coal distances, robot collision meshes as convex hulls against the scene "
+                          "primitives, joint limits; self-collision is NOT modelled (robot vs scene only)",
+        "success_rule": f"goal within {GOAL_TOLERANCE} rad on every joint, every configuration of the path "
+                        f"densified to <= {RESOLUTION} rad collision-free (exact Coal) and within the limits",
+        "time_rule": "wall-clock seconds of the planner's plan() call; medians and p95 over successful runs",
+        "methods": methods,
+        "skipped_methods": skipped,
+        "settings": settings.as_dict(),
+        "wall_time_s": wall_time_s,
+        "records": records,
+    }
+
+
+def _budget_text(cfg: dict) -> str:
+    def it(n, what):
+        return f"{n} {what} iterations (wall-clock cap {cfg['time_limit_s']:g} s)" if n > 0 else \
+            f"{cfg['time_limit_s']:g} s"
+
+    return (f"VF {cfg['max_iterations']} iterations; OMPL {it(cfg['ompl_iterations'], 'RRTConnect')} per solve; "
+            f"pyroboplan {it(cfg['peer_iterations'], 'RRT')}; hybrid {cfg['max_replans']} replan(s)")
+
+
+def _fmt(x, scale=1.0, prec=1, unit=""):
+    return "-" if x is None else f"{x * scale:.{prec}f}{unit}"
+
+
+def _fmt_time(x):
+    if x is None:
+        return "-"
+    if x < 1e-3:
+        return f"{x * 1e6:.0f} us"
+    if x < 1.0:
+        return f"{x * 1e3:.0f} ms"
+    return f"{x:.2f} s"
+
+
+def markdown_table(summary: dict) -> str:
+    """``results.md``: the overall table, then success and median time per family."""
+    s = summary
+    cfg = s["settings"]
+    lines = [
+        f"# MotionBenchMaker, {s['robot']}: {s['valid_problems']} valid of {s['problems']} problems",
+        "",
+        f"Valid = start and goal within the limits and collision-free under our exact Coal model "
+        f"(robot against the scene; **self-collision is not modelled**). Success = {s['success_rule']}. "
+        f"Times: {s['time_rule']}. Budgets: {_budget_text(cfg)}. Seed {cfg['seed']}.",
+        "",
+        "| method | solved | success | median time | p95 time | joint length | Cartesian length | "
+        "min clearance (median / worst) | iterations | replans | claimed, rejected by re-check |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for m, e in s["methods"].items():
+        lines.append(
+            f"| {m} | {e['solved']}/{e['runs']} | {_fmt(e['success_rate'], 100, 0, ' %')} | "
+            f"{_fmt_time(e['median_time_s'])} | {_fmt_time(e['p95_time_s'])} | "
+            f"{_fmt(e['median_joint_length_rad'], 1, 2, ' rad')} | "
+            f"{_fmt(e['median_cartesian_length_m'], 1, 2, ' m')} | "
+            f"{_fmt(e['median_min_clearance_m'], 1e3, 1)} / {_fmt(e['min_clearance_m'], 1e3, 1, ' mm')} | "
+            f"{_fmt(e['median_iterations'], 1, 0)} | {'-' if e['total_replans'] is None else e['total_replans']} | "
+            f"{e['claimed_but_rejected']} |")
+    fams = list(s["families"])
+    if s["methods"] and fams:
+        lines += ["", "Per family: solved / valid, median time.", "",
+                  "| family | valid | " + " | ".join(s["methods"]) + " |",
+                  "| --- | --- | " + " | ".join("---" for _ in s["methods"]) + " |"]
+        for f in fams:
+            cells = []
+            for m, e in s["methods"].items():
+                fe = e["families"][f]
+                cells.append(f"{fe['solved']}/{fe['runs']}, {_fmt_time(fe['median_time_s'])}")
+            lines.append(f"| {f} | {s['families'][f]['valid']}/{s['families'][f]['problems']} | "
+                         + " | ".join(cells) + " |")
+    fails = {m: e["failures"] for m, e in s["methods"].items() if e["failures"]}
+    if fails:
+        lines += ["", "Failures by status: " + "; ".join(
+            f"{m}: " + ", ".join(f"{k} {v}" for k, v in d.items()) for m, d in fails.items()) + "."]
+    if s["invalid"]:
+        lines += ["", f"Invalid problems ({len(s['invalid'])}): " + "; ".join(
+            f"{i['family']}/{i['index']:04d} ({i['reason']})" for i in s["invalid"][:20])
+            + (" ..." if len(s["invalid"]) > 20 else "") + "."]
+    caps = {m: e["time_cap_hits"] for m, e in s["methods"].items() if e.get("time_cap_hits")}
+    if caps:
+        lines += ["", "Runs that reached the wall-clock cap (their outcome may depend on the machine's load): "
+                  + ", ".join(f"{m} {n}" for m, n in caps.items()) + "."]
+    for m, why in s["skipped_methods"].items():
+        lines += ["", f"Skipped: {m}: {why}"]
+    if s.get("wall_time_s") is not None:
+        lines += ["", f"Wall time {s['wall_time_s']:.0f} s with {s['settings_workers']} worker(s)."
+                  if "settings_workers" in s else f"Wall time {s['wall_time_s']:.0f} s."]
+    return "\n".join(lines) + "\n"
+
+
+def _log_value(v) -> str:
+    if v is None:
+        return "nan"
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else "nan"
+    return str(v)
+
+
+def _planner_settings(method: str, cfg: dict) -> list[str]:
+    """The per-planner "common properties" of the OMPL log: what each method was given."""
+    vf = [f"max_iterations = {cfg['max_iterations']}", f"max_time_s = {cfg['vf_time_s']:g}", "stall_window = 150",
+          "preset = paper"]
+    out = {
+        "vf": vf + ["field = 3D-F2 ellipsoids (fitted covers)"],
+        "vf-exact": vf + ["field = exact Coal witness points"],
+        "ompl": ["global_planner = RRTConnect", f"iterations_per_solve = {cfg['ompl_iterations']}",
+                 f"time_cap_s = {cfg['time_limit_s']:g}", "simplify = simplifyMax, dense Coal check every 0.0025 rad"],
+        "hybrid": ["global_planner = RRTConnect", f"iterations_per_solve = {cfg['ompl_iterations']}",
+                   f"time_cap_s = {cfg['time_limit_s']:g}", f"max_replans = {cfg['max_replans']}",
+                   f"max_iterations = {cfg['max_iterations']}", "waypoint_spacing_rad = 0.5"],
+        "pyroboplan": ["planner = RRTPlanner rrt_connect bidirectional", f"iterations = {cfg['peer_iterations']}",
+                       f"time_cap_s = {cfg['time_limit_s']:g}", f"max_step_size = {RESOLUTION}",
+                       "max_connection_dist = 0.2 x joint-space extent", "shortcut = no"],
+    }.get(method, [])
+    return out + [f"recheck_resolution_rad = {RESOLUTION}"]
+
+
+def ompl_log_text(summary: dict, hostname: str | None = None, date: str | None = None) -> str:
+    """The run as an OMPL benchmark log (one experiment; per planner, one run per valid problem).
+
+    Written in the format of ``ompl::tools::Benchmark::saveResultsToFile``, so
+    that ``ompl.tools.readBenchmarkLog`` loads it into SQLite for Planner Arena.
+    """
+    s = summary
+    cfg = s["settings"]
+    fams = list(s["families"])
+    valid = [r for r in s["records"] if r["valid"]]
+    props = [("time", "REAL"), ("solved", "BOOLEAN"), ("correct solution", "BOOLEAN"), ("success", "BOOLEAN"),
+             ("approximate solution", "BOOLEAN"), ("solution length", "REAL"), ("cartesian length", "REAL"),
+             ("solution clearance", "REAL"), ("goal error", "REAL"), ("iterations", "INTEGER"),
+             ("replans", "INTEGER"), ("status", "ENUM"), ("family", "ENUM"), ("problem", "INTEGER")]
+    import ompl
+
+    version = getattr(ompl, "__version__", None) or "2.0.1"
+    out = [f"OMPL version {version}", f"Experiment mbm_{s['robot']}",
+           "3 experiment properties",
+           f"robot VARCHAR(64) = {s['robot']}",
+           f"valid_problems INTEGER = {s['valid_problems']}",
+           f"dense_check_resolution_rad REAL = {RESOLUTION}",
+           f"Running on {hostname or platform.node() or 'unknown'}",
+           f"Starting at {date or time.strftime('%Y-%m-%d %H:%M:%S')}",
+           "<<<|",
+           f"vfplan bench mbm: MotionBenchMaker {s['robot']}, families {', '.join(fams)}.",
+           f"Valid problems: {s['valid_problems']} of {s['problems']} (exact Coal, robot vs scene; "
+           "self-collision not modelled).",
+           f"Success: {s['success_rule']}.",
+           f"Settings: {json.dumps(cfg, sort_keys=True)}",
+           "|>>>",
+           "<<<|", f"{platform.platform()} {platform.processor()}".strip(), "|>>>",
+           f"{cfg['seed']} is the random seed",
+           f"{cfg['time_limit_s']:g} seconds per run",
+           "0 MB per run",
+           f"{len(valid)} runs per planner",
+           f"{_log_value(float(s.get('wall_time_s') or 0.0))} seconds spent to collect the data",
+           "2 enum types",
+           "status|" + "|".join(_STATUS_ENUM),
+           "family|" + "|".join(fams),
+           f"{len(s['methods'])} planners"]
+    for m in s["methods"]:
+        common = _planner_settings(m, cfg)
+        out += [m, f"{len(common)} common properties", *common, f"{len(props)} properties for each run"]
+        out += [f"{n} {t}" for n, t in props]
+        out.append(f"{len(valid)} runs")
+        for rec in valid:
+            r = rec["runs"].get(m)
+            if r is None:
+                vals = [None] * len(props)
+            else:
+                vals = [r["time_s"], r["reported_success"], bool(r["collision_free"] and r["within_limits"]),
+                        r["success"], bool(r["status"] in ("stalled", "collision", "max_iterations")),
+                        r["joint_length_rad"], r["cartesian_length_m"], r["min_clearance_m"], r["goal_error_rad"],
+                        r["iterations"], r["replans"], _STATUS_CODE.get(r["status"], 0), fams.index(rec["family"]),
+                        rec["index"]]
+            out.append("; ".join(_log_value(v) for v in vals) + "; ")
+        out.append(".")
+    return "\n".join(out) + "\n"
+
+
+def log_to_sqlite(log_file: str | Path, db_file: str | Path) -> list[str]:
+    """``ompl.tools.readBenchmarkLog`` + ``computeViews`` (the ompl package's own converter); the tables made."""
+    from ompl import tools as ot
+
+    db_file = Path(db_file)
+    tmp = db_file.with_name(f".{db_file.name}.tmp-{os.getpid()}")
+    if tmp.exists():
+        tmp.unlink()
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):  # it prints one line per planner
+            ot.readBenchmarkLog(str(tmp), [str(log_file)], False)
+            ot.computeViews(str(tmp), False)
+        os.replace(tmp, db_file)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    with sqlite3.connect(db_file) as con:
+        return [r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type='table' ORDER BY name")]
+
+
+_TIMING_KEYS = ("time", "date")
+
+
+def strip_timing(obj):
+    """A copy of ``results.json`` without anything timing-dependent (keys containing ``time``).
+
+    What must be identical between ``--workers 1`` and ``--workers N``.
+    """
+    if isinstance(obj, dict):
+        return {k: strip_timing(v) for k, v in obj.items() if not any(t in k for t in _TIMING_KEYS)
+                and k != "settings_workers"}
+    if isinstance(obj, list):
+        return [strip_timing(v) for v in obj]
+    return obj
+
+
+# ----------------------------------------------------------------------
+# the run
+def _check_out_dir(out: Path) -> None:
+    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / "results.json").is_file())):
+        raise InputError("<command line>", "--out", "a new folder, an empty one, or a previous bench folder "
+                         "(one with results.json); refusing to write into it", str(out))
+
+
+def _checkpoint_path(out: Path) -> Path:
+    return out.parent / f".{out.name}.partial.jsonl"
+
+
+def run_bench(settings: BenchSettings, families: list[str] | None = None, limit: int | None = None,
+              workers: int = 1, out: str | Path | None = None, progress=None, resume: bool = False) -> dict:
+    """Run the benchmark; write ``out`` (if given); the summary (``results.json`` content).
+
+    Nothing half-written: every finished problem is appended to a checkpoint
+    file beside ``out`` (``.<out>.partial.jsonl``); the result folder itself is
+    written at the end, all at once (temporary folder, then rename), and the
+    checkpoint removed.  Interrupted, the run leaves no result folder (or the
+    previous complete one) and its checkpoint; ``resume=True`` then skips the
+    problems already done, with identical results.
+
+    Args:
+        settings: Robot, data, methods, seed, budgets.
+        families: Family names (default: all, sorted).
+        limit: First ``limit`` problems of each family (default: all).
+        workers: Processes (``spawn`` context); 1 runs in this process.
+        out: Output folder.
+        progress: ``callable(done, total, record)`` after each problem.
+        resume: Continue from ``out``'s checkpoint (same settings required).
+    """
+    from vfplan_pin.io.moveit import problem_archive
+
+    arch = problem_archive(settings.robot, settings.data_dir)
+    known = arch.families()
+    fams = known if not families else list(families)
+    for f in fams:
+        if f not in known:
+            raise InputError("<command line>", "--families", f"families of {settings.robot}: {', '.join(known)}", f)
+    if limit is not None and limit < 1:
+        raise InputError("<command line>", "--limit", "an integer >= 1", limit)
+    if workers < 1:
+        raise InputError("<command line>", "--workers", "an integer >= 1", workers)
+    outp = Path(out) if out is not None else None
+    if outp is not None:
+        _check_out_dir(outp)
+    skipped: dict[str, str] = {}
+    if "pyroboplan" in settings.methods and not pyroboplan_available():
+        skipped["pyroboplan"] = PYROBOPLAN_MISSING
+    run_settings = dataclasses.replace(settings, methods=tuple(m for m in settings.methods if m not in skipped))
+    all_tasks = [(run_settings, f, i) for f in fams for i in arch.indices(f)[:limit]]
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    header = {"settings": dataclasses.asdict(run_settings), "families": fams, "limit": limit}
+    done: dict[tuple[str, int], dict] = {}
+    ckpt = _checkpoint_path(outp) if outp is not None else None
+    if ckpt is not None and ckpt.exists():
+        if not resume:
+            raise InputError("<command line>", "--out", f"no unfinished run there, or --resume (found {ckpt.name})",
+                             str(outp))
+        lines = ckpt.read_text(encoding="utf-8").splitlines()
+        if not lines or json.loads(lines[0]) != json.loads(json.dumps(header)):
+            raise InputError("<command line>", "--resume", "the same settings as the interrupted run", str(ckpt))
+        for line in lines[1:]:
+            try:
+                rec = json.loads(line)
+            except json.JSONDecodeError:  # a line cut by the interruption
+                continue
+            done[(rec["family"], int(rec["index"]))] = rec
+    elif ckpt is not None:
+        ckpt.parent.mkdir(parents=True, exist_ok=True)
+        ckpt.write_text(json.dumps(header) + "\n", encoding="utf-8")
+    tasks = [t for t in all_tasks if (t[1], t[2]) not in done]
+    t0 = time.perf_counter()
+    new: dict[tuple[str, int], dict] = {}
+
+    def record(rec: dict, k: int) -> None:
+        new[(rec["family"], int(rec["index"]))] = rec
+        if ckpt is not None:
+            with open(ckpt, "a", encoding="utf-8") as fh:
+                fh.write(json.dumps(rec, allow_nan=True) + "\n")
+                fh.flush()
+                os.fsync(fh.fileno())
+        if progress:
+            progress(len(done) + k + 1, len(all_tasks), rec)
+
+    if workers == 1 or len(tasks) <= 1:
+        for k, t in enumerate(tasks):
+            record(_task(t), k)
+    else:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn")
+        with ctx.Pool(min(workers, len(tasks)), initializer=_init_worker) as pool:
+            for k, rec in enumerate(pool.imap(_task, tasks, chunksize=1)):
+                record(rec, k)
+    wall = time.perf_counter() - t0
+    records = [done.get((f, i)) or new[(f, i)] for _, f, i in all_tasks]
+    summary = summarize(records, settings, fams, skipped, wall)
+    summary["settings_workers"] = workers
+    summary["resumed_problems"] = len(done)
+    if outp is not None:
+        import tempfile
+
+        from vfplan_pin.io.output import write_result_dir
+
+        with tempfile.TemporaryDirectory(prefix=".bench-", dir=outp.parent) as tmp:
+            log = Path(tmp) / "benchmark.log"
+            log.write_text(ompl_log_text(summary), encoding="utf-8")
+            summary["sqlite_tables"] = log_to_sqlite(log, Path(tmp) / "benchmark.db")
+            files = {"results.md": markdown_table(summary),
+                     "results.json": json.dumps(summary, indent=1, allow_nan=False) + "\n",
+                     "benchmark.log": log.read_text(encoding="utf-8"),
+                     "benchmark.db": (Path(tmp) / "benchmark.db").read_bytes()}
+            write_result_dir(outp, files)  # replaces a previous complete bench folder whole
+        if ckpt is not None and ckpt.exists():
+            ckpt.unlink()
+    return summary
+
+
+# ----------------------------------------------------------------------
+# command line
+def _csv(text: str, choices: tuple[str, ...] | None, flag: str) -> list[str]:
+    items = [x.strip() for x in text.split(",") if x.strip()]
+    if not items or len(set(items)) != len(items):
+        raise InputError("<command line>", flag, "a comma-separated list of distinct names", text)
+    if choices is not None:
+        for x in items:
+            if x not in choices:
+                raise InputError("<command line>", flag, f"names from: {', '.join(choices)}", x)
+    return items
+
+
+def _add_mbm_args(p: argparse.ArgumentParser) -> None:
+    from vfplan_pin.io.moveit import DATA_ENV, MBM_ROBOTS
+
+    p.add_argument("--robot", choices=sorted(MBM_ROBOTS), default="panda", help="robot (default panda)")
+    p.add_argument("--families", default=None, help="comma-separated families (default: all 7)")
+    p.add_argument("--limit", type=int, default=None, help="first N problems of each family (default: all 100)")
+    p.add_argument("--methods", default=",".join(METHODS), help=f"comma-separated, from: {', '.join(METHODS)} "
+                   "(default: all; pyroboplan is skipped when not installed)")
+    p.add_argument("--workers", type=int, default=1, help="parallel processes (default 1); same results")
+    p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default results/mbm-<robot>/)")
+    p.add_argument("--data", default=None,
+                   help=f"MotionBenchMaker data folder (default ${DATA_ENV} or ../shared/data/motionbenchmaker)")
+    p.add_argument("--max-iterations", type=int, default=2000, help="VF iteration cap (default 2000)")
+    p.add_argument("--ompl-iterations", type=int, default=1500,
+                   help="RRTConnect iterations per OMPL solve (ompl, hybrid); 1500 = 2 s here (default); 0: no cap")
+    p.add_argument("--peer-iterations", type=int, default=1000,
+                   help="pyroboplan RRT iterations; 1000 = 1.4-2.1 s here (default); 0: no cap")
+    p.add_argument("--time-limit", type=float, default=30.0,
+                   help="wall-clock cap per OMPL solve / pyroboplan plan [s] (default 30); the budget itself "
+                        "when the iteration budgets are 0")
+    p.add_argument("--max-replans", type=int, default=3, help="hybrid: OMPL replans when VF stalls (default 3)")
+    p.add_argument("--quiet", action="store_true", help="print only the table")
+    p.add_argument("--resume", action="store_true",
+                   help="continue an interrupted run into the same --out (its .partial.jsonl checkpoint)")
+
+
+def add_subparsers(sub) -> None:
+    """Add ``bench`` (with its ``mbm`` benchmark) to the ``vfplan`` sub-command parsers."""
+    pb = sub.add_parser("bench", help="benchmarks: `vfplan bench mbm` runs every method on MotionBenchMaker")
+    bsub = pb.add_subparsers(dest="bench_command", required=True)
+    pm = bsub.add_parser("mbm", help="MotionBenchMaker problems (Panda or UR5): every method, re-checked with Coal;"
+                         " writes results.md, results.json, benchmark.log, benchmark.db")
+    _add_mbm_args(pm)
+    pb.set_defaults(vfplan_run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``vfplan bench mbm``; raises :class:`InputError` on bad input (exit 2 in the CLI)."""
+    from vfplan_pin.io.moveit import resolve_data_dir
+
+    methods = _csv(args.methods, METHODS, "--methods")
+    families = _csv(args.families, None, "--families") if args.families else None
+    if args.max_iterations < 1:
+        raise InputError("<command line>", "--max-iterations", "an integer >= 1", args.max_iterations)
+    if not (args.time_limit > 0 and math.isfinite(args.time_limit)):
+        raise InputError("<command line>", "--time-limit", "a number of seconds > 0", args.time_limit)
+    for flag, v in (("--ompl-iterations", args.ompl_iterations), ("--peer-iterations", args.peer_iterations)):
+        if v < 0:
+            raise InputError("<command line>", flag, "an integer >= 0 (0: no iteration cap)", v)
+    if not 0 <= args.max_replans <= 100:
+        raise InputError("<command line>", "--max-replans", "an integer in [0, 100]", args.max_replans)
+    if args.seed < 0:
+        raise InputError("<command line>", "--seed", "an integer >= 0", args.seed)
+    data = resolve_data_dir(args.data, args.robot)
+    settings = BenchSettings(robot=args.robot, data_dir=str(data), methods=tuple(methods), seed=int(args.seed),
+                             max_iterations=int(args.max_iterations), ompl_iterations=int(args.ompl_iterations),
+                             peer_iterations=int(args.peer_iterations), time_limit_s=float(args.time_limit),
+                             max_replans=int(args.max_replans))
+    out = args.out or Path("results") / f"mbm-{args.robot}"
+    if "pyroboplan" in methods and not pyroboplan_available():
+        print(f"vfplan bench: {PYROBOPLAN_MISSING}", file=sys.stderr)
+
+    def progress(done, total, rec):
+        if args.quiet:
+            return
+        if not rec["valid"]:
+            what = f"invalid ({rec['reason']})"
+        else:
+            what = ", ".join(f"{m} {'ok' if r['success'] else r['status']} {_fmt_time(r['time_s'])}"
+                             for m, r in rec["runs"].items())
+        print(f"[{done}/{total}] {rec['family']}/{rec['index']:04d}: {what}", file=sys.stderr, flush=True)
+
+    summary = run_bench(settings, families, args.limit, args.workers, out, progress, resume=args.resume)
+    print(markdown_table(summary), end="")
+    print(f"written    {out}/results.md, results.json, benchmark.log, benchmark.db "
+          f"(tables: {', '.join(summary.get('sqlite_tables', []))})")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m vfplan_pin.bench mbm ...`` / ``python -m benchmarks mbm ...``: the same as ``vfplan bench mbm``."""
+    ap = argparse.ArgumentParser(prog="vfplan bench", description="vfplan benchmarks")
+    sub = ap.add_subparsers(dest="bench_command", required=True)
+    _add_mbm_args(sub.add_parser("mbm", help="MotionBenchMaker problems"))
+    args = ap.parse_args(argv)
+    try:
+        return run(args)
+    except InputError as exc:
+        print(f"vfplan: error: {exc}", file=sys.stderr)
+        return 2
+

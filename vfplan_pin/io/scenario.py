@@ -1,0 +1,297 @@
+"""Scenario files: one planning problem in YAML, validated into frozen objects.
+
+The schema is documented in ``scenarios/README.md``.  Every error is a
+:class:`~vfplan_pin.errors.ScenarioError` naming the file, the key path and what
+was expected; the CLI prints it as one line and exits with code 2.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from vfplan_pin.config import PlannerConfig
+from vfplan_pin.io.config_yaml import planner_config_from_node
+from vfplan_pin.errors import InputError, ScenarioError
+from vfplan_pin.model.obstacles import OBSTACLE_TYPES, Obstacle, ObstacleSpec, Pose, build_obstacle
+from vfplan_pin.engine.result import Target
+from vfplan_pin.io.robot_file import load_robot
+from vfplan_pin.model.robot import reach_bound
+from vfplan_pin.io.schema import Node, load_yaml
+
+__all__ = ["TimingOptions", "Scenario", "load_scenario", "parse_scenario", "Problem", "build_problem", "MAX_EXTENT"]
+
+#: Largest obstacle extent or coordinate accepted [m].
+MAX_EXTENT = 100.0
+MAX_OBSTACLES = 10_000
+MAX_TARGETS = 1_000
+
+_SCENARIO_NAME_RE = re.compile(r"^\w[\w.-]*$")
+_TOP_KEYS = {"name", "description", "robot", "start", "start_deg", "obstacles", "targets", "planner",
+             "allowed_contacts", "paper_reference", "notes", "timing"}
+_COMMON_OB = {"name", "type", "position", "orientation"}
+_OB_KEYS = {
+    "box": {"size"},
+    "plate": {"size", "holes"},
+    "sphere": {"radius"},
+    "cylinder": {"radius", "length"},
+    "capsule": {"radius", "length"},
+    "mesh": {"file", "scale"},
+    "points": {"file"},
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class TimingOptions:
+    """How a plan is timed (the scenario's ``timing:``; MoveIt-style scaling).
+
+    Attributes:
+        velocity_scale: Fraction of the velocity limits used, in (0, 1].
+        acceleration_scale: Fraction of the acceleration (and jerk) limits used, in (0, 1].
+        rate_hz: Sample rate of ``timed_trajectory.csv`` [Hz].
+    """
+
+    velocity_scale: float = 1.0
+    acceleration_scale: float = 1.0
+    rate_hz: float = 250.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    """A planning problem as a scenario file states it.
+
+    Attributes:
+        name: Scenario name (also the default output folder name).
+        robot: Robot name or robot-file path.
+        start: Start configuration [rad].
+        obstacles: Obstacle specifications.
+        targets: End-effector targets, visited in order.
+        planner: Planner parameters.
+        allowed_contacts: Extra (link, obstacle) pairs allowed to touch.
+        paper_reference: What the paper reports for this task, if it is one
+            (``{"iterations": 164, "travel_distance_mm": 1525}``).
+        source: The file it was read from.
+    """
+
+    name: str
+    robot: str
+    start: tuple[float, ...]
+    obstacles: tuple[ObstacleSpec, ...] = ()
+    targets: tuple[Target, ...]
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    allowed_contacts: tuple[tuple[str, str], ...] = ()
+    paper_reference: dict | None = None
+    description: str = ""
+    timing: TimingOptions = field(default_factory=lambda: TimingOptions())
+    source: str = "<api>"
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file (syntax and types; see :func:`build_problem` for the rest)."""
+    p = Path(path)
+    data = load_yaml(p, ScenarioError)
+    return parse_scenario(data, source=str(p), base_dir=p.resolve().parent)
+
+
+def parse_scenario(data: object, source: str = "<api>", base_dir: Path | None = None) -> Scenario:
+    """Validate a scenario mapping (as loaded from YAML)."""
+    root = Node(data, source, "", ScenarioError)
+    root.mapping(_TOP_KEYS)
+    base_dir = base_dir or Path.cwd()
+    name = root["name"].string()
+    if len(name) > 200 or not _SCENARIO_NAME_RE.match(name) or name in (".", ".."):
+        raise root["name"].fail("a plain name of at most 200 letters, digits, '_', '.' or '-' "
+                                "(it names the result folder)", name)
+    robot = root["robot"].string()
+    if root.has("start") and root.has("start_deg"):
+        raise root["start"].fail("either start (rad) or start_deg, not both")
+    if root.has("start_deg"):
+        start = tuple(math.radians(x) for x in root["start_deg"].vector(max_abs=1e4))
+    elif root.has("start"):
+        start = root["start"].vector(max_abs=1e3)
+    else:
+        raise ScenarioError(source, "start_deg", "a required key, missing (or start, in radians)")
+
+    obstacles = []
+    names: set[str] = set()
+    ob_node = root.get("obstacles")
+    for on in (ob_node.sequence(0, MAX_OBSTACLES) if ob_node is not None else []):
+        spec = _parse_obstacle(on, base_dir)
+        if spec.name in names:
+            raise on["name"].fail("a unique obstacle name", spec.name)
+        names.add(spec.name)
+        obstacles.append(spec)
+
+    targets = []
+    for tn in root["targets"].sequence(1, MAX_TARGETS):
+        tn.mapping({"position", "tolerance", "name", "configuration", "configuration_deg", "joint_tolerance"})
+        tol = tn["tolerance"].number(positive=True, max_value=1.0) if tn.get("tolerance") else 0.005
+        conf = None
+        if tn.get("configuration") is not None and tn.get("configuration_deg") is not None:
+            raise tn["configuration"].fail("either configuration (rad) or configuration_deg, not both")
+        if tn.get("configuration") is not None:
+            conf = tn["configuration"].vector(max_abs=1e3)
+        elif tn.get("configuration_deg") is not None:
+            conf = tuple(math.radians(x) for x in tn["configuration_deg"].vector(max_abs=1e4))
+        if conf is None:
+            pos = tn["position"].vector(3, max_abs=MAX_EXTENT)
+        elif tn.get("position") is not None:
+            raise tn["position"].fail("no position with a configuration (it is the configuration's FK)")
+        else:
+            pos = (0.0, 0.0, 0.0)  # filled with the forward kinematics by build_problem
+        jtol = tn["joint_tolerance"].number(positive=True, max_value=1.0) if tn.get("joint_tolerance") else 0.01
+        targets.append(Target(position=pos, tolerance=tol, configuration=conf, joint_tolerance=jtol))
+
+    planner = planner_config_from_node(root.get("planner"))
+    allowed = []
+    if (an := root.get("allowed_contacts")) is not None:
+        for pn in an.sequence():
+            a, b = pn.sequence(2, 2)
+            allowed.append((a.string(), b.string()))
+    ref = None
+    if (rn := root.get("paper_reference")) is not None:
+        rn.mapping({"iterations", "travel_distance_mm", "compute_time_s"})
+        ref = {k: v.number(min_value=0.0) for k, v in rn.items()}
+    desc = root["description"].string() if root.get("description") else ""
+    timing = TimingOptions()
+    if (tn := root.get("timing")) is not None:
+        tn.mapping({"velocity_scale", "acceleration_scale", "rate_hz"})
+        kw = {}
+        for key in ("velocity_scale", "acceleration_scale"):
+            if (n := tn.get(key)) is not None:
+                kw[key] = n.number(positive=True, max_value=1.0)
+        if (n := tn.get("rate_hz")) is not None:
+            kw["rate_hz"] = n.number(positive=True, max_value=100_000.0)
+        timing = TimingOptions(**kw)
+    return Scenario(name=name, robot=robot, start=start, obstacles=tuple(obstacles), targets=tuple(targets),
+                    planner=planner, allowed_contacts=tuple(allowed), paper_reference=ref,
+                    description=desc, timing=timing, source=source)
+
+
+def _parse_obstacle(on: Node, base_dir: Path) -> ObstacleSpec:
+    on.mapping()
+    name = on["name"].string()
+    if len(name) > 200:
+        raise on["name"].fail("a name of at most 200 characters")
+    tnode = on["type"]
+    if not isinstance(tnode.value, str) or tnode.value not in OBSTACLE_TYPES:
+        raise tnode.fail(f"an obstacle type, one of: {', '.join(OBSTACLE_TYPES)}", tnode.value)
+    t = tnode.value
+    on.mapping(_COMMON_OB | _OB_KEYS[t])
+    pos = on["position"].vector(3, max_abs=MAX_EXTENT) if on.get("position") else (0.0, 0.0, 0.0)
+    quat = (0.0, 0.0, 0.0, 1.0)
+    if (qn := on.get("orientation")) is not None:
+        quat = qn.vector(4, max_abs=1e6)
+        if math.sqrt(sum(x * x for x in quat)) < 1e-9:
+            raise qn.fail("a quaternion [x, y, z, w] that is not all zero")
+    kw: dict = {"name": name, "type": t, "pose": Pose(position=pos, quaternion=quat)}
+
+    def extent(key: str, n: int | None = None):
+        node = on[key]
+        if n is None:
+            return node.number(positive=True, max_value=MAX_EXTENT, what="a length [m]")
+        return node.vector(n, positive=True, max_abs=MAX_EXTENT)
+
+    if t in ("box", "plate"):
+        kw["size"] = extent("size", 3)
+    if t in ("sphere", "cylinder", "capsule"):
+        kw["radius"] = extent("radius")
+    if t in ("cylinder", "capsule"):
+        kw["length"] = extent("length")
+    if t == "plate":
+        holes = []
+        _, w, h = kw["size"]
+        hn = on.get("holes")
+        for i, hole in enumerate(hn.sequence(0, 1000) if hn is not None else []):
+            hole.mapping({"center", "size"})
+            c = hole["center"].vector(2, max_abs=MAX_EXTENT)
+            s = hole["size"].vector(2, positive=True, max_abs=MAX_EXTENT)
+            if abs(c[0]) + s[0] / 2 > w / 2 + 1e-12 or abs(c[1]) + s[1] / 2 > h / 2 + 1e-12:
+                raise hole.fail("a hole inside the plate's width (y) and height (z)")
+            holes.append((c, s))
+        kw["holes"] = tuple(holes)
+    if t in ("mesh", "points"):
+        fnode = on["file"]
+        f = Path(fnode.string())
+        kw["file"] = str(f if f.is_absolute() else (base_dir / f))
+    if t == "mesh" and (sn := on.get("scale")) is not None:
+        if isinstance(sn.value, list):
+            kw["scale"] = sn.vector(3, positive=True, max_abs=1e4)
+        else:
+            s = sn.number(positive=True, max_value=1e4)
+            kw["scale"] = (s, s, s)
+    try:
+        return ObstacleSpec(**kw)
+    except ValueError as exc:
+        raise on.fail(str(exc)) from None
+
+
+@dataclass
+class Problem:
+    """A scenario made concrete: robot, obstacle geometry, start and targets, all checked."""
+
+    scenario: Scenario
+    robot: Robot
+    obstacles: list[Obstacle]
+    start: np.ndarray
+    targets: tuple[Target, ...]
+
+
+def build_problem(scenario: Scenario) -> Problem:
+    """Load the robot and obstacle geometry and check the problem is well posed.
+
+    Raises:
+        InputError: unknown robot, wrong number of joints, start outside the
+            limits or in collision, a target out of reach, unreadable files.
+    """
+    src = scenario.source
+    robot = load_robot(scenario.robot, src, "robot")
+    key = "start_deg"
+    q = np.asarray(scenario.start, float)
+    if q.shape != (robot.nq,):
+        raise ScenarioError(src, key, f"{robot.nq} joint values for {robot.name} ({', '.join(robot.joint_names)})",
+                            f"{q.size} values")
+    for i, jn in enumerate(robot.joint_names):
+        if not robot.lower[i] - 1e-9 <= q[i] <= robot.upper[i] + 1e-9:
+            raise ScenarioError(src, f"{key}[{i}]",
+                                f"{jn} within its limits [{math.degrees(robot.lower[i]):.1f}, "
+                                f"{math.degrees(robot.upper[i]):.1f}] deg", f"{math.degrees(q[i]):.2f} deg")
+    obstacles = [build_obstacle(spec, src, f"obstacles[{i}]") for i, spec in enumerate(scenario.obstacles)]
+    names = {o.name for o in obstacles}
+    for i, (link, ob) in enumerate(scenario.allowed_contacts):
+        if ob not in names:
+            raise ScenarioError(src, f"allowed_contacts[{i}]", f"an obstacle name; obstacles: {', '.join(sorted(names))}", ob)
+    targets = []
+    for i, t in enumerate(scenario.targets):
+        if t.configuration is not None:
+            qg = np.asarray(t.configuration, float)
+            key_t = f"targets[{i}].configuration"
+            if qg.shape != (robot.nq,):
+                raise ScenarioError(src, key_t, f"{robot.nq} joint values for {robot.name}", f"{qg.size} values")
+            if not robot.within_limits(qg):
+                j = int(np.argmax((qg < robot.lower - 1e-9) | (qg > robot.upper + 1e-9)))
+                raise ScenarioError(src, f"{key_t}[{j}]", f"{robot.joint_names[j]} within its limits",
+                                    f"{math.degrees(qg[j]):.2f} deg")
+            t = dataclasses.replace(t, position=tuple(robot.ee_position(qg)))
+        targets.append(t)
+    scenario = dataclasses.replace(scenario, targets=tuple(targets))
+    reach, base = reach_bound(robot)
+    for i, t in enumerate(scenario.targets):
+        d = float(np.linalg.norm(np.asarray(t.position) - base))
+        if d > reach + t.tolerance:
+            raise ScenarioError(src, f"targets[{i}].position",
+                                f"a point within the reach of {robot.name} ({reach:.3f} m from its first joint)",
+                                f"{d:.3f} m away")
+    from vfplan_pin.model.collision import CollisionChecker
+
+    checker = CollisionChecker(robot, obstacles, scenario.allowed_contacts)
+    c = checker.clearance(q)
+    if c.distance <= 0.0:
+        raise ScenarioError(src, key, "a start configuration free of collision",
+                            f"{c.link} touches {c.obstacle}, depth {max(-c.distance, 0.0) * 1000:.1f} mm")
+    return Problem(scenario=scenario, robot=robot, obstacles=obstacles, start=q, targets=scenario.targets)

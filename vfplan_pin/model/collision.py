@@ -1,0 +1,216 @@
+"""Exact robot-vs-scene distances with Coal, through Pinocchio's GeometryModel.
+
+The robot's collision geometry (URDF primitives, meshes as convex hulls) and
+every obstacle part are put in one :class:`pinocchio.GeometryModel`, with one
+collision pair per (robot geometry, obstacle part) except the pairs a robot or
+scenario file allows to touch (e.g. the base on the bench).  Pinocchio then
+loops over the pairs in C++.
+
+Signed distances: negative values are penetration depths (Coal's EPA for
+convex shapes).  Point-cloud obstacles are Coal octrees of voxel size
+:data:`~vfplan_pin.obstacles.POINTS_OCTREE_RESOLUTION`, so their distances are
+exact to the voxel, not to the point.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from vfplan_pin.model.obstacles import Obstacle
+from vfplan_pin.model.robot import Robot
+
+__all__ = ["Clearance", "CollisionChecker"]
+
+
+def _chain_length(model: pin.Model, ancestor: int, joint: int) -> float:
+    """Sum of the joint offsets from ``ancestor`` down to ``joint`` [m] (0 when equal)."""
+    total = 0.0
+    j = joint
+    while j != ancestor and j > 0:
+        total += float(np.linalg.norm(model.jointPlacements[j].translation))
+        j = int(model.parents[j])
+    return total
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """The closest (robot link, obstacle) pair at one configuration.
+
+    Attributes:
+        distance: Signed distance [m]; negative when they penetrate.
+        link: Robot link name.
+        obstacle: Obstacle name.
+    """
+
+    distance: float
+    link: str
+    obstacle: str
+
+
+class CollisionChecker:
+    """Exact clearance between a robot and a fixed scene.
+
+    Args:
+        robot: The robot (its model is shared; this checker owns its Data).
+        obstacles: The scene.
+        allowed_contacts: Extra (link, obstacle) pairs that may touch; the
+            robot's own ``allowed_contacts`` are always included.
+    """
+
+    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle],
+                 allowed_contacts: Iterable[tuple[str, str]] = ()):
+        self.robot = robot
+        self.obstacles = list(obstacles)
+        allowed = set(robot.allowed_contacts) | set(allowed_contacts)
+        gm = pin.GeometryModel()
+        self._links: list[str] = []
+        joints: list[int] = []
+        for g, link in zip(robot.collision_model.geometryObjects, robot.geometry_link):
+            gm.addGeometryObject(pin.GeometryObject(g))
+            self._links.append(link)
+            joints.append(int(g.parentJoint))
+        n_robot = len(self._links)
+        self._obstacle_of: list[str] = []
+        ob_index: list[int] = []
+        for oi, ob in enumerate(self.obstacles):
+            for k, (shape, pl) in enumerate(zip(ob.shapes, ob.placements)):
+                go = pin.GeometryObject(f"obstacle:{ob.name}:{k}", 0, 0, pl, shape)
+                gm.addGeometryObject(go)
+                self._obstacle_of.append(ob.name)
+                ob_index.append(oi)
+        self._pair_names: list[tuple[str, str]] = []
+        pair_joint, pair_obstacle = [], []
+        for i in range(n_robot):
+            for j, oname in enumerate(self._obstacle_of):
+                if (self._links[i], oname) in allowed:
+                    continue
+                gm.addCollisionPair(pin.CollisionPair(i, n_robot + j))
+                self._pair_names.append((self._links[i], oname))
+                pair_joint.append(joints[i])
+                pair_obstacle.append(ob_index[j])
+        #: per collision pair: the robot joint whose body it is on, and the obstacle index
+        self.pair_joint = np.array(pair_joint, dtype=int)
+        self.pair_obstacle = np.array(pair_obstacle, dtype=int)
+        #: the moving bodies (joint ids) that have collision geometry, in order
+        self.body_joints = tuple(sorted({j for j in joints if j > 0}))
+        self.geometry_model = gm
+        self._sweep = None
+        self.data = robot.model.createData()
+        self.geometry_data = pin.GeometryData(gm)
+        for req in self.geometry_data.distanceRequests:
+            req.enable_signed_distance = True  # negative distances are penetration depths
+        for req in self.geometry_data.collisionRequests:
+            req.enable_contact = False
+
+    @property
+    def n_pairs(self) -> int:
+        return len(self._pair_names)
+
+    def clearance(self, q: np.ndarray) -> Clearance:
+        """Minimum signed distance over all checked pairs at ``q``."""
+        if not self._pair_names:
+            return Clearance(float("inf"), "", "")
+        k = pin.computeDistances(self.robot.model, self.data, self.geometry_model, self.geometry_data,
+                                 np.asarray(q, float))
+        link, ob = self._pair_names[k]
+        return Clearance(float(self.geometry_data.distanceResults[k].min_distance), link, ob)
+
+    def pair_distances(self, q: np.ndarray) -> list[tuple[str, str, float]]:
+        """Signed distance of every checked (link, obstacle) pair at ``q``."""
+        pin.computeDistances(self.robot.model, self.data, self.geometry_model, self.geometry_data,
+                             np.asarray(q, float))
+        return [(a, b, float(r.min_distance))
+                for (a, b), r in zip(self._pair_names, self.geometry_data.distanceResults)]
+
+    def in_collision(self, q: np.ndarray) -> bool:
+        """True when any checked pair touches or penetrates at ``q``."""
+        if not self._pair_names:
+            return False
+        return bool(pin.computeCollisions(self.robot.model, self.data, self.geometry_model,
+                                          self.geometry_data, np.asarray(q, float), True))
+
+    #: Security margin [m] of :meth:`segment_in_collision`'s one-call test.
+    SWEEP_MARGIN = 0.02
+
+    def segment_in_collision(self, qa: np.ndarray, qb: np.ndarray, resolution: float = 0.01) -> bool:
+        """Does the straight joint motion qa -> qb touch anything?
+
+        No point of the robot moves further than ``sum_i r_i |qb_i - qa_i|``
+        during the motion (``r_i``: the largest distance from joint i to any
+        geometry it carries).  When that bound is within :data:`SWEEP_MARGIN`
+        and the robot at ``qb`` inflated by the margin touches nothing, the
+        whole motion is free: one Coal call.  Otherwise every configuration
+        ``resolution`` [rad] apart (max over joints) is tested exactly.
+        """
+        qa = np.asarray(qa, float)
+        qb = np.asarray(qb, float)
+        if not self._pair_names:
+            return False
+        if self._sweep is None:
+            self._sweep = self._build_sweep()
+        radii, gd_margin = self._sweep
+        bound = float(radii @ np.abs(qb - qa))
+        if bound <= self.SWEEP_MARGIN and not pin.computeCollisions(
+                self.robot.model, self.data, self.geometry_model, gd_margin, qb, True):
+            return False
+        if self.in_collision(qb):
+            return True
+        n = int(math.ceil(float(np.max(np.abs(qb - qa))) / resolution - 1e-12))
+        return any(self.in_collision(qa + (k / n) * (qb - qa)) for k in range(1, n))
+
+    def _build_sweep(self):
+        model = self.robot.model
+        data = model.createData()
+        pin.forwardKinematics(model, data, pin.neutral(model))
+        radii = np.zeros(model.nv)
+        gm = self.robot.collision_model
+        for g in gm.geometryObjects:
+            geom = g.geometry
+            geom.computeLocalAABB()
+            j = int(g.parentJoint)
+            reach_local = float(np.linalg.norm(g.placement.translation)) + float(geom.aabb_radius)
+            # every joint carrying this body: distance to that joint's origin, bounded by the chain
+            while j > 0:
+                pass_len = reach_local + _chain_length(model, j, int(g.parentJoint))
+                iv = model.joints[j].idx_v
+                radii[iv] = max(radii[iv], pass_len)
+                j = int(model.parents[j])
+        gd = pin.GeometryData(self.geometry_model)
+        for req in gd.collisionRequests:
+            req.security_margin = self.SWEEP_MARGIN
+            req.enable_contact = False
+        return radii, gd
+
+    def path_clearance(self, path: np.ndarray) -> np.ndarray:
+        """Minimum signed distance [m] at every configuration of ``path`` (N, nq)."""
+        return np.array([self.clearance(q).distance for q in np.asarray(path, float)])
+
+    def path_distances(self, path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Exact clearance along a path.
+
+        Returns:
+            ``(overall, per_body)``: the minimum signed distance [m] over all
+            pairs at every configuration, shape (N,), and per moving body
+            (:attr:`body_joints`), shape (N, n_bodies).
+        """
+        path = np.asarray(path, float)
+        nb = len(self.body_joints)
+        overall = np.full(len(path), np.inf)
+        per_body = np.full((len(path), nb), np.inf)
+        if not self._pair_names:
+            return overall, per_body
+        masks = [self.pair_joint == j for j in self.body_joints]
+        for i, q in enumerate(path):
+            pin.computeDistances(self.robot.model, self.data, self.geometry_model, self.geometry_data, q)
+            d = np.fromiter((r.min_distance for r in self.geometry_data.distanceResults), float,
+                            count=len(self._pair_names))
+            overall[i] = d.min()
+            for k, m in enumerate(masks):
+                if m.any():
+                    per_body[i, k] = d[m].min()
+        return overall, per_body

@@ -1,0 +1,224 @@
+"""Inverse kinematics: an end-effector position target -> joint configurations.
+
+Damped least squares (Levenberg-Marquardt) on the end-effector **position**
+only (3 equations, ``robot.nq`` unknowns), with Pinocchio's exact frame
+Jacobian:
+
+    e   = p_target - p_ee(q)                           [m]
+    J   = translational part (3 x nv) of the frame Jacobian of
+          ``robot.ee_frame_id`` in LOCAL_WORLD_ALIGNED  [m/rad]
+    dq  = J^T (J J^T + lambda^2 I3)^-1 e               [rad]
+    q  <- clamp(q + dq, robot.lower, robot.upper)
+
+Orientation is free, so a 6-DOF arm has a 3-dimensional family of answers; the
+random restarts pick several of them.  Restarts draw uniform configurations
+inside the joint limits from a :class:`numpy.random.Generator` owned by the
+call (``seed``), so the same seed gives the same solutions.
+
+A converged configuration is returned only if it is within ``tol`` [m] of the
+target, inside the joint limits, and -- when a
+:class:`~vfplan_pin.collision.CollisionChecker` is given -- its exact Coal
+clearance is larger than ``margin`` [m].  An unreachable target is a status,
+not an exception.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from vfplan_pin.model.collision import CollisionChecker
+from vfplan_pin.model.robot import Robot
+from vfplan_pin.model.robot import reach_bound
+
+__all__ = ["IKResult", "solve_ik", "IK_STATUSES"]
+
+#: ``ok``: at least one solution; ``unreachable``: no restart came within ``tol``
+#: (out of reach, or only reachable outside the joint limits); ``no_collision_free``:
+#: configurations reach the target but every one of them collides (or is within ``margin``).
+IK_STATUSES: tuple[str, ...] = ("ok", "unreachable", "no_collision_free")
+
+_LAMBDA = 1e-2  # damping [m]: keeps steps bounded near singularities
+_MAX_STEP = 0.5  # largest joint step per iteration [rad] (Euclidean norm)
+_DISTINCT = 1e-2  # two solutions closer than this (max joint difference) [rad] are one
+
+
+@dataclass
+class IKResult:
+    """The outcome of :func:`solve_ik`.
+
+    Attributes:
+        status: One of :data:`IK_STATUSES`.
+        solutions: Joint configurations [rad], each within ``tol`` of the target,
+            within the limits and collision-free; sorted by joint distance to
+            ``q_init`` when it was given, else in the order found.
+        message: One human line on the outcome.
+        errors_m: Position error [m] of each solution.
+        clearances_m: Exact Coal clearance [m] of each solution (``inf`` without a checker).
+        best_error_m: Smallest position error any restart reached [m].
+        restarts_used: How many restarts ran.
+        n_converged: Restarts that came within ``tol`` (before the collision test).
+        n_in_collision: Of those, how many were rejected by the collision test.
+        time_s: Wall time [s].
+    """
+
+    status: str
+    solutions: list[np.ndarray] = field(default_factory=list)
+    message: str = ""
+    errors_m: list[float] = field(default_factory=list)
+    clearances_m: list[float] = field(default_factory=list)
+    best_error_m: float = math.inf
+    restarts_used: int = 0
+    n_converged: int = 0
+    n_in_collision: int = 0
+    time_s: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def q(self) -> np.ndarray | None:
+        """The first (best) solution, or ``None``."""
+        return self.solutions[0] if self.solutions else None
+
+
+def solve_ik(robot: Robot, target, checker: CollisionChecker | None = None, *, seed: int = 0,
+             n_solutions: int = 1, restarts: int = 50, tol: float = 1e-4, max_iter: int = 200,
+             q_init=None, margin: float = 0.0) -> IKResult:
+    """Joint configurations that put the end-effector at ``target``.
+
+    Args:
+        robot: The arm (revolute/prismatic joints, ``nq == nv``).
+        target: End-effector position [m] in the world, 3 numbers.
+        checker: Exact collision checker; ``None`` skips the collision test.
+        seed: Seed of the restarts' random generator.
+        n_solutions: Stop once this many distinct valid solutions are found.
+        restarts: Maximum number of starting configurations (the first is
+            ``q_init`` when given, the others uniform within the limits).
+        tol: Position tolerance [m].
+        max_iter: Iterations per restart.
+        q_init: Optional seed configuration [rad]; solutions are sorted by
+            Euclidean joint distance to it.
+        margin: Required clearance [m]: a solution needs Coal clearance > margin.
+
+    Returns:
+        An :class:`IKResult`; never raises for an unreachable target.
+
+    Raises:
+        ValueError: malformed arguments (wrong shapes, non-finite values).
+    """
+    t0 = time.perf_counter()
+    model = robot.model
+    if model.nq != model.nv:
+        raise ValueError(f"solve_ik: expected nq == nv, {robot.name} has nq={model.nq}, nv={model.nv}")
+    p_t = np.asarray(target, float).reshape(-1)
+    if p_t.shape != (3,) or not np.all(np.isfinite(p_t)):
+        raise ValueError(f"solve_ik: target must be 3 finite numbers [m], got {target!r}")
+    if not (tol > 0 and math.isfinite(tol)):
+        raise ValueError(f"solve_ik: tol must be a finite number > 0 [m], got {tol!r}")
+    if n_solutions < 1 or restarts < 1 or max_iter < 1:
+        raise ValueError("solve_ik: n_solutions, restarts and max_iter must be >= 1")
+    lo, hi = robot.lower, robot.upper
+    q_ref = None
+    if q_init is not None:
+        q_ref = np.asarray(q_init, float).reshape(-1)
+        if q_ref.shape != (model.nq,) or not np.all(np.isfinite(q_ref)):
+            raise ValueError(f"solve_ik: q_init must be {model.nq} finite joint values [rad]")
+
+    reach, base = reach_bound(robot)
+    d_base = float(np.linalg.norm(p_t - base))
+    if d_base > reach + tol:
+        return IKResult(status="unreachable", time_s=time.perf_counter() - t0,
+                        message=f"target {d_base:.3f} m from the first joint, beyond the reach bound "
+                                f"{reach:.3f} m of {robot.name}")
+
+    rng = np.random.default_rng(seed)
+    data = model.createData()
+    fid = robot.ee_frame_id
+    lam2 = _LAMBDA * _LAMBDA
+    eye3 = np.eye(3)
+    tol2 = tol * tol
+    # bounded limits for sampling (continuous joints may report huge limits)
+    s_lo = np.maximum(lo, -2 * math.pi)
+    s_hi = np.minimum(hi, 2 * math.pi)
+
+    sols: list[np.ndarray] = []
+    errs: list[float] = []
+    clrs: list[float] = []
+    best = math.inf
+    n_conv = n_coll = used = 0
+    for r in range(restarts):
+        used += 1
+        if r == 0 and q_ref is not None:
+            q = np.clip(q_ref, lo, hi)
+        else:
+            q = rng.uniform(s_lo, s_hi)
+        err2 = math.inf
+        for _ in range(max_iter):
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacement(model, data, fid)
+            e = p_t - data.oMf[fid].translation
+            err2 = float(e @ e)
+            if err2 <= tol2:
+                break
+            J = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
+            dq = J.T @ np.linalg.solve(J @ J.T + lam2 * eye3, e)
+            n = math.sqrt(float(dq @ dq))
+            if n > _MAX_STEP:
+                dq *= _MAX_STEP / n
+            q_new = np.clip(q + dq, lo, hi)
+            if float(np.max(np.abs(q_new - q))) < 1e-12:
+                break  # pinned against the limits: no progress possible
+            q = q_new
+        else:
+            pin.forwardKinematics(model, data, q)
+            pin.updateFramePlacement(model, data, fid)
+            e = p_t - data.oMf[fid].translation
+            err2 = float(e @ e)
+        err = math.sqrt(err2)
+        best = min(best, err)
+        if err2 > tol2:
+            continue
+        n_conv += 1
+        if any(float(np.max(np.abs(q - s))) < _DISTINCT for s in sols):
+            continue
+        clr = math.inf
+        if checker is not None:
+            if checker.in_collision(q):
+                n_coll += 1
+                continue
+            clr = checker.clearance(q).distance
+            if not clr > margin:
+                n_coll += 1
+                continue
+        sols.append(q.copy())
+        errs.append(err)
+        clrs.append(float(clr))
+        if len(sols) >= n_solutions:
+            break
+
+    if q_ref is not None and sols:
+        order = sorted(range(len(sols)), key=lambda i: float(np.linalg.norm(sols[i] - q_ref)))
+        sols = [sols[i] for i in order]
+        errs = [errs[i] for i in order]
+        clrs = [clrs[i] for i in order]
+    dt = time.perf_counter() - t0
+    if sols:
+        status = "ok"
+        msg = f"{len(sols)} of {n_solutions} solution(s) in {used} restart(s)"
+    elif n_conv == 0:
+        status = "unreachable"
+        msg = (f"no restart of {used} came within {tol * 1000:.3g} mm of the target "
+               f"(best {best * 1000:.1f} mm): out of reach within the joint limits")
+    else:
+        status = "no_collision_free"
+        msg = (f"{n_conv} configuration(s) reach the target but all collide"
+               + (f" or are within {margin * 1000:.3g} mm of an obstacle" if margin > 0 else ""))
+    return IKResult(status=status, solutions=sols, message=msg, errors_m=errs, clearances_m=clrs,
+                    best_error_m=best, restarts_used=used, n_converged=n_conv, n_in_collision=n_coll,
+                    time_s=dt)
