@@ -63,7 +63,9 @@ def rrt_plan(task1, goal_q):
 def test_module_uses_top_level_ompl():
     import ompl
 
-    assert vo.ob is ob and vo.og is og
+    from vfplan_pin.adapters.ompl import space
+
+    assert space.ob is ob and space.og is og
     assert Path(ompl.__file__).parent.name == "ompl" and "vfplan_pin" not in ompl.__file__
 
 

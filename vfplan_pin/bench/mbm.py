@@ -197,7 +197,7 @@ def _f(x) -> float | None:
 
 def _recheck(robot, checker, path: np.ndarray, goal: np.ndarray) -> dict:
     """Our own verdict on a path: dense Coal clearance, joint limits, end at the goal."""
-    from vfplan_pin.adapters.ompl import densify, path_length
+    from vfplan_pin.model.paths import densify, path_length
 
     path = np.asarray(path, float)
     if path.ndim != 2 or len(path) == 0 or path.shape[1] != robot.nq or not np.all(np.isfinite(path)):
@@ -247,7 +247,7 @@ def _ompl_iteration_budget(iterations: int, budget: _Budget):
     from ompl import base as ob
     from ompl import geometric as og
 
-    from vfplan_pin.adapters import ompl as vo
+    from vfplan_pin.adapters.ompl import global_plan as vo
 
     if iterations <= 0:
         yield

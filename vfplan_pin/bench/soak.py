@@ -28,7 +28,7 @@ from vfplan_pin.api import make_planner
 from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.config import PlannerConfig, TerminationParams
 from vfplan_pin.model.obstacles import ObstacleSpec, Pose
-from vfplan_pin.adapters.ompl import densify
+from vfplan_pin.model.paths import densify
 from vfplan_pin.io.scenario import Problem, Scenario, build_problem
 from vfplan_pin.engine.result import Target
 from vfplan_pin.io.robot_file import load_robot

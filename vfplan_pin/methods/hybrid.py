@@ -263,7 +263,7 @@ class HybridPlanner:
     def _follow(self, waypoints: np.ndarray, target: Target) -> PlanResult | None:
         """A joint path followed as it is (densified to 0.01 rad), if the dense Coal check passes."""
         from vfplan_pin.model.covers import joint_link_name
-        from vfplan_pin.adapters.ompl import densify
+        from vfplan_pin.model.paths import densify
 
         seg = densify(np.asarray(waypoints, float))
         clr, body = self.checker.path_distances(seg)
@@ -343,7 +343,7 @@ class OmplOnlyPlanner(HybridPlanner):
 
 def _dense_steps(path: np.ndarray, steps: list[int]) -> list[int]:
     """Indices in ``densify(path)`` of the given waypoint indices of ``path``."""
-    from vfplan_pin.adapters.ompl import densify
+    from vfplan_pin.model.paths import densify
 
     out, base = [], 0
     for i in range(len(path) - 1):

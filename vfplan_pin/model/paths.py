@@ -1,0 +1,122 @@
+"""Joint-space paths: densifying, length, smoothness, and the dense exact check.
+
+A path is an (N, nq) array of configurations [rad] joined by straight
+joint-space segments.  :func:`check_path` tests every configuration at most
+``resolution`` rad apart with Coal (and the joint limits).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vfplan_pin.model.collision import CollisionChecker
+
+__all__ = ["CHECK_RESOLUTION", "STRICT_RESOLUTION", "densify", "path_length", "smoothness", "PathCheck",
+           "check_path"]
+
+CHECK_RESOLUTION = 0.01
+#: Spacing [rad] of :func:`plan_global`'s final check, 4x finer than the motion checks (OMPL's
+#: Benchmark calls this "strict").  Simplified paths are pulled against obstacles: we measured
+#: OMPL-simplified Task 1 paths that pass at 0.01 rad and penetrate the plate by 0.1 mm at 0.0025 rad.
+STRICT_RESOLUTION = 0.0025
+
+#: Planners this adapter refuses.  Both need the motion validator's "last valid
+#: state" output, which a Python ``ob.MotionValidator`` subclass never fills in
+
+
+# ----------------------------------------------------------------------
+# dense checking with Coal
+def densify(path, resolution: float = CHECK_RESOLUTION) -> np.ndarray:
+    """Linear interpolation so consecutive rows are at most ``resolution`` [rad] apart (Euclidean)."""
+    p = np.asarray(path, float)
+    if len(p) < 2:
+        return p.copy()
+    out = [p[:1]]
+    for a, b in zip(p[:-1], p[1:]):
+        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / resolution - 1e-9))
+        t = np.arange(1, n + 1, dtype=float)[:, None] / n
+        out.append(a + t * (b - a))
+    return np.vstack(out)
+
+
+def path_length(path) -> float:
+    """Joint-space length [rad] (sum of Euclidean segment lengths)."""
+    p = np.asarray(path, float)
+    return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1))) if len(p) > 1 else 0.0
+
+
+def _resample(path: np.ndarray, h: float) -> np.ndarray:
+    """Points evenly spaced along the joint-space arc length, at most ``h`` [rad] apart, both ends kept."""
+    p = np.asarray(path, float)
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    keep = np.concatenate([[True], seg > 1e-12])
+    p = p[keep]
+    if len(p) < 2:
+        return p
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    ts = np.linspace(0.0, s[-1], max(2, math.ceil(s[-1] / h - 1e-9) + 1))  # even spacing <= h
+    return np.column_stack([np.interp(ts, s, p[:, j]) for j in range(p.shape[1])])
+
+
+def smoothness(path, h: float = CHECK_RESOLUTION) -> float:
+    """Sum of squared second differences [rad^2] of the path resampled evenly, <= ``h`` rad of arc length apart.
+
+    Resampling at one fixed arc-length step makes paths with few waypoints
+    (simplified OMPL paths) and dense ones (VF iterates) comparable; a straight
+    line scores 0, a corner of angle theta about ``(2 h sin(theta/2))^2``.
+    Lower is smoother.
+    """
+    r = _resample(np.asarray(path, float), h)
+    if len(r) < 3:
+        return 0.0
+    d2 = r[2:] - 2.0 * r[1:-1] + r[:-2]
+    return float(np.sum(d2 * d2))
+
+
+@dataclass
+class PathCheck:
+    """Dense exact check of a path.
+
+    Attributes:
+        valid: Every checked configuration has clearance > ``margin`` and is within the joint limits.
+        min_clearance_m: Smallest exact Coal clearance over the checked configurations [m].
+        n_checked: Configurations checked.
+        bad_segments: Indices ``i`` of input segments (row i to row i+1) that fail.
+        resolution: Spacing of the check [rad].
+    """
+
+    valid: bool
+    min_clearance_m: float
+    n_checked: int
+    bad_segments: list[int] = field(default_factory=list)
+    resolution: float = CHECK_RESOLUTION
+
+
+def check_path(checker: CollisionChecker, path, resolution: float = CHECK_RESOLUTION,
+               margin: float = 0.0) -> PathCheck:
+    """Exact Coal clearance (and joint limits) along ``path`` (N, nq), interpolated every ``resolution`` rad or less."""
+    p = np.asarray(path, float)
+    if len(p) == 0:
+        return PathCheck(False, -math.inf, 0, [], resolution)
+    if len(p) == 1:
+        c = float(checker.path_clearance(p)[0])
+        ok = c > margin and checker.robot.within_limits(p[0])
+        return PathCheck(bool(ok), c, 1, [] if ok else [0], resolution)
+    rows, seg_of = [p[:1]], [0]
+    for i, (a, b) in enumerate(zip(p[:-1], p[1:])):
+        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / resolution - 1e-9))
+        t = np.arange(1, n + 1, dtype=float)[:, None] / n
+        rows.append(a + t * (b - a))
+        seg_of.extend([i] * n)
+    dense = np.vstack(rows)
+    clr = checker.path_clearance(dense)
+    r = checker.robot
+    inside = np.all((dense >= r.lower - 1e-9) & (dense <= r.upper + 1e-9), axis=1)
+    bad = sorted({seg_of[k] for k in np.nonzero(~(clr > margin) | ~inside)[0]})
+    return PathCheck(valid=not bad, min_clearance_m=float(np.min(clr)), n_checked=len(dense),
+                     bad_segments=bad, resolution=resolution)
+
+
