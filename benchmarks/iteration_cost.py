@@ -149,7 +149,10 @@ def replay_pieces(case: Case, res, states: list | None = None) -> dict:
         t_dyn.append(t2 - t1)
         t_coll.append(t3 - t2)
         deviation = max(deviation, float(np.max(np.abs(q - res.path[k + 1]))))
-    med = (lambda xs: float(np.median(xs)) * 1e6 if xs else math.nan)
+
+    def med(xs: list[float]) -> float:
+        return float(np.median(xs)) * 1e6 if xs else math.nan
+
     return {"forces_us": med(t_forces), "dynamics_us": med(t_dyn), "collision_us": med(t_coll),
             "replay_max_deviation_rad": deviation}
 
@@ -324,7 +327,8 @@ def main(argv: list[str] | None = None) -> int:
     print()
     p, rb = rows["task1 paper"], rows["task1 rigid_body"]
     print(f"rigid_body / paper (same run): iteration x{rb['iteration_ratio']:.2f}, "
-          f"forces+torques x{rb['forces_ratio']:.2f} (on its own path), dynamics step {rb['dynamics_us']:.1f} vs {p['dynamics_us']:.1f} us")
+          f"forces+torques x{rb['forces_ratio']:.2f} (on its own path), "
+          f"dynamics step {rb['dynamics_us']:.1f} vs {p['dynamics_us']:.1f} us")
     ve = rows.get("task1 vf-exact")
     if ve:
         print(f"vf-exact / vf (same run): iteration x{ve['iteration_ratio']:.2f} ({ve['iteration_us']:.1f} vs "

@@ -85,7 +85,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name:<22} {m:<7} {ok:>3}/{len(rs):<3} {med['time_s']:>7.2f} {med['joint_length_rad']:>9.2f} "
                   f"{med['ee_length_m']:>6.2f} {med['min_clearance_m'] * 1e3:>8.1f} {med['jerk']:>10.3g} "
                   f"{med['replans']:>7.0f}")
-        ratio = lambda k: statistics.median(h[k] / o[k] for h, o in zip(rows["hybrid"], rows["ompl"]) if o[k])  # noqa: E731
+
+        def ratio(k: str, rows: dict[str, list[dict]] = rows) -> float:
+            return statistics.median(h[k] / o[k] for h, o in zip(rows["hybrid"], rows["ompl"]) if o[k])
+
         print(f"{'':<22} hybrid/ompl per seed: time x{ratio('time_s'):.2f}, clearance x{ratio('min_clearance_m'):.2f}, "
               f"jerk x{ratio('jerk'):.3g}, joint length x{ratio('joint_length_rad'):.2f}")
     return 0

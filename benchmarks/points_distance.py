@@ -120,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
                       f"{err.max():>11.2f} {build_ms:>9.1f}")
             obstacles_mod.POINTS_OCTREE_RESOLUTION = 0.005
 
-            def kd_surface(q):
+            def kd_surface(q, tree=tree):
                 pin.forwardKinematics(robot.model, data, q)
                 best = np.inf
                 for j, s in samples.items():

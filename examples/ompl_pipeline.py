@@ -6,7 +6,7 @@
 2. Turns its Cartesian target into a collision-free goal configuration (IK,
    the solution nearest to the start with >= 10 mm clearance).
 3. Runs an ``ompl.tools.Benchmark``: ``og.RRTConnect`` and
-   ``vfplan_pin.ompl.VirtualForcePlanner`` on the same ``SimpleSetup``
+   ``vfplan_pin.adapters.ompl.VirtualForceOMPLPlanner`` on the same ``SimpleSetup``
    (Coal validity checker, motion checks every 0.01 rad), ``--runs`` runs of
    at most ``--time`` seconds each, OMPL's path simplification on.  After each
    run the (simplified) solution is checked densely with Coal, every 0.0025
@@ -84,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
     bench.addExperimentParameter("robot", "VARCHAR(64)", robot.name)
     bench.addExperimentParameter("motion_check_resolution_rad", "REAL", "0.01")
     bench.addPlanner(og.RRTConnect(si))
-    bench.addPlanner(vo.VirtualForcePlanner(si, robot, obstacles, problem.scenario.planner, allowed))
+    bench.addPlanner(vo.VirtualForceOMPLPlanner(si, robot, obstacles, problem.scenario.planner, allowed))
 
     coal: dict[str, list[tuple[float | None, int]]] = {}
 

@@ -23,7 +23,8 @@ def test_all_public_classes_are_exported():
     exported = set(vfplan_pin.__all__)
     for name in dir(vfplan_pin):
         obj = getattr(vfplan_pin, name)
-        if isinstance(obj, type) and getattr(obj, "__module__", "").startswith("vfplan_pin.") and not name.startswith("_"):
+        module = getattr(obj, "__module__", "")
+        if isinstance(obj, type) and module.startswith("vfplan_pin.") and not name.startswith("_"):
             assert name in exported, name
 
 

@@ -149,6 +149,18 @@ CASES = [
     ("duplicate-obstacle-name", _mut(_ob(1, name="bench")), None, "obstacles[1].name", r"unique"),
     ("hole-outside-plate", _mut(lambda d: d["obstacles"][1]["holes"][0].update(center=[0, 0.40])), None,
      "obstacles[1].holes[0]", r"inside"),
+    # -- the planner: block
+    ("unknown-method", _mut(lambda d: d["planner"].update(method="rrt")), None, "planner.method",
+     r"vf.*vf-exact.*hybrid.*ompl"),
+    ("unknown-global-planner", _mut(lambda d: d["planner"].update(hybrid={"global_planner": "NoSuch"})), None,
+     "planner.hybrid.global_planner", r"OMPL geometric planner, one of: .*RRTConnect.*\(got 'NoSuch'\)"),
+    ("refused-global-planner", _mut(lambda d: d["planner"].update(hybrid={"global_planner": "LBKPIECE1"})), None,
+     "planner.hybrid.global_planner", r"last valid state"),
+    ("ompl-iterations-zero", _mut(lambda d: d["planner"].update(hybrid={"ompl_iterations": 0})), None,
+     "planner.hybrid.ompl_iterations", r"integer >= 1"),
+    ("preset-not-paper", _mut(lambda d: d["planner"].update(preset="fast")), None, "planner.preset", r"paper"),
+    ("rate-too-high", _mut(_set("timing", {"rate_hz": 1.0e6})), None, "timing.rate_hz", r"<= 100000"),
+    ("velocity-scale-zero", _mut(_set("timing", {"velocity_scale": 0})), None, "timing.velocity_scale", r"> ?0"),
 ]
 
 

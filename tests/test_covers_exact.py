@@ -10,18 +10,18 @@ import numpy as np
 import pytest
 
 from vfplan_pin import CollisionChecker, ObstacleSpec, Pose, Status, build_obstacle, load_robot, load_scenario, plan
-from vfplan_pin.engine.checks import ellipsoid_check
 from vfplan_pin.cli.main import main
+from vfplan_pin.engine.checks import ellipsoid_check
+from vfplan_pin.engine.result import PlanResult
 from vfplan_pin.model.covers import (
-    coverage,
     cover_report,
+    coverage,
     ellipsoid_volume,
     fit_cover,
     fit_covers,
     link_surface_points,
     volume_ratio,
 )
-from vfplan_pin.engine.result import PlanResult
 
 REPO = Path(__file__).resolve().parent.parent
 SCENARIOS = REPO / "scenarios"
@@ -124,7 +124,8 @@ def ball_robot(tmp_path):
 
 def test_exact_distance_sphere_against_box_by_hand(ball_robot):
     """Sphere r = 0.1 at (0.5, 0, 0.3); box 0.2^3 centred at (1.0, 0.05, 0.3): gap 1.0 - 0.1 - 0.5 - 0.1 = 0.3."""
-    box = build_obstacle(ObstacleSpec(name="box", type="box", size=(0.2, 0.2, 0.2), pose=Pose(position=(1.0, 0.05, 0.3))))
+    box = build_obstacle(ObstacleSpec(name="box", type="box", size=(0.2, 0.2, 0.2),
+                                      pose=Pose(position=(1.0, 0.05, 0.3))))
     chk = CollisionChecker(ball_robot, [box])
     c = chk.clearance(np.zeros(1))
     assert c.distance == pytest.approx(0.3, abs=1e-6)
@@ -135,7 +136,8 @@ def test_exact_distance_sphere_against_box_by_hand(ball_robot):
     expected = math.hypot(dx, dy) - 0.1
     assert chk.clearance(q).distance == pytest.approx(expected, abs=1e-6)
     # penetration is a negative signed distance
-    inner = build_obstacle(ObstacleSpec(name="in", type="box", size=(0.2, 0.2, 0.2), pose=Pose(position=(0.65, 0, 0.3))))
+    inner = build_obstacle(ObstacleSpec(name="in", type="box", size=(0.2, 0.2, 0.2),
+                                        pose=Pose(position=(0.65, 0, 0.3))))
     assert CollisionChecker(ball_robot, [inner]).clearance(np.zeros(1)).distance == pytest.approx(-0.05, abs=1e-6)
 
 
@@ -194,7 +196,8 @@ def test_compare_end_to_end(tmp_path, capsys):
 
 
 def test_compare_rejects_unknown_method(tmp_path, capfd):
-    rc = main(["compare", str(SCENARIOS / "paper_task1.yaml"), "--methods", "vf,teleport", "--out", str(tmp_path / "x")])
+    rc = main(["compare", str(SCENARIOS / "paper_task1.yaml"), "--methods", "vf,teleport",
+               "--out", str(tmp_path / "x")])
     assert rc == 2
     err = capfd.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--methods" in err[0] and "vf-exact" in err[0]

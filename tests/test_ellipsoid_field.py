@@ -128,7 +128,8 @@ def test_distance_ratio_on_dmin_surface_equals_kp(kp):
         a = kp * L / 2.0
         b = math.sqrt(a * a - c * c)
         theta, phi = rng.uniform(0, math.pi), rng.uniform(0, 2 * math.pi)
-        local = np.array([a * math.cos(theta), b * math.sin(theta) * math.cos(phi), b * math.sin(theta) * math.sin(phi)])
+        local = np.array([a * math.cos(theta), b * math.sin(theta) * math.cos(phi),
+                          b * math.sin(theta) * math.sin(phi)])
         p_ob = centre + R @ local
         p1 = centre - c * R[:, 0]
         p2 = centre + c * R[:, 0]
@@ -196,7 +197,8 @@ def test_step_below_er_epsilon():
     for er in (0.0, 1e-9, 9.99e-7):
         assert repulsion_magnitude(KP - 1e-3, KP, er, KF) == KF
         assert repulsion_magnitude(0.0, KP, er, KF) == KF
-        assert repulsion_magnitude(KP, KP, er, KF) == KF / 2
+        # on the D_min surface: the Er -> 0+ limit of eq (12), Kf e^5 / (1 + e^5) (was Kf / 2)
+        assert repulsion_magnitude(KP, KP, er, KF) == pytest.approx(KF * math.exp(5) / (1 + math.exp(5)), rel=1e-15)
         assert repulsion_magnitude(KP + 1e-12, KP, er, KF) == 0.0
         assert repulsion_magnitude(KP + 5.0, KP, er, KF) == 0.0
     # a custom epsilon
@@ -258,7 +260,7 @@ def test_magnitude_finite_and_bounded(cx, kp, er, kf):
 @given(**FIELD_ARGS)
 def test_magnitude_zero_outside_dmax(cx, kp, er, kf):
     assume(cx >= kp + er)
-    assume(not (er < 1e-6 and cx == kp))  # the documented Kf/2 midpoint of the Er -> 0 step
+    assume(not (er < 1e-6 and cx == kp))  # the documented Kf e^5/(1+e^5) of the Er -> 0 step at Cx = Kp
     assert repulsion_magnitude(cx, kp, er, kf) == 0.0
 
 
@@ -312,9 +314,10 @@ def test_magnitude_non_increasing_dense_grid(er):
 # ---------------------------------------------------------------- eq (13)
 
 
-def _foot_on_line(p_ob, p1, p2):
-    u = (p2 - p1) / np.linalg.norm(p2 - p1)
-    return p1 + float((p_ob - p1) @ u) * u
+def _foot_on_segment(p_ob, p1, p2):
+    L = np.linalg.norm(p2 - p1)
+    u = (p2 - p1) / L
+    return p1 + min(max(float((p_ob - p1) @ u), 0.0), L) * u
 
 
 def test_direction_hand_example():
@@ -322,9 +325,10 @@ def test_direction_hand_example():
     # obstacle at (2, 0, 0.5): the force on the link points from it to the z axis, i.e. -x
     d = repulsion_direction(np.array([2.0, 0.0, 0.5]), p1, p2)
     np.testing.assert_allclose(d, [-1.0, 0.0, 0.0], atol=1e-15)
-    # beyond the end of the segment: still perpendicular to the LINE (no clamping)
+    # beyond the end of the segment: from P_ob to the nearest end, P2 (the foot is clamped to the segment;
+    # it was perpendicular to the LINE, (0, 1, 0), before)
     d = repulsion_direction(np.array([0.0, -3.0, 7.0]), p1, p2)
-    np.testing.assert_allclose(d, [0.0, 1.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(d, np.array([0.0, 3.0, -6.0]) / math.sqrt(45.0), atol=1e-15)
 
 
 def test_direction_properties_random():
@@ -336,11 +340,13 @@ def test_direction_properties_random():
         p_ob = rng.uniform(-2, 2, 3)
         d = repulsion_direction(p_ob, p1, p2)
         L = p2 - p1
-        foot = _foot_on_line(p_ob, p1, p2)
+        foot = _foot_on_segment(p_ob, p1, p2)
+        t = float((p_ob - p1) @ L) / float(L @ L)
         assert d.shape == (3,)
         assert np.all(np.isfinite(d))
         assert np.linalg.norm(d) == pytest.approx(1.0, abs=1e-12)
-        assert abs(float(d @ L)) / np.linalg.norm(L) < 1e-12
+        if 0.0 <= t <= 1.0:  # abeam the segment: perpendicular to L (eq 13); beyond its ends it points to an end
+            assert abs(float(d @ L)) / np.linalg.norm(L) < 1e-12
         assert float(d @ (foot - p_ob)) > 0.0
         np.testing.assert_allclose(d, (foot - p_ob) / np.linalg.norm(foot - p_ob), atol=1e-9)
 
@@ -354,8 +360,29 @@ def test_direction_properties_random():
         ([0.0, 1.0, 0.0], [0.0, -1.0, 0.0]),  # along -y
     ],
 )
-@pytest.mark.parametrize("t", [-0.5, 0.0, 0.3, 1.0, 2.0])
-def test_direction_fallback_on_the_line(p1, p2, t):
+@pytest.mark.parametrize("t", [-0.5, 2.0])
+def test_direction_on_the_line_beyond_the_segment(p1, p2, t):
+    """On the axis beyond an end: along the axis, towards the link (no fallback needed any more)."""
+    p1, p2 = np.array(p1), np.array(p2)
+    L = p2 - p1
+    u = L / np.linalg.norm(L)
+    centre = p1 + 0.4 * L + 0.25 * unit_perpendicular(L, np.random.default_rng(6))
+    d = repulsion_direction(p1 + t * L, p1, p2, fallback_from=centre)  # the centre is not used
+    np.testing.assert_allclose(d, u if t < 0 else -u, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "p1, p2",
+    [
+        ([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]),  # along x
+        ([0.0, 0.0, 0.0], [0.0, 0.0, 2.0]),  # along z
+        ([0.1, -0.2, 0.3], [0.5, 0.4, -0.3]),  # oblique
+        ([0.0, 1.0, 0.0], [0.0, -1.0, 0.0]),  # along -y
+    ],
+)
+@pytest.mark.parametrize("t", [0.0, 0.3, 1.0])
+def test_direction_fallback_on_the_segment(p1, p2, t):
+    # (was test_direction_fallback_on_the_line, with t = -0.5 and 2.0 too: those are now regular points)
     p1, p2 = np.array(p1), np.array(p2)
     L = p2 - p1
     p_ob = p1 + t * L

@@ -7,6 +7,8 @@ import json
 from pathlib import Path
 
 import numpy as np
+
+from vfplan_pin.engine.loop import RunOutcome
 import pytest
 
 from vfplan_pin import CollisionChecker, Status, build_problem, load_scenario, make_planner, parse_scenario, plan
@@ -83,20 +85,21 @@ def test_stall_then_replan(monkeypatch):
     sc = load_scenario(SCENARIOS / "ur5_box.yaml")
     pb = build_problem(_method(sc, "hybrid"))
     pl: HybridPlanner = make_planner(pb)
-    real = pl.vf.plan
+    real = pl.vf.run
     calls = []
 
-    def stall_first(q, targets, rests=None):
-        res = real(q, targets, rests)
+    def stall_first(q, targets, rests=None, trace=None, keep_colliding_step=True):
+        before = 0 if trace is None else trace.steps
+        out, ref, trace = real(q, targets, rests, trace, keep_colliding_step)
         calls.append(np.array(q))
         if len(calls) == 1:  # pretend the first drive got stuck half-way
-            k = max(1, res.iterations // 2)
-            from vfplan_pin.methods.hybrid import _truncate
+            trace.truncate(before + max(1, out.steps // 2))
+            stuck = RunOutcome(status=Status.STALLED, q=trace.path[-1].copy(), v=np.zeros_like(q),
+                               steps=trace.steps - before)
+            return stuck, ref, trace
+        return out, ref, trace
 
-            return dataclasses.replace(_truncate(res, k), status=Status.STALLED, message="stalled (test)")
-        return res
-
-    monkeypatch.setattr(pl.vf, "plan", stall_first)
+    monkeypatch.setattr(pl.vf, "run", stall_first)
     res = pl.plan(pb.start, pb.targets)
     assert res.success
     assert pl.info["replans"] == 1 and len(calls) == 2

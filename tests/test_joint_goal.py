@@ -2,24 +2,28 @@
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-from vfplan_pin import ScenarioError, Status, build_problem, load_scenario, parse_scenario, plan
+from vfplan_pin import ScenarioError, Status, build_problem, parse_scenario, plan
 
 REPO = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="module")
 def panda_goal():
-    """A collision-free configuration of the Panda round the pillar: where its position plan ended."""
+    """A collision-free configuration of the Panda round the pillar: where its position plan ended.
+
+    Then another posture of the same region, clear of the field (38.7 mm from the pillar): a goal posture
+    inside some link's D_max is held off by the field and cannot be reached to 0.02 rad (the first offset
+    tried, +0.3 rad on joint 5, put link 5 at Cx = 1.20 there after the head-on correction of eq (13)).
+    """
     res = plan(REPO / "scenarios" / "panda_box.yaml")
     assert res.success
-    return res.path[-1] + np.array([0.0, 0.0, 0.0, 0.0, 0.3, -0.2, 0.4])  # another posture, same region
+    return res.path[-1] + np.array([0.0, 0.0, 0.0, 0.0, -0.3, -0.2, 0.4])
 
 
 def _joint_goal_scenario(q_goal, method="vf"):

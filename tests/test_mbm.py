@@ -279,7 +279,7 @@ def test_bench_bad_input_exit_2(tmp_path, capsys):
     assert "--families: families of panda: bookshelf_small" in capsys.readouterr().out
     rc = _cli(["bench", "mbm", "--methods", "vf,rrt", "--data", str(DATA), "--out", str(tmp_path / "o")])
     assert rc == 2
-    assert "--methods: names from: vf, vf-exact, ompl, hybrid, pyroboplan (got 'rrt')" in \
+    assert "--methods: names from: vf, vf-exact, hybrid, ompl, pyroboplan (got 'rrt')" in \
         capsys.readouterr().out
     rc = _cli(["bench", "mbm", "--data", str(tmp_path / "nodata"), "--out", str(tmp_path / "o")])
     assert rc == 2

@@ -171,7 +171,7 @@ def _simple_setup(task1, goal_q, **kw):
     si, chk = vo.space_information(task1.robot, task1.obstacles)
     ss = og.SimpleSetup(si)
     ss.setStartAndGoalStates(vo.array_to_state(si, task1.start), vo.array_to_state(si, goal_q))
-    planner = vo.VirtualForcePlanner(si, task1.robot, task1.obstacles, task1.scenario.planner, **kw)
+    planner = vo.VirtualForceOMPLPlanner(si, task1.robot, task1.obstacles, task1.scenario.planner, **kw)
     ss.setPlanner(planner)
     return ss, planner, chk
 

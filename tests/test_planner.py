@@ -134,11 +134,17 @@ def test_iteration_cap_is_a_status():
 
 
 def test_local_minimum_is_stalled():
-    """A wall straight across the way traps the UR5 (a local minimum), reported as stalled."""
+    """A wall straight across the way traps the UR5 (a local minimum), reported as stalled.
+
+    The wall is 10 cm thick.  A 4 cm wall stalled the arm while eq (13)'s direction came from the infinite
+    line through the link; with the foot clamped to the segment (the head-on correction), the forearm's
+    end cap is pushed back along the forearm, which turns the elbow less, and it reaches that thin wall:
+    status ``collision``, reported as such (as in ``test_weak_field_ends_in_collision_status``).
+    """
     data = {
         "name": "trap", "robot": "ur5", "start": [0, -1.5708, 1.5708, -1.5708, -1.5708, 0],
         "obstacles": [{"name": "bench", "type": "box", "size": [1.2, 1.2, 0.05], "position": [0, 0, -0.025]},
-                      {"name": "wall", "type": "box", "size": [0.6, 0.04, 0.5], "position": [0.45, -0.15, 0.25]}],
+                      {"name": "wall", "type": "box", "size": [0.6, 0.1, 0.5], "position": [0.45, -0.15, 0.25]}],
         "targets": [{"position": [0.45, -0.3, 0.2]}],
         "allowed_contacts": [["base_link", "bench"]],
     }

@@ -22,12 +22,19 @@ import numpy as np
 import pytest
 
 from vfplan_pin import PlanResult, Status, build_problem, parse_scenario, plan
-from vfplan_pin.io.output import metrics_dict
 from vfplan_pin.adapters.plots import PLOT_FILES, plot_pngs, write_plots
-from vfplan_pin.cli.progress import Progress
-from vfplan_pin.adapters.report import (COLORS, MAX_FRAMES, chromium_args, meshcat_bundle_path, pack_commands, scene_commands,
-                               write_report)
+from vfplan_pin.adapters.report import (
+    COLORS,
+    MAX_FRAMES,
+    chromium_args,
+    meshcat_bundle_path,
+    pack_commands,
+    scene_commands,
+    write_report,
+)
 from vfplan_pin.adapters.viewer import view
+from vfplan_pin.cli.progress import Progress
+from vfplan_pin.io.output import metrics_dict
 
 CHROMIUM = shutil.which("chromium")
 NO_CHROMIUM = ("CHROMIUM IS NOT INSTALLED: the real-browser test of report.html DID NOT RUN "

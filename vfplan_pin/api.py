@@ -4,29 +4,29 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from vfplan_pin.methods.vf import VirtualForcePlanner
+from vfplan_pin.config import PlannerConfig
 from vfplan_pin.engine.result import PlanResult
 from vfplan_pin.io.scenario import Problem, Scenario, build_problem, load_scenario
+from vfplan_pin.methods import registry
 
 __all__ = ["make_planner", "plan"]
 
 
-def make_planner(problem: Problem):
-    """The planner a problem's ``planner.method`` asks for (``vf``, ``vf-exact``, ``hybrid``, ``ompl``).
+def make_planner(problem: Problem, method: str | None = None, *, config: PlannerConfig | None = None):
+    """The planner a problem asks for: ``method`` (``vf``, ``vf-exact``, ``hybrid``, ``ompl``), by default
+    its ``planner.method``; ``config`` (default: the scenario's ``planner``) is handed to it with that method.
 
-    Every planner has ``plan(start, targets) -> PlanResult`` and ``check_start``.
+    Every planner has ``plan(start, targets) -> PlanResult`` and ``check_start``; the classes are
+    :data:`vfplan_pin.methods.registry.METHODS`.
+
+    Raises:
+        ConfigError: an unknown method.
     """
-    sc = problem.scenario
-    if sc.planner.method in ("hybrid", "ompl"):
-        from vfplan_pin.methods.hybrid import HybridPlanner, OmplOnlyPlanner
-
-        cls = HybridPlanner if sc.planner.method == "hybrid" else OmplOnlyPlanner
-        return cls(problem.robot, problem.obstacles, sc.planner, sc.allowed_contacts)
-    return VirtualForcePlanner(problem.robot, problem.obstacles, sc.planner, sc.allowed_contacts)
+    return registry.make_planner(problem, method, config=config)
 
 
-def plan(scenario: Scenario | Problem | str | Path) -> PlanResult:
-    """Load (if needed), check and solve a scenario.
+def plan(scenario: Scenario | Problem | str | Path, method: str | None = None) -> PlanResult:
+    """Load (if needed), check and solve a scenario, with ``method`` (default: its ``planner.method``).
 
     >>> res = plan("scenarios/paper_task1.yaml")  # doctest: +SKIP
     >>> res.status, res.iterations                 # doctest: +SKIP
@@ -34,4 +34,4 @@ def plan(scenario: Scenario | Problem | str | Path) -> PlanResult:
     if isinstance(scenario, (str, Path)):
         scenario = load_scenario(scenario)
     problem = scenario if isinstance(scenario, Problem) else build_problem(scenario)
-    return make_planner(problem).plan(problem.start, problem.targets)
+    return make_planner(problem, method).plan(problem.start, problem.targets)

@@ -4,7 +4,7 @@ The scenario YAML (``planner:`` block) loads into exactly these objects, so ever
 default lives here and nowhere else.  All values are SI: metres, seconds,
 newtons, radians.
 
-The ``paper`` preset reproduces the constants of Section IV of the paper
+The defaults reproduce the constants of Section IV of the paper
 (dt = 0.1 s, Kf = 100, I = [200 200 200 100 100 1], k_sp = [.5 .5 .5 .001 .001
 .001], Ks = 10, Kzero = 0.001, Katt = 200).  Two readings were needed:
 
@@ -26,10 +26,12 @@ The ``paper`` preset reproduces the constants of Section IV of the paper
 from __future__ import annotations
 
 import dataclasses
+import numbers
 from dataclasses import dataclass
 from dataclasses import field as dc_field
 from typing import Literal
 
+from vfplan_pin.errors import ConfigError
 
 __all__ = [
     "AttractionParams",
@@ -39,18 +41,17 @@ __all__ = [
     "HybridParams",
     "WAYPOINT_SPACING_RAD",
     "PlannerConfig",
-    "METHODS",
-    "PRESETS",
+    "METHOD_NAMES",
     "PAPER_DAMPING_TIME",
     "paper_joint_vector",
 ]
 
+#: The names ``planner.method`` accepts (their classes: :data:`vfplan_pin.methods.registry.METHODS`).
 #: ``vf``: the paper's ellipsoid field; ``vf-exact``: the same with repulsion from exact
-#: Coal distances (see :mod:`vfplan_pin.exact_field`).
+#: Coal distances (see :mod:`vfplan_pin.forces.exact_field`).
 #: ``hybrid``: OMPL intermediate goals driven by the VF layer, replanning on stalls;
-#: ``ompl``: the global planner alone (see :mod:`vfplan_pin.hybrid`).
-METHODS: tuple[str, ...] = ("vf", "vf-exact", "hybrid", "ompl")
-PRESETS: tuple[str, ...] = ("paper",)
+#: ``ompl``: the global planner alone (see :mod:`vfplan_pin.methods.hybrid`).
+METHOD_NAMES: tuple[str, ...] = ("vf", "vf-exact", "hybrid", "ompl")
 
 #: The paper's beta is not given: beta_i = I_i / PAPER_DAMPING_TIME [s].
 #: Measured on Task 1 (J1 = 120 deg start): tau_beta = 2 s overshoots into the
@@ -111,8 +112,7 @@ class FieldParams:
     def __post_init__(self) -> None:
         _check_positive(self, ("k_f", "er_epsilon"))
         if self.cancel_attraction not in (True, False, "support"):
-            raise ValueError("FieldParams.cancel_attraction: expected true, false or 'support', "
-                             f"got {self.cancel_attraction!r}")
+            raise ConfigError("FieldParams.cancel_attraction", "true, false or 'support'", self.cancel_attraction)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -138,21 +138,21 @@ class DynamicsParams:
 
     def __post_init__(self) -> None:
         if self.mode not in ("paper", "rigid_body"):
-            raise ValueError(f"DynamicsParams.mode: expected 'paper' or 'rigid_body', got {self.mode!r}")
+            raise ConfigError("DynamicsParams.mode", "'paper' or 'rigid_body'", self.mode)
         _check_positive(self, ("dt",))
         for name in ("inertia", "stiffness"):
             v = getattr(self, name)
             if v is not None:
                 object.__setattr__(self, name, tuple(float(x) for x in v))
                 if any(not x >= 0 for x in getattr(self, name)):
-                    raise ValueError(f"DynamicsParams.{name}: expected non-negative values, got {v!r}")
+                    raise ConfigError(f"DynamicsParams.{name}", "non-negative values", v)
         d = self.damping
         if isinstance(d, (list, tuple)):
             object.__setattr__(self, "damping", tuple(float(x) for x in d))
             if any(not x >= 0 for x in self.damping):  # type: ignore[union-attr]
-                raise ValueError(f"DynamicsParams.damping: expected values >= 0, got {d!r}")
+                raise ConfigError("DynamicsParams.damping", "values >= 0", d)
         elif d is not None and not float(d) >= 0:
-            raise ValueError(f"DynamicsParams.damping: expected a value >= 0, got {d!r}")
+            raise ConfigError("DynamicsParams.damping", "a value >= 0", d)
 
     def inertia_vector(self, n: int) -> tuple[float, ...]:
         return self.inertia if self.inertia is not None else paper_joint_vector(n, 200.0, 100.0, 1.0)
@@ -186,9 +186,13 @@ class TerminationParams:
     max_time_s: float | None = None
 
     def __post_init__(self) -> None:
-        if self.max_iterations < 1 or self.stall_window < 2:
-            raise ValueError("TerminationParams: max_iterations >= 1 and stall_window >= 2 expected")
+        if not (_is_int(self.max_iterations) and self.max_iterations >= 1):
+            raise ConfigError("TerminationParams.max_iterations", "an integer >= 1", self.max_iterations)
+        if not (_is_int(self.stall_window) and self.stall_window >= 2):
+            raise ConfigError("TerminationParams.stall_window", "an integer >= 2", self.stall_window)
         _check_positive(self, ("stall_tolerance",))
+        if self.max_time_s is not None:
+            _check_positive(self, ("max_time_s",))
 
 
 #: Joint-space path length between the hybrid method's intermediate goals [rad].
@@ -201,7 +205,13 @@ class HybridParams:
 
     Attributes:
         global_planner: An OMPL geometric planner by name (RRTConnect, RRT, PRM, ...).
-        time_limit_s: Planning time budget per global plan [s].
+        time_limit_s: Planning time budget per global plan [s]; with ``ompl_iterations``
+            a wall-clock safety cap only.
+        ompl_iterations: Iteration budget per global plan: OMPL stops after this many
+            polls of its termination condition (RRTConnect polls once per iteration,
+            so for a given seed the outcome does not depend on the machine's speed);
+            ``None``: no iteration budget, ``time_limit_s`` alone
+            (:func:`vfplan_pin.adapters.ompl.plan_global`'s ``iterations``).
         waypoint_spacing_rad: Path length between intermediate goals [rad].
         waypoint_tolerance_m: How close the end-effector must come to an
             intermediate goal before the next one [m].
@@ -232,6 +242,7 @@ class HybridParams:
 
     global_planner: str = "RRTConnect"
     time_limit_s: float = 2.0
+    ompl_iterations: int | None = None
     waypoint_spacing_rad: float = WAYPOINT_SPACING_RAD
     waypoint_tolerance_m: float = 0.01
     max_replans: int = 3
@@ -247,15 +258,18 @@ class HybridParams:
         _check_positive(self, ("time_limit_s", "waypoint_spacing_rad", "waypoint_tolerance_m", "goal_margin_m",
                                "k_att", "stiffness", "connect_rad"))
         if not (0.0 <= self.path_margin_m < 1.0):
-            raise ValueError(f"HybridParams.path_margin_m: expected [0, 1) m, got {self.path_margin_m!r}")
-        if not (isinstance(self.max_replans, int) and 0 <= self.max_replans <= 100):
-            raise ValueError(f"HybridParams.max_replans: expected an integer in [0, 100], got {self.max_replans!r}")
+            raise ConfigError("HybridParams.path_margin_m", "a clearance in [0, 1) m", self.path_margin_m)
+        if not (_is_int(self.max_replans) and 0 <= self.max_replans <= 100):
+            raise ConfigError("HybridParams.max_replans", "an integer in [0, 100]", self.max_replans)
         for name in ("ik_restarts", "ik_solutions"):
             v = getattr(self, name)
-            if not (isinstance(v, int) and 1 <= v <= 10_000):
-                raise ValueError(f"HybridParams.{name}: expected an integer in [1, 10000], got {v!r}")
+            if not (_is_int(v) and 1 <= v <= 10_000):
+                raise ConfigError(f"HybridParams.{name}", "an integer in [1, 10000]", v)
+        if self.ompl_iterations is not None and not (_is_int(self.ompl_iterations) and self.ompl_iterations >= 1):
+            raise ConfigError("HybridParams.ompl_iterations", "an integer >= 1, or None (no iteration budget)",
+                              self.ompl_iterations)
         if not isinstance(self.global_planner, str) or not self.global_planner:
-            raise ValueError("HybridParams.global_planner: expected an OMPL planner name")
+            raise ConfigError("HybridParams.global_planner", "an OMPL planner name", self.global_planner)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -263,7 +277,6 @@ class PlannerConfig:
     """Everything that configures one planning run (the scenario's ``planner:``)."""
 
     method: str = "vf"
-    preset: str = "paper"
     attraction: AttractionParams = dc_field(default_factory=AttractionParams)
     field: FieldParams = dc_field(default_factory=FieldParams)
     dynamics: DynamicsParams = dc_field(default_factory=DynamicsParams)
@@ -272,10 +285,8 @@ class PlannerConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise ValueError(f"PlannerConfig.method: expected one of {METHODS}, got {self.method!r}")
-        if self.preset not in PRESETS:
-            raise ValueError(f"PlannerConfig.preset: expected one of {PRESETS}, got {self.preset!r}")
+        if self.method not in METHOD_NAMES:
+            raise ConfigError("PlannerConfig.method", f"one of {', '.join(METHOD_NAMES)}", self.method)
 
     def replace(self, **changes) -> PlannerConfig:
         return dataclasses.replace(self, **changes)
@@ -284,5 +295,9 @@ class PlannerConfig:
 def _check_positive(obj: object, names: tuple[str, ...]) -> None:
     for name in names:
         v = getattr(obj, name)
-        if not (isinstance(v, (int, float)) and v > 0 and v < float("inf")):
-            raise ValueError(f"{type(obj).__name__}.{name}: expected a finite number > 0, got {v!r}")
+        if not (isinstance(v, (int, float)) and not isinstance(v, bool) and 0 < v < float("inf")):
+            raise ConfigError(f"{type(obj).__name__}.{name}", "a finite number > 0", v)
+
+
+def _is_int(v: object) -> bool:
+    return isinstance(v, numbers.Integral) and not isinstance(v, bool)

@@ -1,13 +1,22 @@
 """One exception tree for vfplan-pin.
 
 Expected planning outcomes (target not reached, local minimum, collision) are a
-:class:`~vfplan_pin.result.Status` in the result, never an exception.  These
-exceptions are for misuse and bad input only.
+:class:`~vfplan_pin.engine.result.Status` in the result, never an exception.  These
+exceptions are for misuse and bad input only::
+
+    VfplanError
+    +-- InputError          bad user input: FILE: KEY.PATH: expected ... (got ...)
+    |   +-- ScenarioError   a scenario file
+    |   +-- RobotError      a robot file or its URDF
+    |   +-- OutputError     a result folder that cannot be written where asked
+    +-- ConfigError         API misuse, an invalid parameter (also a ValueError)
+
+The CLI prints any of them as one line, ``vfplan: error: ...``, and exits with code 2.
 """
 
 from __future__ import annotations
 
-__all__ = ["VfplanError", "InputError", "ScenarioError", "RobotError"]
+__all__ = ["VfplanError", "InputError", "ScenarioError", "RobotError", "OutputError", "ConfigError"]
 
 
 class VfplanError(Exception):
@@ -34,6 +43,9 @@ class InputError(VfplanError):
         self.got = got
         super().__init__(self._message())
 
+    def __reduce__(self):  # picklable (worker processes), whatever the subclass
+        return (type(self), (self.file, self.key_path, self.expected, self.got))
+
     def _message(self) -> str:
         msg = f"{self.file}: {self.key_path}: {self.expected}"
         if self.got is not None:
@@ -55,3 +67,42 @@ class ScenarioError(InputError):
 
 class RobotError(InputError):
     """A robot file or its URDF is malformed, or a robot name is unknown."""
+
+
+class OutputError(InputError):
+    """The result folder cannot be written where it was asked for."""
+
+
+_NOT_GIVEN = object()
+
+
+class ConfigError(VfplanError, ValueError):
+    """API misuse or an invalid parameter: ``KEY: expected ..., got ...`` (one line).
+
+    Also a :class:`ValueError`, so ``except ValueError`` keeps working.  Raised by
+    the parameter objects' validation (:mod:`vfplan_pin.config`,
+    :class:`~vfplan_pin.io.scenario.TimingOptions`, ...) and by functions given
+    arguments they cannot use; a file's bad content is an :class:`InputError`.
+
+    Attributes:
+        key: What was wrong, e.g. ``TimingOptions.rate_hz`` or ``plan_global.planner``.
+        field: The parameter's own name (the part of ``key`` after its last dot),
+            e.g. ``rate_hz``; the CLI maps it to its flag.
+        expected: What was expected, in words.
+        got: The value given (``None`` when not relevant).
+    """
+
+    def __init__(self, key: str, expected: str, got: object = _NOT_GIVEN):
+        self.key = str(key)
+        self.field = self.key.rsplit(".", 1)[-1]
+        self.expected = str(expected)
+        self.got = None if got is _NOT_GIVEN else got
+        self._args = (self.key, self.expected) + (() if got is _NOT_GIVEN else (got,))
+        msg = f"{self.key}: expected {self.expected}"
+        if got is not _NOT_GIVEN:
+            text = repr(got)
+            msg += f", got {text[:77] + '...' if len(text) > 80 else text}"
+        super().__init__(_one_line(msg))
+
+    def __reduce__(self):  # picklable (worker processes)
+        return (type(self), self._args)

@@ -19,13 +19,13 @@ import io
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import BinaryIO, Union
+from typing import BinaryIO
 
 import numpy as np
 
 from vfplan_pin.config import PlannerConfig
-from vfplan_pin.forces.eq10_14_ellipsoid_field import repulsion_magnitude
 from vfplan_pin.engine.result import PlanResult
+from vfplan_pin.forces.eq10_14_ellipsoid_field import repulsion_magnitude
 from vfplan_pin.model.robot import Robot
 
 __all__ = [
@@ -40,7 +40,7 @@ __all__ = [
 ]
 
 #: Where a plot goes: a file path (written atomically) or a binary file object (e.g. ``io.BytesIO``).
-PlotTarget = Union[str, Path, BinaryIO]
+PlotTarget = str | Path | BinaryIO
 #: The files :func:`write_plots` writes, in order.
 PLOT_FILES = ("joint_angles.png", "force_field.png", "clearance.png", "forces.png")
 #: Er values of the force-field plot (the paper's Fig. 3 shows a family like it).
@@ -139,7 +139,7 @@ def plot_force_field(path: PlotTarget, robot: Robot, config: PlannerConfig,
                      er_values: Sequence[float] = DEFAULT_ER_VALUES, result: PlanResult | None = None) -> PlotTarget:
     """|F_rep| against Cx for several Er, one panel per distinct Kp (paper Fig. 3).
 
-    Uses :func:`~vfplan_pin.ellipsoid_field.repulsion_magnitude` (eq (12), zero
+    Uses :func:`~vfplan_pin.forces.eq10_14_ellipsoid_field.repulsion_magnitude` (eq (12), zero
     outside D_max, the Er -> 0 step).  Solid grey: D_min (Cx = Kp); dotted: each
     D_max (Cx = Kp + Er).
     """
@@ -286,9 +286,9 @@ def write_plots(out_dir: Path, result: PlanResult, robot: Robot, config: Planner
     """Write the four PNGs (:data:`PLOT_FILES`) into ``out_dir``; return their paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    return [
-        plot_joint_angles(out / PLOT_FILES[0], result, robot),
-        plot_force_field(out / PLOT_FILES[1], robot, config, er_values, result),
-        plot_clearance(out / PLOT_FILES[2], result, config.dynamics.dt),
-        plot_forces(out / PLOT_FILES[3], result),
-    ]
+    paths = [out / name for name in PLOT_FILES]
+    plot_joint_angles(paths[0], result, robot)
+    plot_force_field(paths[1], robot, config, er_values, result)
+    plot_clearance(paths[2], result, config.dynamics.dt)
+    plot_forces(paths[3], result)
+    return paths

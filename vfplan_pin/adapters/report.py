@@ -5,7 +5,7 @@ bundle (``meshcat/viewer/dist/main.min.js``, three.js inside) and the scene as
 meshcat's own msgpack commands (base64), fed to ``viewer.handle_command_bytearray``
 in order, which is what meshcat's ``static_html()`` does with the commands a
 running server recorded.  Here :func:`scene_commands` builds those commands
-locally, and :mod:`vfplan_pin.viewer` sends the same list to a live server.
+locally, and :mod:`vfplan_pin.adapters.viewer` sends the same list to a live server.
 
 The scene: the obstacles (box and plate parts, spheres, cylinders, capsules,
 meshes, point clouds), the targets (green spheres), the end-effector path (an
@@ -154,7 +154,7 @@ def _tube_mesh(points: np.ndarray, radius: float, sides: int = 8) -> tuple[np.nd
     n = np.cross(tang[0], ref)
     n /= np.linalg.norm(n)
     verts = []
-    for k, (p, t) in enumerate(zip(pts, tang)):
+    for p, t in zip(pts, tang):
         n = n - float(n @ t) * t  # transport the normal along the curve
         nn = np.linalg.norm(n)
         n = n / nn if nn > 1e-9 else np.cross(t, ref) / max(np.linalg.norm(np.cross(t, ref)), 1e-9)
@@ -165,10 +165,10 @@ def _tube_mesh(points: np.ndarray, radius: float, sides: int = 8) -> tuple[np.nd
     faces = []
     for k in range(len(pts) - 1):
         for s in range(sides):
-            a, b = k * sides + s, k * sides + (s + 1) % sides
-            c, d = a + sides, b + sides
-            faces.append((a, b, c))
-            faces.append((b, d, c))
+            i0, i1 = k * sides + s, k * sides + (s + 1) % sides
+            i2, i3 = i0 + sides, i1 + sides
+            faces.append((i0, i1, i2))
+            faces.append((i1, i3, i2))
     return np.array(verts, float), np.array(faces, np.uint32)
 
 
@@ -183,12 +183,12 @@ def _triangles(shape) -> tuple[np.ndarray, np.ndarray] | None:
         if hasattr(shape, "num_polygons") and hasattr(shape, "points"):
             v = np.asarray(shape.points(), float).reshape(-1, 3)
             n = int(shape.num_polygons)
-            f = []
+            fan: list[tuple[int, int, int]] = []
             for i in range(n):
                 poly = shape.polygons(i)
                 ids = [poly[k] for k in range(int(poly.size()))]
-                f.extend((ids[0], ids[k], ids[k + 1]) for k in range(1, len(ids) - 1))  # fan
-            f = np.array(f, np.uint32).reshape(-1, 3)
+                fan.extend((ids[0], ids[k], ids[k + 1]) for k in range(1, len(ids) - 1))  # a fan
+            f = np.array(fan, np.uint32).reshape(-1, 3)
             return (v, f) if len(v) and len(f) else None
     except Exception:  # an unexpected Coal type: no picture rather than no report
         return None
@@ -209,7 +209,8 @@ def _shape_geometry(mc: SimpleNamespace, shape) -> tuple[Any, np.ndarray] | None
     if isinstance(shape, coal.Capsule):
         v, f = _capsule_mesh(float(shape.radius), float(shape.halfLength))
         return mc.g.TriangularMeshGeometry(v, f), eye
-    if isinstance(shape, getattr(coal, "Cone", ())):
+    cone = getattr(coal, "Cone", None)
+    if cone is not None and isinstance(shape, cone):
         return mc.g.Cylinder(2.0 * float(shape.halfLength), radiusTop=0.0,
                              radiusBottom=float(shape.radius)), _rot_x90()
     tri = _triangles(shape)
@@ -344,8 +345,8 @@ def scene_commands(problem, result: PlanResult, *, max_frames: int = MAX_FRAMES,
     """Build the meshcat commands of a plan's scene and its replay.
 
     Args:
-        problem: The :class:`~vfplan_pin.scenario.Problem` (robot, obstacles, targets).
-        result: Its :class:`~vfplan_pin.result.PlanResult`.
+        problem: The :class:`~vfplan_pin.io.scenario.Problem` (robot, obstacles, targets).
+        result: Its :class:`~vfplan_pin.engine.result.PlanResult`.
         max_frames: At most this many animation frames (the path is subsampled
             evenly; target steps and the closest step are kept).
         geometry: Robot links to draw: ``"visual"``, ``"collision"`` (the convex
@@ -476,7 +477,7 @@ def scene_commands(problem, result: PlanResult, *, max_frames: int = MAX_FRAMES,
     root = SimpleNamespace(path=P(("meshcat",)))
     moving = [j for j in range(1, model.njoints)]
     positions = []
-    info: dict[str, list] = {"it": [], "er": [], "clr": [], "act": []}
+    info: dict[str, Any] = {"it": [], "er": [], "clr": [], "act": []}
     ell_names = [e.name for e in robot.ellipsoids]
     clr = np.asarray(result.clearance_m, float)
     for fi, i in enumerate(frames):
@@ -548,7 +549,9 @@ def _set_animation(mc: SimpleNamespace, anim, *, play: bool):
     ``/vfplan_animation`` it comes after them.
     """
 
-    class SetAnimationAt(mc.c.SetAnimation):
+    base: Any = mc.c.SetAnimation
+
+    class SetAnimationAt(base):
         __slots__ = ()
 
         def lower(self):
@@ -575,7 +578,8 @@ _PAGE = """<!DOCTYPE html>
 <link rel="icon" href="data:,">
 <title>%(title)s</title>
 <style>
-  body { margin: 0; font-family: system-ui, -apple-system, "Segoe UI", sans-serif; background: #f4f5f7; color: #1d1f23; }
+  body { margin: 0; font-family: system-ui, -apple-system, "Segoe UI", sans-serif; background: #f4f5f7;
+         color: #1d1f23; }
   header { height: 44px; box-sizing: border-box; padding: 10px 16px; background: #23272e; color: #eef; font-size: 15px;
            white-space: nowrap; overflow: hidden; text-overflow: ellipsis; }
   header b { color: #fff; } header .ok { color: #7ee787; } header .bad { color: #ff7b72; }
@@ -583,10 +587,12 @@ _PAGE = """<!DOCTYPE html>
   #meshcat-pane { position: absolute; inset: 0; overflow: hidden; }
   #hud { position: absolute; left: 10px; top: 10px; padding: 6px 9px; background: rgba(20,22,26,0.72); color: #eef;
          font: 12px/1.45 ui-monospace, monospace; border-radius: 4px; pointer-events: none; white-space: pre; }
-  #legend { position: absolute; left: 10px; bottom: 10px; padding: 5px 8px; background: rgba(20,22,26,0.72); color: #eef;
-            font-size: 12px; border-radius: 4px; pointer-events: none; }
-  #legend span { display: inline-block; width: 10px; height: 10px; margin: 0 4px 0 10px; border-radius: 2px; vertical-align: -1px; }
-  #controls { display: flex; align-items: center; gap: 10px; height: 40px; padding: 0 16px; background: #2d323b; color: #eef; font-size: 13px; }
+  #legend { position: absolute; left: 10px; bottom: 10px; padding: 5px 8px; background: rgba(20,22,26,0.72);
+            color: #eef; font-size: 12px; border-radius: 4px; pointer-events: none; }
+  #legend span { display: inline-block; width: 10px; height: 10px; margin: 0 4px 0 10px; border-radius: 2px;
+                 vertical-align: -1px; }
+  #controls { display: flex; align-items: center; gap: 10px; height: 40px; padding: 0 16px; background: #2d323b;
+              color: #eef; font-size: 13px; }
   #controls button { min-width: 72px; padding: 4px 10px; font-size: 13px; cursor: pointer; }
   #scrub { flex: 1; }
   main { max-width: 1200px; margin: 0 auto; padding: 12px 16px 40px; }
@@ -607,7 +613,8 @@ _PAGE = """<!DOCTYPE html>
 <div id="stage">
   <div id="meshcat-pane"></div>
   <div id="hud">loading the replay...</div>
-  <div id="legend"><span style="background:%(c_link)s"></span>robot<span style="background:%(c_dmin)s"></span>D_min / D_max
+  <div id="legend"><span style="background:%(c_link)s"></span>robot<span
+    style="background:%(c_dmin)s"></span>D_min / D_max
     <span style="background:%(c_act)s"></span>field on<span style="background:%(c_obs)s"></span>obstacle<span
     style="background:%(c_tgt)s"></span>target<span style="background:%(c_path)s"></span>end-effector path</div>
 </div>
@@ -725,7 +732,7 @@ var VFPLAN_CMDS = %(commands)s;
 
 
 def _css(rgb: Sequence[float]) -> str:
-    return "#%06x" % _hex(rgb)
+    return f"#{_hex(rgb):06x}"
 
 
 def _metric_rows(metrics: dict) -> str:
@@ -767,7 +774,7 @@ def report_html(problem, result: PlanResult, metrics: dict | None = None,
                 scene: Scene | None = None, title: str | None = None, **scene_kw) -> str:
     """The text of ``report.html`` (see :func:`write_report`).
 
-    ``pngs``: PNG files, or ``{file name: PNG bytes}`` (:func:`vfplan_pin.plots.plot_pngs`), so a
+    ``pngs``: PNG files, or ``{file name: PNG bytes}`` (:func:`vfplan_pin.adapters.plots.plot_pngs`), so a
     caller can put the page and the plots into one atomic result folder.
     """
     scene = scene or scene_commands(problem, result, **scene_kw)
@@ -826,11 +833,11 @@ def write_report(path: Path | str, problem, result: PlanResult, metrics: dict | 
 
     Args:
         path: The file to write (its folder is created); written atomically.
-        problem: The :class:`~vfplan_pin.scenario.Problem`.
+        problem: The :class:`~vfplan_pin.io.scenario.Problem`.
         result: Its plan.
-        metrics: ``metrics.json``'s content (:func:`~vfplan_pin.output.metrics_dict`), shown as a table.
-        pngs: PNG files to embed (e.g. :func:`vfplan_pin.plots.write_plots`' paths), or
-            ``{file name: PNG bytes}`` (:func:`vfplan_pin.plots.plot_pngs`).
+        metrics: ``metrics.json``'s content (:func:`~vfplan_pin.io.output.metrics_dict`), shown as a table.
+        pngs: PNG files to embed (e.g. :func:`vfplan_pin.adapters.plots.write_plots`' paths), or
+            ``{file name: PNG bytes}`` (:func:`vfplan_pin.adapters.plots.plot_pngs`).
         **scene_kw: Passed to :func:`scene_commands` (``max_frames``, ``geometry``, ``camera``, ...).
 
     Returns:

@@ -3,7 +3,7 @@
 The planner's output is geometric: joint angles per iteration of a pseudo-time
 step.  A controller needs positions, velocities and accelerations at its own
 rate, within the arm's velocity, acceleration and jerk limits.  :func:`time_path`
-turns any joint path (an ``(N, nq)`` array: a :class:`~vfplan_pin.PlanResult`'s
+turns any joint path (an ``(N, nq)`` array: a :class:`~vfplan_pin.engine.result.PlanResult`'s
 ``path``, an OMPL path, ...) into a :class:`TimedTrajectory`.
 
 How (method ``"corners"``, the default; chosen by measurement, see
@@ -63,7 +63,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import ruckig as _ruckig
 
-from vfplan_pin.errors import InputError
+from vfplan_pin.errors import ConfigError, InputError
 
 __all__ = [
     "TimingLimits",
@@ -107,19 +107,19 @@ def _positive_tuple(name: str, values) -> tuple[float, ...]:
     try:
         t = tuple(float(x) for x in np.asarray(values, dtype=float).reshape(-1))
     except (TypeError, ValueError):
-        raise ValueError(f"TimingLimits.{name}: expected a sequence of numbers, got {values!r}") from None
+        raise ConfigError(f"TimingLimits.{name}", "a sequence of numbers", values) from None
     if not t:
-        raise ValueError(f"TimingLimits.{name}: expected at least one joint")
+        raise ConfigError(f"TimingLimits.{name}", "at least one joint", values)
     for i, x in enumerate(t):
         if not (math.isfinite(x) and x > 0.0):
-            raise ValueError(f"TimingLimits.{name}[{i}]: expected a finite number > 0, got {x!r}")
+            raise ConfigError(f"TimingLimits.{name}[{i}]", "a finite number > 0", x)
     return t
 
 
 def _scale(name: str, s: float) -> float:
     s = float(s)
     if not (math.isfinite(s) and 0.0 < s <= 1.0):
-        raise ValueError(f"{name}: expected a number in (0, 1], got {s!r}")
+        raise ConfigError(name, "a number in (0, 1]", s)
     return s
 
 
@@ -144,8 +144,8 @@ class TimingLimits:
         a = _positive_tuple("acceleration", self.acceleration)
         j = _positive_tuple("jerk", self.jerk)
         if not len(v) == len(a) == len(j):
-            raise ValueError(f"TimingLimits: velocity, acceleration and jerk need one value per joint each, "
-                             f"got {len(v)}, {len(a)} and {len(j)}")
+            raise ConfigError("TimingLimits", "one velocity, acceleration and jerk value per joint each",
+                              f"{len(v)}, {len(a)} and {len(j)} values")
         object.__setattr__(self, "velocity", v)
         object.__setattr__(self, "acceleration", a)
         object.__setattr__(self, "jerk", j)
@@ -169,7 +169,7 @@ class TimingLimits:
 
     @classmethod
     def for_robot(cls, robot, velocity_scale: float = 1.0, acceleration_scale: float = 1.0) -> TimingLimits:
-        """The limits of a :class:`~vfplan_pin.Robot`.
+        """The limits of a :class:`~vfplan_pin.model.robot.Robot`.
 
         Velocity from the URDF (``robot.velocity_limit``); acceleration and
         jerk from the robot file (``acceleration_limits``, ``jerk_limits``),
@@ -178,13 +178,13 @@ class TimingLimits:
         :data:`FALLBACK_JERK_TIME_S`.  Then scaled (see :meth:`scaled`).
 
         Raises:
-            ValueError: a URDF velocity limit is zero or missing, or a scale is
-                outside (0, 1].
+            ConfigError: a URDF velocity limit is zero or missing, or a scale is
+                outside (0, 1] (a ``ValueError``).
         """
         v = np.asarray(robot.velocity_limit, dtype=float)
         if v.size == 0 or not np.all(np.isfinite(v) & (v > 0)):
-            raise ValueError(f"TimingLimits.for_robot: {robot.name}'s URDF has no positive velocity limit for "
-                             f"every joint ({v.tolist()})")
+            raise ConfigError("TimingLimits.for_robot", f"a positive URDF velocity limit for every joint of "
+                              f"{robot.name}", v.tolist())
         src = ["velocity: URDF"]
         a = robot.extra.get("acceleration_limits")
         if a is None:
@@ -277,7 +277,7 @@ class _Segment:
 
 def _slow_peaks(sections) -> np.ndarray:
     """Peaks of Ruckig profiles with brake / accel phases, shape (3, dofs)."""
-    out = None
+    out: np.ndarray | None = None
     for section in sections:
         rows_t, rows_j, rows_a, rows_v, owner = [], [], [], [], []
         for i, p in enumerate(section):
@@ -298,6 +298,8 @@ def _slow_peaks(sections) -> np.ndarray:
         for r, i in enumerate(owner):
             res[:, i] = np.maximum(res[:, i], pk[:, r])
         out = res if out is None else np.maximum(out, res)
+    if out is None:
+        raise ValueError("a Ruckig trajectory without profile sections")
     return out
 
 
@@ -381,7 +383,8 @@ class _Solver:
         i1 = self.inp1
         i1.current_position, i1.current_velocity, i1.current_acceleration = [0.0], [0.0], [0.0]
         i1.target_position, i1.target_velocity, i1.target_acceleration = [1.0], [0.0], [0.0]
-        lim1 = tuple([float(np.min(x[moving] / ad))] for x in (self.vmax, self.amax, self.jmax))
+        vmax1, amax1, jmax1 = ([float(np.min(x[moving] / ad))] for x in (self.vmax, self.amax, self.jmax))
+        lim1 = (vmax1, amax1, jmax1)
         i1.max_velocity, i1.max_acceleration, i1.max_jerk = lim1
         return _Segment(self._solve(self.otg1, i1, 1, lim1), q0, delta, scalar=True)
 
@@ -605,7 +608,7 @@ class TimedTrajectory:
         """CSV text: header ``t,q_<joint>...,qd_<joint>...,qdd_<joint>...``, one row per sample."""
         names = list(joint_names) if joint_names is not None else [f"j{i + 1}" for i in range(self.nq)]
         if len(names) != self.nq:
-            raise ValueError(f"csv: expected {self.nq} joint names, got {len(names)}")
+            raise ConfigError("TimedTrajectory.csv.joint_names", f"{self.nq} joint names", len(names))
         header = ["t"] + [f"{p}_{n}" for p in ("q", "qd", "qdd") for n in names]
         data = np.column_stack([self.t, self.q, self.qd, self.qdd])
         rows = [",".join(header)]
@@ -706,7 +709,7 @@ def time_path(path, limits: TimingLimits, *, rate_hz: float = 250.0, checker=Non
             (:meth:`TimingLimits.for_robot`).
         rate_hz: Sample rate of the result [Hz]; the exact final time is
             always the last sample.
-        checker: A :class:`~vfplan_pin.CollisionChecker`: the samples are
+        checker: A :class:`~vfplan_pin.model.collision.CollisionChecker`: the samples are
             checked with Coal (``min_clearance_m``); with ``method="auto"`` a
             colliding corner cut is retried with a smaller ``corner_tol``.
         method: ``"auto"`` (``"corners"``, retried on collision when a checker

@@ -1,7 +1,7 @@
 """A live Meshcat viewer of one plan, served on 127.0.0.1 only.
 
 :func:`view` starts a meshcat server in a child process, sends it the scene and
-the replay that :func:`vfplan_pin.report.scene_commands` builds (the same
+the replay that :func:`vfplan_pin.adapters.report.scene_commands` builds (the same
 commands ``report.html`` embeds), prints the URL and returns a
 :class:`LiveViewer` (``close()`` it, or use it as a context manager).
 
@@ -116,7 +116,7 @@ class LiveViewer:
     Attributes:
         url: The page to open in a browser (``http://127.0.0.1:PORT/static/``).
         server: The :class:`ServerProcess`.
-        scene: The :class:`~vfplan_pin.report.Scene` that was sent.
+        scene: The :class:`~vfplan_pin.adapters.report.Scene` that was sent.
     """
 
     def __init__(self, server: ServerProcess, scene: Scene):
@@ -200,7 +200,7 @@ def view(problem: Problem, result: PlanResult, open_browser: bool = False, *, qu
         open_browser: Also open the page in the default browser.
         quiet: Do not print the URL.
         host: Interface to bind (keep 127.0.0.1: the viewer has no authentication).
-        **scene_kw: Passed to :func:`~vfplan_pin.report.scene_commands`.
+        **scene_kw: Passed to :func:`~vfplan_pin.adapters.report.scene_commands`.
     """
     from vfplan_pin.adapters.report import scene_commands
 

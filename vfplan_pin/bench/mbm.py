@@ -9,8 +9,8 @@ made into a :class:`~vfplan_pin.Problem` from :func:`~vfplan_pin.moveit.mbm_robo
    joint limits and collision-free under our exact Coal model (robot against
    the scene; self-collision is not modelled);
 2. **planned** by every method on the same problem: ``vf``, ``vf-exact``,
-   ``ompl``, ``hybrid`` (through :func:`vfplan_pin.make_planner`, the scenario's
-   ``planner.method`` set) and, if installed, ``pyroboplan`` (its RRT-Connect,
+   ``hybrid``, ``ompl`` (:data:`vfplan_pin.methods.registry.METHODS`, through
+   :func:`~vfplan_pin.methods.registry.make_planner`) and, if installed, ``pyroboplan`` (its RRT-Connect,
    on the same robot model and the same Coal scene, our checker's
    ``GeometryModel``, at the same 0.01 rad motion-check resolution and a
    budget of about the same time as OMPL's; its path is not shortcut, see
@@ -36,12 +36,20 @@ percentiles are over the successful runs.
 depend on the machine's speed or load: the VF methods stop after
 ``--max-iterations`` steps (or on a stall), each OMPL solve (``ompl``, and
 every global plan of ``hybrid``) after ``--ompl-iterations`` RRTConnect
-iterations (termination-condition polls; measured here, where nothing is
+iterations (termination-condition polls, :attr:`HybridParams.ompl_iterations
+<vfplan_pin.config.HybridParams.ompl_iterations>` handed to
+:func:`~vfplan_pin.adapters.ompl.plan_global`; measured here, where nothing is
 found: 1500 = 2.0 s for the Panda, 2-6 s for the UR5, whose iterations check
 more geometry), and pyroboplan after ``--peer-iterations`` RRT iterations
 (1000 = 1.4-2.1 s here).  ``--time-limit`` is only a wall-clock safety cap per
-plan (30 s); a run that reaches it is flagged (``time_cap_hit``) and is the
-only kind whose outcome can depend on timing.
+plan (30 s); a run that reaches it (or the VF wall-clock budget, ``vf_time_s``)
+is flagged (``time_cap_hit``) and is the only kind whose outcome can depend on timing.
+
+A run's ``status`` is a :class:`~vfplan_pin.engine.result.Status` value
+(``reached``, ``stalled``, ``collision``, ``max_iterations``, ``time_limit``,
+``unreachable``, ``no_path``; pyroboplan: ``reached`` or ``no_path``), or
+:data:`CRASHED` (``error``) for a method that raised instead of returning a
+result (reported, never a crashed benchmark).
 With ``--ompl-iterations 0 --peer-iterations 0`` the budgets are wall-clock
 seconds (``--time-limit``), as OMPL and pyroboplan have them.
 
@@ -70,11 +78,15 @@ from pathlib import Path
 
 import numpy as np
 
+from vfplan_pin.engine.result import Status
 from vfplan_pin.errors import InputError
+from vfplan_pin.methods import registry
 
 __all__ = [
     "METHODS",
+    "OWN_METHODS",
     "PEER_METHODS",
+    "CRASHED",
     "BenchSettings",
     "problem_seed",
     "load_mbm_problem",
@@ -90,8 +102,8 @@ __all__ = [
     "main",
 ]
 
-#: vfplan's own methods, then the external peer.
-OWN_METHODS: tuple[str, ...] = ("vf", "vf-exact", "ompl", "hybrid")
+#: vfplan's own methods (the registry's), then the external peer.
+OWN_METHODS: tuple[str, ...] = tuple(registry.METHODS)
 PEER_METHODS: tuple[str, ...] = ("pyroboplan",)
 METHODS: tuple[str, ...] = OWN_METHODS + PEER_METHODS
 
@@ -106,8 +118,15 @@ PYROBOPLAN_MISSING = ("pyroboplan is not installed: method skipped. Every pyrobo
 #: OMPL's planner status enum (``ompl::base::PlannerStatus``), as its benchmark logs write it.
 _STATUS_ENUM = ["Unknown status", "Invalid start", "Invalid goal", "Unrecognized goal type", "Timeout",
                 "Approximate solution", "Exact solution", "Crash", "Unknown status", "Unknown status"]
-_STATUS_CODE = {"reached": 6, "stalled": 5, "collision": 5, "max_iterations": 5, "time_limit": 4,
-                "no_path": 4, "unreachable": 2, "timeout": 4, "error": 7}
+#: A run's status when its method raised instead of returning a result (not a :class:`Status`: not an outcome).
+CRASHED = "error"
+#: Our statuses as OMPL's (keyed by the status strings the records hold): an unfinished VF run left an
+#: approximate solution, a spent budget is OMPL's timeout, IK failing on the goal an invalid goal.
+_STATUS_CODE = {str(Status.REACHED): 6, str(Status.STALLED): 5, str(Status.COLLISION): 5,
+                str(Status.MAX_ITERATIONS): 5, str(Status.TIME_LIMIT): 4, str(Status.NO_PATH): 4,
+                str(Status.UNREACHABLE): 2, CRASHED: 7}
+#: Statuses of a run that stopped short with a path (OMPL's "approximate solution").
+_APPROXIMATE = frozenset(str(x) for x in (Status.STALLED, Status.COLLISION, Status.MAX_ITERATIONS))
 
 
 @dataclass(frozen=True)
@@ -222,64 +241,10 @@ def _recheck(robot, checker, path: np.ndarray, goal: np.ndarray) -> dict:
 
 
 class _Budget:
-    """What the iteration budgets did during one method run (for the record)."""
+    """What pyroboplan's iteration clock did during one plan (for the record)."""
 
     def __init__(self) -> None:
-        self.solves = 0
-        self.iterations = 0
-        self.exhausted = 0
         self.cap_hit = False
-
-
-@contextlib.contextmanager
-def _ompl_iteration_budget(iterations: int, budget: _Budget):
-    """Every OMPL solve of :func:`vfplan_pin.ompl.plan_global` stops after ``iterations`` iterations.
-
-    ``plan_global`` calls ``og.SimpleSetup(si).solve(time_limit)``; for the
-    duration of the block the module's ``og`` is a copy of ``ompl.geometric``
-    whose ``SimpleSetup.solve(time_limit)`` solves with a termination condition
-    that counts its own polls (RRTConnect polls once per iteration: a
-    deterministic count for a given seed) and keeps the wall-clock cap.
-    ``iterations <= 0``: unchanged (wall-clock budget only).
-    """
-    import types
-
-    from ompl import base as ob
-    from ompl import geometric as og
-
-    from vfplan_pin.adapters.ompl import global_plan as vo
-
-    if iterations <= 0:
-        yield
-        return
-
-    class BudgetSetup(og.SimpleSetup):
-        def solve(self, time_limit: float = 1.0):
-            n = 0
-            t0 = time.perf_counter()
-
-            def stop() -> bool:
-                nonlocal n
-                n += 1
-                if time.perf_counter() - t0 > time_limit:
-                    budget.cap_hit = True
-                    return True
-                return n > iterations
-
-            st = og.SimpleSetup.solve(self, ob.PlannerTerminationCondition(stop))
-            budget.solves += 1
-            budget.iterations += min(n, iterations)
-            budget.exhausted += int(n > iterations)
-            return st
-
-    proxy = types.ModuleType("ompl.geometric")
-    proxy.__dict__.update(vars(og))
-    proxy.SimpleSetup = BudgetSetup
-    old, vo.og = vo.og, proxy
-    try:
-        yield
-    finally:
-        vo.og = old
 
 
 class _IterationClock:
@@ -315,23 +280,22 @@ def _planner_config(problem, method: str, seed: int, s: BenchSettings):
     cfg = problem.scenario.planner
     term = TerminationParams(max_iterations=s.max_iterations, stall_window=cfg.termination.stall_window,
                              stall_tolerance=cfg.termination.stall_tolerance, max_time_s=s.vf_time_s)
-    hyb = dataclasses.replace(cfg.hybrid, time_limit_s=s.time_limit_s, max_replans=s.max_replans)
-    return cfg.replace(method=method, seed=seed, termination=term, hybrid=hyb)
+    hyb = dataclasses.replace(cfg.hybrid, time_limit_s=s.time_limit_s, max_replans=s.max_replans,
+                              ompl_iterations=s.ompl_iterations if s.ompl_iterations > 0 else None)
+    return cfg.replace(seed=seed, termination=term, hybrid=hyb)
 
 
 def _run_own(problem, method: str, seed: int, s: BenchSettings) -> tuple[np.ndarray, dict]:
-    from vfplan_pin.api import make_planner
-
-    sc = dataclasses.replace(problem.scenario, planner=_planner_config(problem, method, seed, s))
-    pb = dataclasses.replace(problem, scenario=sc)
-    planner = make_planner(pb)
-    budget = _Budget()
-    with _ompl_iteration_budget(s.ompl_iterations, budget):
-        t0 = time.perf_counter()
-        res = planner.plan(pb.start, pb.targets)
-        wall = time.perf_counter() - t0
+    planner = registry.make_planner(problem, method, config=_planner_config(problem, method, seed, s))
+    t0 = time.perf_counter()
+    res = planner.plan(problem.start, problem.targets)
+    wall = time.perf_counter() - t0
     info = getattr(planner, "info", None) or {}
     vf_like = method in ("vf", "vf-exact", "hybrid")
+    uses_ompl = method in ("ompl", "hybrid")
+
+    def counted(key: str):  # what plan_global reported, summed by the planner over its solves
+        return int(info[key]) if uses_ompl and key in info else None
     return res.path, {
         "status": str(res.status),
         "reported_success": bool(res.success),
@@ -341,10 +305,10 @@ def _run_own(problem, method: str, seed: int, s: BenchSettings) -> tuple[np.ndar
         "replans": int(info.get("replans", 0)) if method == "hybrid" else None,
         "time_per_iteration_us": float(res.time_per_iteration_us) if method in ("vf", "vf-exact") else None,
         "ompl_time_s": float(info["ompl_time_s"]) if "ompl_time_s" in info else None,
-        "ompl_solves": budget.solves if method in ("ompl", "hybrid") else None,
-        "ompl_iterations": budget.iterations if method in ("ompl", "hybrid") and s.ompl_iterations > 0 else None,
-        "ompl_budget_exhausted": budget.exhausted if method in ("ompl", "hybrid") else None,
-        "time_cap_hit": budget.cap_hit,
+        "ompl_solves": counted("ompl_solves"),
+        "ompl_iterations": counted("ompl_iterations") if s.ompl_iterations > 0 else None,
+        "ompl_budget_exhausted": counted("ompl_budget_exhausted"),
+        "time_cap_hit": bool(counted("ompl_time_cap_hits")) or res.status is Status.TIME_LIMIT,
         "message": res.message,
     }
 
@@ -388,7 +352,7 @@ def _run_pyroboplan(problem, goal: np.ndarray, checker, seed: int, s: BenchSetti
         budget.cap_hit = not path and wall >= s.time_limit_s
     ok = bool(path)
     return (np.array(path, float) if ok else None), {
-        "status": "reached" if ok else "no_path",
+        "status": str(Status.REACHED if ok else Status.NO_PATH),
         "reported_success": ok,
         "time_s": wall,
         "compute_time_s": wall,
@@ -420,7 +384,7 @@ def run_problem(settings: BenchSettings, family: str, index: int) -> dict:
             else:
                 path, r = _run_own(problem, m, seed, settings)
         except Exception as exc:  # a method that crashes is a failed run, reported, not a crashed benchmark
-            path, r = None, {"status": "error", "reported_success": False, "time_s": None, "compute_time_s": None,
+            path, r = None, {"status": CRASHED, "reported_success": False, "time_s": None, "compute_time_s": None,
                              "iterations": None, "replans": None, "time_per_iteration_us": None,
                              "ompl_time_s": None, "time_cap_hit": False,
                              "message": f"{type(exc).__name__}: {str(exc)[:200]}"}
@@ -457,7 +421,7 @@ def _stats(runs: list[dict]) -> dict:
     statuses: dict[str, int] = {}
     for r in runs:
         if not r["success"]:
-            key = r["status"] if r["status"] != "reached" else "reached_but_rejected"
+            key = r["status"] if r["status"] != str(Status.REACHED) else "reached_but_rejected"
             statuses[key] = statuses.get(key, 0) + 1
     reps = [r["replans"] for r in runs if r.get("replans") is not None]
     clr = [r["min_clearance_m"] for r in ok if r.get("min_clearance_m") is not None]
@@ -605,7 +569,7 @@ def _log_value(v) -> str:
 def _planner_settings(method: str, cfg: dict) -> list[str]:
     """The per-planner "common properties" of the OMPL log: what each method was given."""
     vf = [f"max_iterations = {cfg['max_iterations']}", f"max_time_s = {cfg['vf_time_s']:g}", "stall_window = 150",
-          "preset = paper"]
+          "constants = paper (Section IV)"]
     out = {
         "vf": vf + ["field = 3D-F2 ellipsoids (fitted covers)"],
         "vf-exact": vf + ["field = exact Coal witness points"],
@@ -673,7 +637,7 @@ def ompl_log_text(summary: dict, hostname: str | None = None, date: str | None =
                 vals = [None] * len(props)
             else:
                 vals = [r["time_s"], r["reported_success"], bool(r["collision_free"] and r["within_limits"]),
-                        r["success"], bool(r["status"] in ("stalled", "collision", "max_iterations")),
+                        r["success"], bool(r["status"] in _APPROXIMATE),
                         r["joint_length_rad"], r["cartesian_length_m"], r["min_clearance_m"], r["goal_error_rad"],
                         r["iterations"], r["replans"], _STATUS_CODE.get(r["status"], 0), fams.index(rec["family"]),
                         rec["index"]]
@@ -726,6 +690,13 @@ def _check_out_dir(out: Path) -> None:
                          "(one with results.json); refusing to write into it", str(out))
 
 
+def _check_counts(limit: int | None, workers: int) -> None:
+    if limit is not None and limit < 1:
+        raise InputError("<command line>", "--limit", "an integer >= 1", limit)
+    if workers < 1:
+        raise InputError("<command line>", "--workers", "an integer >= 1", workers)
+
+
 def _checkpoint_path(out: Path) -> Path:
     return out.parent / f".{out.name}.partial.jsonl"
 
@@ -758,10 +729,7 @@ def run_bench(settings: BenchSettings, families: list[str] | None = None, limit:
     for f in fams:
         if f not in known:
             raise InputError("<command line>", "--families", f"families of {settings.robot}: {', '.join(known)}", f)
-    if limit is not None and limit < 1:
-        raise InputError("<command line>", "--limit", "an integer >= 1", limit)
-    if workers < 1:
-        raise InputError("<command line>", "--workers", "an integer >= 1", workers)
+    _check_counts(limit, workers)
     outp = Path(out) if out is not None else None
     if outp is not None:
         _check_out_dir(outp)
@@ -906,12 +874,14 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("<command line>", "--max-replans", "an integer in [0, 100]", args.max_replans)
     if args.seed < 0:
         raise InputError("<command line>", "--seed", "an integer >= 0", args.seed)
+    _check_counts(args.limit, args.workers)
+    out = args.out or Path("results") / f"mbm-{args.robot}"
+    _check_out_dir(out)
     data = resolve_data_dir(args.data, args.robot)
     settings = BenchSettings(robot=args.robot, data_dir=str(data), methods=tuple(methods), seed=int(args.seed),
                              max_iterations=int(args.max_iterations), ompl_iterations=int(args.ompl_iterations),
                              peer_iterations=int(args.peer_iterations), time_limit_s=float(args.time_limit),
                              max_replans=int(args.max_replans))
-    out = args.out or Path("results") / f"mbm-{args.robot}"
     if "pyroboplan" in methods and not pyroboplan_available():
         print(f"vfplan bench: {PYROBOPLAN_MISSING}", file=sys.stderr)
 

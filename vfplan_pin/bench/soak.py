@@ -24,7 +24,6 @@ from collections import Counter
 
 import numpy as np
 
-from vfplan_pin.api import make_planner
 from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.config import PlannerConfig, TerminationParams
 from vfplan_pin.model.obstacles import ObstacleSpec, Pose
@@ -33,6 +32,7 @@ from vfplan_pin.io.scenario import Problem, Scenario, build_problem
 from vfplan_pin.engine.result import Target
 from vfplan_pin.io.robot_file import load_robot
 from vfplan_pin.adapters.timing import TimingLimits, time_path
+from vfplan_pin.methods.registry import make_planner
 
 __all__ = ["random_problem", "soak_one", "soak"]
 
@@ -78,7 +78,7 @@ def soak_one(robot_name: str, seed: int, method: str) -> dict:
     pb = random_problem(robot_name, seed, method)
     if pb is None:
         return {"robot": robot_name, "seed": seed, "method": method, "status": "no_problem", "violations": []}
-    pl = make_planner(pb)
+    pl = make_planner(pb)  # random_problem put the method in the scenario's planner config
     res = pl.plan(pb.start, pb.targets)
     bad: list[str] = []
     for name in ("path", "ee_path", "clearance_m", "attraction_n", "repulsion_n", "er"):

@@ -1,6 +1,11 @@
 """The ``vfplan`` command line.
 
 Exit codes: 0 success, 1 planned but not successful, 2 bad input.
+
+Every flag's value is checked before anything is planned or written; a bad one
+gets one line, ``vfplan: error: <command line>: --flag: expected ... (got ...)``,
+and exit code 2 (a value argparse itself refuses, e.g. ``--limit x``, gets
+argparse's usage message and exit code 2).
 """
 
 from __future__ import annotations
@@ -13,13 +18,21 @@ from pathlib import Path
 import numpy as np
 
 from vfplan_pin import __version__
-from vfplan_pin.api import make_planner
-from vfplan_pin.config import METHODS
-from vfplan_pin.errors import InputError
-from vfplan_pin.io.output import metrics_dict, metrics_json, trajectory_csv, write_result_dir
-from vfplan_pin.io.scenario import build_problem, load_scenario
+from vfplan_pin.errors import ConfigError, InputError
+from vfplan_pin.io.output import check_result_dir, metrics_dict, metrics_json, trajectory_csv, write_result_dir
+from vfplan_pin.io.scenario import TimingOptions, build_problem, load_scenario
+from vfplan_pin.methods import registry
 
-__all__ = ["main"]
+__all__ = ["main", "COMMAND_LINE"]
+
+#: The "file" of a flag's error: ``vfplan: error: <command line>: --flag: ...``.
+COMMAND_LINE = "<command line>"
+METHODS = tuple(registry.METHODS)
+#: ``vfplan plan``'s timing flags, by the :class:`TimingOptions` field they set.
+TIMING_FLAGS = {"rate_hz": ("rate", "--rate"), "velocity_scale": ("velocity_scale", "--velocity-scale"),
+                "acceleration_scale": ("acceleration_scale", "--acceleration-scale")}
+#: ``vfplan covers --samples`` range.
+COVER_SAMPLES = (100, 200_000)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -56,7 +69,8 @@ def _parser() -> argparse.ArgumentParser:
     pc.add_argument("robot", help="a robot name (denso_vs6556, ur5, panda) or a robot file")
     pc.add_argument("--json", action="store_true", help="print JSON instead of a table")
     pc.add_argument("--fit", action="store_true", help="also fit least-volume covers (free Kp, and the file's Kp)")
-    pc.add_argument("--samples", type=int, default=4000, help="surface points per link (default 4000)")
+    pc.add_argument("--samples", type=int, default=4000,
+                    help=f"surface points per link, {COVER_SAMPLES[0]} to {COVER_SAMPLES[1]} (default 4000)")
     from vfplan_pin.bench import mbm as bench
     from vfplan_pin.io import moveit
 
@@ -69,33 +83,51 @@ def _fmt(x: float | None, unit: str = "", scale: float = 1.0, prec: int = 1) -> 
     return "n/a" if x is None else f"{x * scale:.{prec}f}{unit}"
 
 
+def _timing_flags(args: argparse.Namespace) -> dict[str, float]:
+    """The :class:`TimingOptions` fields the flags set, checked by :class:`TimingOptions` itself."""
+    changes = {key: getattr(args, attr) for key, (attr, _) in TIMING_FLAGS.items() if getattr(args, attr) is not None}
+    try:
+        TimingOptions(**changes)
+    except ConfigError as exc:
+        flag = TIMING_FLAGS[exc.field][1] if exc.field in TIMING_FLAGS else exc.key
+        raise InputError(COMMAND_LINE, flag, exc.expected, exc.got) from None
+    return changes
+
+
+def _check_global_planner(name: str | None) -> None:
+    """``--global-planner``: a planner :func:`~vfplan_pin.adapters.ompl.plan_global` accepts."""
+    if name is None:
+        return
+    from vfplan_pin.io.ompl_names import global_planner_problem
+
+    try:
+        why = global_planner_problem(name)
+    except ImportError:  # pragma: no cover - OMPL is a dependency; hybrid and ompl then fail on their own
+        return
+    if why is not None:
+        raise InputError(COMMAND_LINE, "--global-planner", why, name)
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
+    timing_changes = _timing_flags(args)
+    _check_global_planner(args.global_planner)
     scenario = load_scenario(args.scenario)
-    if args.method:
-        scenario = dataclasses.replace(scenario, planner=scenario.planner.replace(method=args.method))
+    out = args.out or Path("results") / scenario.name
+    check_result_dir(out)
+    config = scenario.planner
     if args.global_planner:
-        hyb = dataclasses.replace(scenario.planner.hybrid, global_planner=args.global_planner)
-        scenario = dataclasses.replace(scenario, planner=scenario.planner.replace(hybrid=hyb))
-    timing = scenario.timing
-    for flag, key in ((args.rate, "rate_hz"), (args.velocity_scale, "velocity_scale"),
-                      (args.acceleration_scale, "acceleration_scale")):
-        if flag is not None:
-            hi = 100_000.0 if key == "rate_hz" else 1.0
-            if not (0 < flag <= hi):
-                raise InputError("<command line>", "--" + key.replace("_hz", "").replace("_", "-"),
-                                 f"a number in (0, {hi:g}]", flag)
-            timing = dataclasses.replace(timing, **{key: float(flag)})
+        config = config.replace(hybrid=dataclasses.replace(config.hybrid, global_planner=args.global_planner))
+    timing = dataclasses.replace(scenario.timing, **timing_changes)
     from vfplan_pin.cli.progress import Progress
 
     with Progress(4 if args.html else 3, "plan", quiet=args.quiet) as bar:
         problem = build_problem(scenario)
-        planner = make_planner(problem)
+        planner = registry.make_planner(problem, args.method, config=config)
         result = planner.plan(problem.start, problem.targets)
         bar.update(label="timing")
         timed, timing_metrics = time_result(problem, result, timing)
         metrics = metrics_dict(scenario.name, problem.robot, result, scenario.paper_reference,
                                {**(getattr(planner, "info", None) or {}), **timing_metrics})
-        out = args.out or Path("results") / scenario.name
         files = {"metrics.json": metrics_json(metrics), "trajectory.csv": trajectory_csv(problem.robot, result)}
         if timed is not None:
             files["timed_trajectory.csv"] = timed.csv(problem.robot.joint_names)
@@ -165,10 +197,8 @@ def cmd_view(args: argparse.Namespace) -> int:
     from vfplan_pin.adapters.viewer import view
 
     scenario = load_scenario(args.scenario)
-    if args.method:
-        scenario = dataclasses.replace(scenario, planner=scenario.planner.replace(method=args.method))
     problem = build_problem(scenario)
-    result = make_planner(problem).plan(problem.start, problem.targets)
+    result = registry.make_planner(problem, args.method).plan(problem.start, problem.targets)
     print(f"scenario   {scenario.name} ({problem.robot.name}, method {result.method})")
     print(f"status     {result.status}: {result.message}")
     viewer = view(problem, result, open_browser=args.open, geometry=args.geometry)  # prints the URL
@@ -193,24 +223,23 @@ def cmd_compare(args: argparse.Namespace) -> int:
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     for m in methods:
         if m not in METHODS:
-            raise InputError("<command line>", "--methods", f"methods from: {', '.join(METHODS)}", m)
+            raise InputError(COMMAND_LINE, "--methods", f"methods from: {', '.join(METHODS)}", m)
     if not methods or len(set(methods)) != len(methods):
-        raise InputError("<command line>", "--methods", "a comma-separated list of distinct methods", args.methods)
+        raise InputError(COMMAND_LINE, "--methods", "a comma-separated list of distinct methods", args.methods)
     scenario = load_scenario(args.scenario)
+    out = args.out or Path("results") / f"{scenario.name}-compare"
+    check_result_dir(out)
     problem = build_problem(scenario)
     table: dict[str, dict] = {}
     from vfplan_pin.cli.progress import Progress
 
     with Progress(len(methods), "compare", quiet=args.quiet) as bar:
         for m in methods:
-            sc = dataclasses.replace(scenario, planner=scenario.planner.replace(method=m))
-            pb = dataclasses.replace(problem, scenario=sc)
-            planner = make_planner(pb)
-            result = planner.plan(pb.start, pb.targets)
+            planner = registry.make_planner(problem, m)
+            result = planner.plan(problem.start, problem.targets)
             table[m] = metrics_dict(scenario.name, problem.robot, result, scenario.paper_reference,
                                     getattr(planner, "info", None))
             bar.update(label=m)
-    out = args.out or Path("results") / f"{scenario.name}-compare"
     import json
 
     write_result_dir(out, {"compare.json": json.dumps(table, indent=2, allow_nan=False) + "\n"})
@@ -237,8 +266,11 @@ def cmd_covers(args: argparse.Namespace) -> int:
     from vfplan_pin.io.robot_file import load_robot
     from vfplan_pin.model.robot import EllipsoidSpec
 
-    robot = load_robot(args.robot, "<command line>", "robot")
-    n = max(100, min(int(args.samples), 200_000))
+    lo, hi = COVER_SAMPLES
+    if not lo <= args.samples <= hi:
+        raise InputError(COMMAND_LINE, "--samples", f"an integer in [{lo}, {hi}]", args.samples)
+    robot = load_robot(args.robot, COMMAND_LINE, "robot")
+    n = int(args.samples)
     sections = {"declared" if not robot.extra.get("fitted_covers") else "fitted (no ellipsoids in the robot file)":
                 cover_report(robot, n=n)}
     if args.fit:
@@ -281,7 +313,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "view":
             return cmd_view(args)
         return cmd_validate(args)
-    except InputError as exc:
+    except (InputError, ConfigError) as exc:
         print(f"vfplan: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:  # e.g. an unwritable --out

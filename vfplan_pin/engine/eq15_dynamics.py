@@ -21,8 +21,31 @@ part implicitly (backward Euler on q and qd, with tau held over the step):
     (I + dt beta + dt^2 k_sp) qd+ = I qd + dt (tau - k_sp (q - q_rest))
     q+ = q + dt qd+
 
-For symmetric positive definite I, beta >= 0, k_sp >= 0 the update matrix has
-spectral radius below 1 for any dt, so any beta >= 0 is stable.
+**Stability of the step** (tau = 0, q_rest = 0; ``tests/test_field_corrections.py``).
+For one joint of the paper mode, with D = I + dt beta + dt^2 k:
+
+    [q+ ]   [ 1 - dt^2 k / D   dt I / D ] [q ]
+    [qd+] = [   - dt k / D       I / D  ] [qd]  = A [q; qd]
+
+    trace A = (2 I + dt beta) / D,   det A = I / D,
+    eigenvalues: roots of  D lam^2 - (2 I + dt beta) lam + I = 0,
+    lam = (2 I + dt beta +- dt sqrt(beta^2 - 4 I k)) / (2 D).
+
+* k > 0, beta >= 0 (I > 0): the spectral radius is < 1 for every dt > 0.  If
+  beta^2 < 4 I k the pair is complex with |lam| = sqrt(I / D) < 1; otherwise
+  both roots are real and in (0, 1), because sqrt(beta^2 - 4 I k) < beta + 2 dt k.
+* k = 0 (a free joint): the eigenvalues are exactly 1, with eigenvector
+  (q, qd) = (1, 0), and I / (I + dt beta), which is < 1 if beta > 0.  The
+  position is only marginally stable: a displaced free joint stays where it
+  is, and a constant torque makes it drift (at tau / beta).  With beta = 0 as
+  well, A = [[1, dt], [0, 1]], a Jordan block: q grows linearly with qd.
+
+The same holds in ``rigid_body`` mode with M frozen over the step: each
+eigenpair (lam, x) of the 2n x 2n update solves the scalar quadratic above
+with I, beta, k replaced by x^H M x, x^H diag(beta) x, x^H diag(k) x; so the
+spectral radius is < 1 when every k_sp > 0 and exactly 1 when some k_sp = 0.
+This is a statement about the linear spring-damper part only: tau depends on
+q through the virtual forces, and the joint-limit clamp is not linear.
 
 **Rest position.**  The paper's joints "spring back to [their] initial
 position": ``q_rest`` is the start configuration.
@@ -37,8 +60,9 @@ import numpy as np
 import pinocchio as pin
 
 from vfplan_pin.config import DynamicsParams
+from vfplan_pin.forces import kernels
 
-__all__ = ["SpringDamperDynamics"]
+__all__ = ["SpringDamperDynamics", "critical_stiffness"]
 
 
 class SpringDamperDynamics:
@@ -104,17 +128,20 @@ class SpringDamperDynamics:
     def step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One implicit step of eq (15).  Returns ``(q+, qd+)`` [rad, rad/s]."""
         dt = self.dt
-        rhs_force = tau - self.stiffness * (q - self.q_rest)
         if self.params.mode == "paper":
-            v_new = (self.inertia * v + dt * rhs_force) / self._lhs_diag
-        else:
-            M = pin.crba(self.model, self.data, q)
-            if self._symmetrise:
-                M = np.triu(M) + np.triu(M, 1).T
-            M = M * self.inertia_scale
-            A = M.copy()
-            A[self._diag] += self._extra_diag
-            v_new = np.linalg.solve(A, M @ v + dt * rhs_force)
+            q_new, v_new = np.empty_like(self.q_rest), np.empty_like(self.q_rest)
+            kernels.paper_step(np.asarray(q, float), np.asarray(v, float), np.asarray(tau, float), self.inertia,
+                               self.damping, self.stiffness, self.q_rest, self._lhs_diag, dt, self.lower,
+                               self.upper, q_new, v_new)
+            return q_new, v_new
+        rhs_force = tau - self.stiffness * (q - self.q_rest)
+        M = pin.crba(self.model, self.data, q)
+        if self._symmetrise:
+            M = np.triu(M) + np.triu(M, 1).T
+        M = M * self.inertia_scale
+        A = M.copy()
+        A[self._diag] += self._extra_diag
+        v_new = np.linalg.solve(A, M @ v + dt * rhs_force)
         q_new = q + dt * v_new
         low = q_new < self.lower
         high = q_new > self.upper
@@ -122,3 +149,17 @@ class SpringDamperDynamics:
             q_new = np.clip(q_new, self.lower, self.upper)
             v_new = np.where(low | high, 0.0, v_new)
         return q_new, v_new
+
+
+def critical_stiffness(params: DynamicsParams, nq: int, time_s: float = 1.0) -> np.ndarray:
+    """Spring constants that make each joint of eq (15) critically damped: k = beta^2 / (4 I) [N m/rad].
+
+    Never softer than ``I / (4 time_s^2)`` (so that a joint with zero damping
+    still follows within about ``time_s`` [s]).  Used to track a moving rest
+    configuration (path refinement) or settle on a goal configuration.
+    """
+    inertia = np.array(params.inertia_vector(nq), float)
+    beta = np.array(params.damping_vector(nq), float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = np.where(inertia > 0, beta * beta / (4.0 * np.where(inertia > 0, inertia, 1.0)), 0.0)
+    return np.maximum(k, inertia / (4.0 * time_s * time_s))

@@ -25,6 +25,7 @@ class Status(str, enum.Enum):
     TIME_LIMIT = "time_limit"  #: the wall-clock budget was hit
     UNREACHABLE = "unreachable"  #: IK found no collision-free configuration for a target
     NO_PATH = "no_path"  #: the global planner found no collision-free path
+    TERMINATED = "terminated"  #: the caller's termination condition stopped it (e.g. OMPL's ptc)
 
     def __str__(self) -> str:
         return self.value
@@ -39,7 +40,7 @@ class Target:
     has ``position`` = the forward kinematics of that configuration, and is
     reached when, besides, every joint is within ``joint_tolerance`` [rad] of
     it.  The rule the VF layer follows for it is in
-    :meth:`vfplan_pin.planner.VirtualForcePlanner.plan`.
+    :class:`vfplan_pin.engine.references.TargetSequence`.
     """
 
     position: tuple[float, float, float]

@@ -16,8 +16,10 @@ import math
 import numpy as np
 
 from vfplan_pin.config import AttractionParams
+from vfplan_pin.forces.base import PointForces, RobotState
+from vfplan_pin.model.robot import Robot
 
-__all__ = ["target_distance", "attraction_magnitude", "attractive_force"]
+__all__ = ["target_distance", "attraction_magnitude", "attractive_force", "AttractiveForce"]
 
 
 def target_distance(p_target: np.ndarray, p_ee: np.ndarray) -> float:
@@ -44,8 +46,32 @@ def attractive_force(p_target: np.ndarray, p_ee: np.ndarray, params: AttractionP
     At the target itself (S_t = 0) the direction of eq (3) is undefined; the
     force is then zero.
     """
-    d = np.asarray(p_target, float) - np.asarray(p_ee, float)
-    s_t = math.sqrt(float(d @ d))
+    tx, ty, tz = p_target[0] - p_ee[0], p_target[1] - p_ee[1], p_target[2] - p_ee[2]
+    s_t = math.sqrt(tx * tx + ty * ty + tz * tz)
     if s_t <= 1e-12:
         return np.zeros(3)
-    return d * (attraction_magnitude(s_t, params) / s_t)
+    s = attraction_magnitude(s_t, params) / s_t
+    return np.array([tx * s, ty * s, tz * s])
+
+
+class AttractiveForce:
+    """Eqs (1)-(4) and (16): the pull on the end-effector towards a target point.
+
+    A :class:`~vfplan_pin.forces.base.Force`: one point force, at the
+    end-effector, on its body.
+    """
+
+    def __init__(self, robot: Robot, params: AttractionParams):
+        self.robot = robot
+        self.params = params
+        self._joint = np.array([robot.ee_joint], dtype=np.int64)
+        self._none = np.array([-1], dtype=np.int64)
+
+    def force(self, state: RobotState, target: np.ndarray) -> np.ndarray:
+        """F_att [N] at the state's end-effector position (eqs (1)-(4))."""
+        return attractive_force(target, state.ee, self.params)
+
+    def compute(self, state: RobotState, target: np.ndarray) -> PointForces:
+        f = self.force(state, target)
+        return PointForces(self._joint, state.ee.reshape(1, 3), f.reshape(1, 3), self._none, self._none,
+                           "attraction")

@@ -23,7 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["PointForce", "point_jacobian", "joint_torques"]
+from vfplan_pin.forces import kernels
+from vfplan_pin.forces.base import PointForces
+
+__all__ = ["PointForce", "point_jacobian", "joint_torques", "torques"]
 
 
 @dataclass(frozen=True)
@@ -82,4 +85,29 @@ def joint_torques(model: pin.Model, data: pin.Data, forces: Iterable[PointForce]
         w[5] += px * fy - py * fx
     for j, w in wrenches.items():
         tau += pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).T @ np.array(w)
+    return tau
+
+
+_NO_MASK = np.array([-1], dtype=np.int8)
+
+
+def torques(J: np.ndarray, support: np.ndarray, groups: Iterable[tuple[PointForces, np.ndarray | None]],
+            nv: int) -> np.ndarray:
+    """Eq (20)/(21) for arrays of point forces: ``tau = sum_k J_k(q)^T F_k`` [N m].
+
+    The same quantity as :func:`joint_torques`, from the world-frame Jacobian
+    ``data.J`` (one compiled pass, see :mod:`vfplan_pin.forces.kernels`).
+
+    Args:
+        J: ``data.J`` after ``computeJointJacobians`` (6, nv).
+        support: (njoints, nv) 0/1 support matrix (:func:`~vfplan_pin.forces.base.support_matrix`).
+        groups: ``(forces, mask)`` pairs; ``mask`` (nv,) 0/1 limits the joints
+            that group may move (eq (24), ``support`` reading), ``None`` for all.
+        nv: Number of joint velocities.
+    """
+    tau = np.zeros(nv)
+    for pf, mask in groups:
+        if len(pf):
+            kernels.accumulate_torques(J, support, pf.joint, pf.point, pf.force, _NO_MASK if mask is None else mask,
+                                       tau)
     return tau

@@ -39,10 +39,9 @@ from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.config import FieldParams
 from vfplan_pin.model.covers import joint_link_name, link_surface_points
 from vfplan_pin.forces.eq10_14_ellipsoid_field import repulsion_magnitude
-from vfplan_pin.forces.base import EllipsoidActivity, RobotState, dmin_cancellations, support_velocity_indices
+from vfplan_pin.forces.base import FieldActivity, PointForces, RobotState
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.robot import Robot
-from vfplan_pin.forces.eq17_21_torques import PointForce
 
 __all__ = ["ExactDistanceForce", "link_margins"]
 
@@ -81,8 +80,8 @@ def link_margins(robot: Robot, n: int = 2000) -> dict[int, tuple[float, float, f
 class ExactDistanceForce:
     """Repulsion from exact Coal distances, one force per (link, obstacle).
 
-    Has the same contract as :class:`~vfplan_pin.forces.EllipsoidFieldForce`:
-    ``compute(state, f_att, activity) -> list[PointForce]``; one force
+    A :class:`~vfplan_pin.forces.base.Field`, like
+    :class:`~vfplan_pin.forces.ellipsoid_force.EllipsoidFieldForce`; one force
     *carrier* per moving link with collision geometry.
     """
 
@@ -96,7 +95,8 @@ class ExactDistanceForce:
         self.carrier_joints = tuple(j for j in self.checker.body_joints if j in margins)
         self.carrier_names = tuple(joint_link_name(robot, j) for j in self.carrier_joints)
         self._margins = [margins[j] for j in self.carrier_joints]
-        self._support_v = [support_velocity_indices(robot.model, j) for j in self.carrier_joints]
+        self.carrier_kp = np.array([m[0] for m in self._margins], dtype=float)
+        self.source_tag = "exact"
         # pairs grouped by (carrier, obstacle)
         pj, po = self.checker.pair_joint, self.checker.pair_obstacle
         self._groups: list[list[tuple[int, np.ndarray]]] = []
@@ -108,8 +108,8 @@ class ExactDistanceForce:
                     groups.append((oi, idx))
             self._groups.append(groups)
 
-    def compute(self, state: RobotState, f_att: np.ndarray,
-                activity: list[EllipsoidActivity] | None = None) -> list[PointForce]:
+    def repulsion(self, state: RobotState) -> tuple[PointForces, FieldActivity]:
+        """One force per (link, obstacle) at the closest pair's witness point, and each link's activity."""
         chk = self.checker
         gm, gd = chk.geometry_model, chk.geometry_data
         pin.updateGeometryPlacements(self.robot.model, state.data, gm, gd)
@@ -118,19 +118,18 @@ class ExactDistanceForce:
         d_all = np.fromiter((r.min_distance for r in results), float, count=chk.n_pairs)
         p = self.params
         er = state.er
-        out: list[PointForce] = []
-        hits: list[tuple[str, int, np.ndarray, tuple[int, ...]]] = []
+        n = len(self.carrier_joints)
+        act = FieldActivity.idle(n)
+        deepest_cx = np.full(n, np.inf)
+        joints, points, forces, carriers, obstacles = [], [], [], [], []
         for c, joint in enumerate(self.carrier_joints):
             kp, s, ell = self._margins[c]
-            act = EllipsoidActivity() if activity is not None else None
-            deepest: tuple[float, np.ndarray] | None = None
             total = np.zeros(3)
             for oi, idx in self._groups[c]:
                 k = int(idx[np.argmin(d_all[idx])])
                 d = float(d_all[k])
                 cx = kp + (d - s) / ell
-                if act is not None and cx < act.min_cx:
-                    act.min_cx = cx
+                act.min_cx[c] = min(act.min_cx[c], cx)
                 mag = repulsion_magnitude(cx, kp, er, p.k_f, p.er_epsilon)
                 if mag <= 0.0:
                     continue
@@ -142,17 +141,21 @@ class ExactDistanceForce:
                     continue
                 f = normal * (-mag / nn)
                 total += f
-                out.append(PointForce(joint, point, f, f"exact:{c}:{oi}"))
-                if deepest is None or cx < deepest[0]:
-                    deepest = (cx, point)
-                if act is not None:
-                    act.in_dmax = True
-                    act.contributions.append((self.obstacles[oi].name, cx, mag))
-            if deepest is not None and deepest[0] <= kp:
-                if act is not None:
-                    act.in_dmin = True
-                hits.append((str(c), joint, deepest[1], self._support_v[c]))
-            if act is not None:
-                act.force = float(np.linalg.norm(total))
-                activity.append(act)
-        return out + dmin_cancellations(p.cancel_attraction, f_att, hits, self.robot.ee_joint, state.ee)
+                joints.append(joint)
+                points.append(point)
+                forces.append(f)
+                carriers.append(c)
+                obstacles.append(oi)
+                act.in_dmax[c] = True
+                if cx < deepest_cx[c]:
+                    deepest_cx[c] = cx
+                    act.deepest_point[c] = point
+            act.force[c] = float(np.linalg.norm(total))
+        act.in_dmin[:] = deepest_cx <= self.carrier_kp
+        if not joints:
+            return PointForces.empty("exact"), act
+        return PointForces(np.array(joints, np.int64), np.array(points), np.array(forces), np.array(carriers, np.int64),
+                           np.array(obstacles, np.int64), "exact"), act
+
+    def compute(self, state: RobotState, target: np.ndarray) -> PointForces:
+        return self.repulsion(state)[0]

@@ -1,17 +1,22 @@
 """The scenario's ``planner:`` block, read into the frozen config objects of :mod:`vfplan_pin.config`.
 
 The config objects know nothing of YAML; this module maps a validated
-:class:`~vfplan_pin.io.schema.Node` onto them, and turns their ``ValueError``s
-into one-line :class:`~vfplan_pin.errors.InputError`s naming the key.
+:class:`~vfplan_pin.io.schema.Node` onto them, and turns the errors they raise
+into one-line :class:`~vfplan_pin.errors.InputError` exceptions naming the key.
+
+``planner.preset`` is a deprecated key: the shipped scenarios still say
+``preset: paper``, which is accepted and ignored (the defaults *are* the
+paper's constants); any other value is an error.  It goes once no scenario
+uses it.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 from vfplan_pin.config import (
-    METHODS,
-    PRESETS,
+    METHOD_NAMES,
     AttractionParams,
     DynamicsParams,
     FieldParams,
@@ -19,7 +24,7 @@ from vfplan_pin.config import (
     PlannerConfig,
     TerminationParams,
 )
-from vfplan_pin.errors import InputError
+from vfplan_pin.errors import ConfigError
 from vfplan_pin.io.schema import Node
 
 __all__ = ["planner_config_from_node"]
@@ -31,9 +36,10 @@ def planner_config_from_node(node: Node | None) -> PlannerConfig:
         return PlannerConfig()
     node.mapping({"method", "preset", "max_iterations", "stall_window", "stall_tolerance",
                   "max_time_s", "seed", "attraction", "field", "dynamics", "hybrid"})
-    method = node["method"].string(METHODS) if node.get("method") else "vf"
-    preset = node["preset"].string(PRESETS) if node.get("preset") else "paper"
-    term = {}
+    method = node["method"].string(METHOD_NAMES) if node.get("method") else "vf"
+    if node.get("preset") is not None:
+        node["preset"].string(("paper",))  # deprecated, ignored: the defaults are the paper's constants
+    term: dict[str, Any] = {}
     if (n := node.get("max_iterations")) is not None:
         term["max_iterations"] = n.integer(min_value=1, max_value=10_000_000)
     if (n := node.get("stall_window")) is not None:
@@ -47,9 +53,9 @@ def planner_config_from_node(node: Node | None) -> PlannerConfig:
     fld = _dataclass_from_node(FieldParams, node.get("field"))
     dyn = _dynamics_from_node(node.get("dynamics"))
     hyb = _hybrid_from_node(node.get("hybrid"))
-    return PlannerConfig(method=method, preset=preset, attraction=att, field=fld, dynamics=dyn,
-               termination=TerminationParams(**term), hybrid=hyb, seed=seed)
-
+    termination = _build(TerminationParams, node, term)
+    return _build(PlannerConfig, node, dict(method=method, attraction=att, field=fld, dynamics=dyn,
+                                            termination=termination, hybrid=hyb, seed=seed))
 
 
 
@@ -58,7 +64,7 @@ def _dataclass_from_node(cls, node: Node | None):
         return cls()
     names = {f.name for f in dataclasses.fields(cls)}
     node.mapping(names)
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     for key, child in node.items():
         default = getattr(cls(), key)
         if key == "cancel_attraction" and child.value == "support":
@@ -94,7 +100,9 @@ def _hybrid_from_node(node: Node | None) -> HybridParams:
     kwargs: dict = {}
     for key, child in node.items():
         if key == "global_planner":
-            kwargs[key] = child.string()
+            kwargs[key] = _global_planner(child)
+        elif key == "ompl_iterations":
+            kwargs[key] = child.integer(min_value=1, max_value=1_000_000_000)
         elif key in ("max_replans",):
             kwargs[key] = child.integer(min_value=0, max_value=100)
         elif key in ("ik_restarts", "ik_solutions"):
@@ -104,8 +112,28 @@ def _hybrid_from_node(node: Node | None) -> HybridParams:
     return _build(HybridParams, node, kwargs)
 
 
+def _global_planner(node: Node) -> str:
+    """An OMPL planner name :func:`~vfplan_pin.adapters.ompl.plan_global` accepts, checked now (not at plan time).
+
+    Without OMPL the name is taken as written; the hybrid and ompl methods
+    then fail for want of OMPL anyway.
+    """
+    from vfplan_pin.io.ompl_names import global_planner_problem
+
+    name = node.string()
+    try:
+        problem = global_planner_problem(name)
+    except ImportError:  # pragma: no cover - OMPL is a dependency
+        return name
+    if problem is not None:
+        raise node.fail(problem, name)
+    return name
+
+
 def _build(cls, node: Node, kwargs: dict):
     try:
         return cls(**kwargs)
-    except ValueError as exc:
-        raise InputError(node.file, node.path, str(exc)) from None
+    except ConfigError as exc:
+        raise node.fail(f"{exc.key}: {exc.expected}", exc.got) from None
+    except (TypeError, ValueError) as exc:
+        raise node.fail(str(exc)) from None

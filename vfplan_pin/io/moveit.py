@@ -9,14 +9,14 @@ root link) and a motion plan request (``start_state.joint_state`` and a
 joint-space goal in ``goal_constraints[0].joint_constraints``).
 
 * :func:`import_moveit` turns one scene + request into a scenario mapping
-  (what :func:`vfplan_pin.parse_scenario` reads): obstacles as ``box``,
+  (what :func:`vfplan_pin.io.scenario.parse_scenario` reads): obstacles as ``box``,
   ``cylinder`` (MoveIt ``[height, radius]`` -> our ``radius``, ``length``) and
   ``sphere``, world poses (an object's ``pose`` composed with its
   ``primitive_poses``, as MoveIt >= 1.1 does), ``start`` in the robot's joint
   order and ``targets: [{configuration: [...]}]`` from the goal constraints.
-* :func:`mbm_robot` builds a :class:`~vfplan_pin.Robot` from the data's own
+* :func:`mbm_robot` builds a :class:`~vfplan_pin.model.robot.Robot` from the data's own
   URDFs (collision meshes only: they are the display model too), meshes as
-  convex hulls and fitted ellipsoid covers, as :mod:`vfplan_pin.robot` does for
+  convex hulls and fitted ellipsoid covers, as :mod:`vfplan_pin.model.robot` does for
   a robot file without ellipsoids.
 * :class:`ProblemArchive` reads ``problems.tar.bz2`` in place (members are
   read into memory once per process; nothing is extracted to disk).
@@ -156,12 +156,12 @@ def _spec(robot: str, source: str = "<command line>", key_path: str = "--robot")
 # ----------------------------------------------------------------------
 # robots
 def mbm_robot(name: str, data_dir: str | Path | None = None):
-    """The MotionBenchMaker Panda or UR5 as a :class:`~vfplan_pin.Robot` (cached per process).
+    """The MotionBenchMaker Panda or UR5 as a :class:`~vfplan_pin.model.robot.Robot` (cached per process).
 
     The model is the data's URDF with its collision meshes (also used as the
     visual model: no visual meshes are shipped), meshes replaced by convex
     hulls for checking, joints outside the planning group locked, and one
-    fitted least-volume ellipsoid per moving link (:func:`vfplan_pin.covers.fit_covers`).
+    fitted least-volume ellipsoid per moving link (:func:`vfplan_pin.model.covers.fit_covers`).
     """
     spec = _spec(name)
     d = resolve_data_dir(data_dir, name)
@@ -231,8 +231,11 @@ class ProblemArchive:
         if not self.path.is_file():
             raise InputError(str(self.path), "", "a readable MotionBenchMaker problems.tar.bz2")
         try:
+            self._files: dict[str, bytes] = {}
             with tarfile.open(self.path, "r:*") as tf:
-                self._files = {m.name: tf.extractfile(m).read() for m in tf.getmembers() if m.isfile()}
+                for member in tf.getmembers():
+                    if member.isfile() and (fh := tf.extractfile(member)) is not None:
+                        self._files[member.name] = fh.read()
         except (tarfile.TarError, OSError, EOFError) as exc:
             raise InputError(str(self.path), "", f"a readable tar archive ({exc})") from None
         pat = re.compile(rf"^problems/(.+)_{re.escape(robot)}/(scene|request)(\d+)\.yaml$")
@@ -368,7 +371,7 @@ def import_moveit(scene: str | Path | Mapping, request: str | Path | Mapping, ro
 
     Args:
         scene, request: YAML file paths, or the parsed mappings.
-        robot: A :class:`~vfplan_pin.Robot` (its ``joint_names`` give the joint
+        robot: A :class:`~vfplan_pin.model.robot.Robot` (its ``joint_names`` give the joint
             order), a MotionBenchMaker robot name (``panda``, ``ur5``) or a
             sequence of joint names.
         name: Scenario name (default: from the scene file name).
@@ -378,7 +381,7 @@ def import_moveit(scene: str | Path | Mapping, request: str | Path | Mapping, ro
             mappings are given.
 
     Returns:
-        A mapping for :func:`vfplan_pin.parse_scenario`: ``name``, ``description``,
+        A mapping for :func:`vfplan_pin.io.scenario.parse_scenario`: ``name``, ``description``,
         ``robot``, ``start`` [rad], ``obstacles`` (``box`` with ``size``,
         ``cylinder`` with ``radius`` and ``length``, ``sphere`` with ``radius``;
         ``position`` [m], ``orientation`` xyzw), ``targets: [{configuration}]``.
@@ -575,13 +578,17 @@ def write_import(scene: str | Path, request: str | Path, out: str | Path, robot:
     from vfplan_pin.io.output import atomic_write_text
     from vfplan_pin.io.scenario import parse_scenario
 
+    out = Path(out)  # the flags first: nothing is read before they are known to be good
+    if out.suffix.lower() not in (".yaml", ".yml"):
+        raise InputError("<command line>", "-o", "an output file name ending in .yaml", str(out))
+    if robot is not None:
+        _spec(robot)
+    if data_dir is not None and (robot is not None or not Path(data_dir).is_dir()):
+        resolve_data_dir(data_dir, robot)  # raises: --data is not (this robot's) data folder
     sdata, sfile = _read_input(str(scene), robot, None if data_dir is None else str(data_dir), "scene")
     rdata, rfile = _read_input(str(request), robot, None if data_dir is None else str(data_dir), "request")
     robot = robot or infer_robot(sdata, sfile)
     spec = _spec(robot)
-    out = Path(out)
-    if out.suffix.lower() not in (".yaml", ".yml"):
-        raise InputError("<command line>", "-o", "an output file name ending in .yaml", str(out))
     robot_file = out.resolve().parent / f"mbm_{robot}.robot.yaml"
     mapping = import_moveit(sdata, rdata, spec.joints, name=out.stem, robot_ref=str(robot_file),
                             scene_source=sfile, request_source=rfile,

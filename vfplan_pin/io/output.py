@@ -13,20 +13,18 @@ import math
 import os
 import shutil
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
 from vfplan_pin.engine.checks import ellipsoid_check
-from vfplan_pin.errors import InputError
 from vfplan_pin.engine.result import PlanResult
+from vfplan_pin.errors import OutputError
 from vfplan_pin.model.robot import Robot
 
-__all__ = ["OutputError", "metrics_dict", "trajectory_csv", "write_result_dir", "atomic_write_text"]
-
-
-class OutputError(InputError):
-    """The result folder cannot be written where it was asked for."""
+__all__ = ["OutputError", "metrics_dict", "trajectory_csv", "write_result_dir", "check_result_dir",
+           "atomic_write_text"]
 
 
 def _finite(x: float) -> float | None:
@@ -91,13 +89,11 @@ def atomic_write_text(path: Path, text: str) -> None:
         raise
 
 
-def write_result_dir(out_dir: Path, files: dict[str, str | bytes]) -> None:
+def write_result_dir(out_dir: Path, files: Mapping[str, str | bytes]) -> None:
     """Write a whole result folder atomically (temp folder, then rename)."""
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
-    if out_dir.exists() and not is_replaceable_result_dir(out_dir):
-        raise OutputError(str(out_dir), "--out", "a new folder, an empty one, or a previous vfplan result folder "
-                          "(one with metrics.json, compare.json or results.json); refusing to replace it")
+    check_result_dir(out_dir)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
     umask = os.umask(0)
     os.umask(umask)
@@ -105,9 +101,12 @@ def write_result_dir(out_dir: Path, files: dict[str, str | bytes]) -> None:
     old = None
     try:
         for name, content in files.items():
-            mode = "wb" if isinstance(content, bytes) else "w"
-            with open(tmp / name, mode, **({} if mode == "wb" else {"encoding": "utf-8"})) as fh:
-                fh.write(content)
+            if isinstance(content, bytes):
+                with open(tmp / name, "wb") as fb:
+                    fb.write(content)
+            else:
+                with open(tmp / name, "w", encoding="utf-8") as ft:
+                    ft.write(content)
         if out_dir.exists():
             old = out_dir.with_name(f".{out_dir.name}.old-{os.getpid()}")
             os.replace(out_dir, old)
@@ -119,6 +118,19 @@ def write_result_dir(out_dir: Path, files: dict[str, str | bytes]) -> None:
         raise
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def check_result_dir(out_dir: Path) -> None:
+    """Refuse, before anything is planned or written, a result folder :func:`write_result_dir` would refuse.
+
+    Raises:
+        OutputError: ``out_dir`` exists and is neither empty nor a previous vfplan result folder.
+    """
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not is_replaceable_result_dir(out_dir):
+        raise OutputError("<command line>", "--out", "a new folder, an empty one, or a previous vfplan result "
+                          "folder (one with metrics.json, compare.json or results.json); refusing to replace it",
+                          str(out_dir))
 
 
 def is_replaceable_result_dir(path: Path) -> bool:

@@ -17,6 +17,7 @@ import re
 import sys
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -137,9 +138,9 @@ def _load_robot_file(f: Path, explicit: bool = True) -> Robot:
     if locked:
         q_ref = pin.neutral(model)
         ids = []
-        for jn, v in locked.items():
+        for jn, angle in locked.items():
             jid = model.getJointId(jn)
-            q_ref[model.joints[jid].idx_q] = v
+            q_ref[model.joints[jid].idx_q] = angle
             ids.append(jid)
         model, (cmodel, vmodel) = pin.buildReducedModel(model, [cmodel, vmodel], ids, q_ref)
     hull_geometries(cmodel)
@@ -170,7 +171,7 @@ def _load_robot_file(f: Path, explicit: bool = True) -> Robot:
         for pair in an.sequence():
             a, b = pair.sequence(2, 2)
             allowed.add((a.string(), b.string()))
-    extra = {}
+    extra: dict[str, Any] = {}
     for key in ("acceleration_limits", "jerk_limits"):
         if (n := root.get(key)) is not None:
             extra[key] = n.vector(model.nq, positive=True)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,19 +17,21 @@ from pathlib import Path
 import numpy as np
 
 from vfplan_pin.config import PlannerConfig
-from vfplan_pin.io.config_yaml import planner_config_from_node
-from vfplan_pin.errors import InputError, ScenarioError
-from vfplan_pin.model.obstacles import OBSTACLE_TYPES, Obstacle, ObstacleSpec, Pose, build_obstacle
 from vfplan_pin.engine.result import Target
+from vfplan_pin.errors import ConfigError, ScenarioError
+from vfplan_pin.io.config_yaml import planner_config_from_node
 from vfplan_pin.io.robot_file import load_robot
-from vfplan_pin.model.robot import reach_bound
 from vfplan_pin.io.schema import Node, load_yaml
+from vfplan_pin.model.obstacles import OBSTACLE_TYPES, Obstacle, ObstacleSpec, Pose, build_obstacle
+from vfplan_pin.model.robot import Robot, reach_bound
 
 __all__ = ["TimingOptions", "Scenario", "load_scenario", "parse_scenario", "Problem", "build_problem", "MAX_EXTENT"]
 
 #: Largest obstacle extent or coordinate accepted [m].
 MAX_EXTENT = 100.0
 MAX_OBSTACLES = 10_000
+#: Highest ``timing.rate_hz`` accepted [Hz].
+MAX_RATE_HZ = 100_000.0
 MAX_TARGETS = 1_000
 
 _SCENARIO_NAME_RE = re.compile(r"^\w[\w.-]*$")
@@ -59,6 +62,18 @@ class TimingOptions:
     velocity_scale: float = 1.0
     acceleration_scale: float = 1.0
     rate_hz: float = 250.0
+
+    def __post_init__(self) -> None:
+        """The one check of the ranges, wherever the options are built (a file, the CLI's flags, the API).
+
+        Raises:
+            ConfigError: a value outside its range; ``field`` names it.
+        """
+        for name, hi in (("velocity_scale", 1.0), ("acceleration_scale", 1.0), ("rate_hz", MAX_RATE_HZ)):
+            v = getattr(self, name)
+            if not (isinstance(v, numbers.Real) and not isinstance(v, bool) and 0.0 < float(v) <= hi):
+                raise ConfigError(f"TimingOptions.{name}", f"a number in (0, {hi:g}]", v)
+            object.__setattr__(self, name, float(v))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -159,15 +174,18 @@ def parse_scenario(data: object, source: str = "<api>", base_dir: Path | None = 
         ref = {k: v.number(min_value=0.0) for k, v in rn.items()}
     desc = root["description"].string() if root.get("description") else ""
     timing = TimingOptions()
-    if (tn := root.get("timing")) is not None:
-        tn.mapping({"velocity_scale", "acceleration_scale", "rate_hz"})
+    if (tim := root.get("timing")) is not None:
+        tim.mapping({"velocity_scale", "acceleration_scale", "rate_hz"})
         kw = {}
         for key in ("velocity_scale", "acceleration_scale"):
-            if (n := tn.get(key)) is not None:
+            if (n := tim.get(key)) is not None:
                 kw[key] = n.number(positive=True, max_value=1.0)
-        if (n := tn.get("rate_hz")) is not None:
-            kw["rate_hz"] = n.number(positive=True, max_value=100_000.0)
-        timing = TimingOptions(**kw)
+        if (n := tim.get("rate_hz")) is not None:
+            kw["rate_hz"] = n.number(positive=True, max_value=MAX_RATE_HZ)
+        try:
+            timing = TimingOptions(**kw)
+        except ConfigError as exc:  # not reached: the numbers were checked above, with the same ranges
+            raise tim.fail(exc.expected, exc.got) from None
     return Scenario(name=name, robot=robot, start=start, obstacles=tuple(obstacles), targets=tuple(targets),
                     planner=planner, allowed_contacts=tuple(allowed), paper_reference=ref,
                     description=desc, timing=timing, source=source)
@@ -207,7 +225,7 @@ def _parse_obstacle(on: Node, base_dir: Path) -> ObstacleSpec:
         holes = []
         _, w, h = kw["size"]
         hn = on.get("holes")
-        for i, hole in enumerate(hn.sequence(0, 1000) if hn is not None else []):
+        for hole in hn.sequence(0, 1000) if hn is not None else []:
             hole.mapping({"center", "size"})
             c = hole["center"].vector(2, max_abs=MAX_EXTENT)
             s = hole["size"].vector(2, positive=True, max_abs=MAX_EXTENT)
@@ -223,8 +241,8 @@ def _parse_obstacle(on: Node, base_dir: Path) -> ObstacleSpec:
         if isinstance(sn.value, list):
             kw["scale"] = sn.vector(3, positive=True, max_abs=1e4)
         else:
-            s = sn.number(positive=True, max_value=1e4)
-            kw["scale"] = (s, s, s)
+            factor = sn.number(positive=True, max_value=1e4)
+            kw["scale"] = (factor, factor, factor)
     try:
         return ObstacleSpec(**kw)
     except ValueError as exc:
@@ -263,9 +281,10 @@ def build_problem(scenario: Scenario) -> Problem:
                                 f"{math.degrees(robot.upper[i]):.1f}] deg", f"{math.degrees(q[i]):.2f} deg")
     obstacles = [build_obstacle(spec, src, f"obstacles[{i}]") for i, spec in enumerate(scenario.obstacles)]
     names = {o.name for o in obstacles}
-    for i, (link, ob) in enumerate(scenario.allowed_contacts):
+    for i, (_link, ob) in enumerate(scenario.allowed_contacts):
         if ob not in names:
-            raise ScenarioError(src, f"allowed_contacts[{i}]", f"an obstacle name; obstacles: {', '.join(sorted(names))}", ob)
+            raise ScenarioError(src, f"allowed_contacts[{i}]",
+                                f"an obstacle name; obstacles: {', '.join(sorted(names))}", ob)
     targets = []
     for i, t in enumerate(scenario.targets):
         if t.configuration is not None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, overload
 
 import yaml
 
@@ -188,6 +188,22 @@ class Node:
             raise self.fail(f"an integer <= {max_value}", v)
         return int(v)
 
+    @overload
+    def vector(self, n: Literal[2], *, positive: bool = ..., nonnegative: bool = ...,
+               max_abs: float | None = ..., min_len: int = ...) -> tuple[float, float]: ...
+
+    @overload
+    def vector(self, n: Literal[3], *, positive: bool = ..., nonnegative: bool = ...,
+               max_abs: float | None = ..., min_len: int = ...) -> tuple[float, float, float]: ...
+
+    @overload
+    def vector(self, n: Literal[4], *, positive: bool = ..., nonnegative: bool = ...,
+               max_abs: float | None = ..., min_len: int = ...) -> tuple[float, float, float, float]: ...
+
+    @overload
+    def vector(self, n: int | None = ..., *, positive: bool = ..., nonnegative: bool = ...,
+               max_abs: float | None = ..., min_len: int = ...) -> tuple[float, ...]: ...
+
     def vector(
         self,
         n: int | None = None,
@@ -197,6 +213,7 @@ class Node:
         max_abs: float | None = None,
         min_len: int = 1,
     ) -> tuple[float, ...]:
+        """``n`` (or any number of, at least ``min_len``) finite numbers, as floats."""
         want = f"{n} finite numbers" if n is not None else "a list of finite numbers"
         if positive:
             want = want.replace("finite", "positive finite")

@@ -8,7 +8,7 @@ loops over the pairs in C++.
 
 Signed distances: negative values are penetration depths (Coal's EPA for
 convex shapes).  Point-cloud obstacles are Coal octrees of voxel size
-:data:`~vfplan_pin.obstacles.POINTS_OCTREE_RESOLUTION`, so their distances are
+:data:`~vfplan_pin.model.obstacles.POINTS_OCTREE_RESOLUTION`, so their distances are
 exact to the voxel, not to the point.
 """
 
@@ -99,7 +99,7 @@ class CollisionChecker:
         #: the moving bodies (joint ids) that have collision geometry, in order
         self.body_joints = tuple(sorted({j for j in joints if j > 0}))
         self.geometry_model = gm
-        self._sweep = None
+        self._sweep: tuple[np.ndarray, pin.GeometryData] | None = None
         self.data = robot.model.createData()
         self.geometry_data = pin.GeometryData(gm)
         for req in self.geometry_data.distanceRequests:
@@ -163,7 +163,7 @@ class CollisionChecker:
         n = int(math.ceil(float(np.max(np.abs(qb - qa))) / resolution - 1e-12))
         return any(self.in_collision(qa + (k / n) * (qb - qa)) for k in range(1, n))
 
-    def _build_sweep(self):
+    def _build_sweep(self) -> tuple[np.ndarray, pin.GeometryData]:
         model = self.robot.model
         data = model.createData()
         pin.forwardKinematics(model, data, pin.neutral(model))

@@ -21,6 +21,7 @@ axes ``a = Kp L / 2`` and ``b = sqrt(a^2 - (L/2)^2)``; a point at axial offset
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import coal
@@ -28,7 +29,6 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial import ConvexHull
 
-from vfplan_pin.forces.eq10_14_ellipsoid_field import distance_ratio
 from vfplan_pin.model.robot import EllipsoidSpec, Robot
 
 __all__ = [
@@ -54,6 +54,24 @@ __all__ = [
 #: coincide (the D_max margin L*Er vanishes with L).
 KP_MIN = 1.15
 KP_MAX = 2.0
+
+
+def _distance_ratio(p_ob: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
+    """Eq (11), Cx = (|R1| + |R2|) / |L|, of the points ``p_ob`` (N, 3).
+
+    The same as :func:`vfplan_pin.forces.eq10_14_ellipsoid_field.distance_ratio`, which the model
+    layer may not import.
+    """
+    p_ob = np.asarray(p_ob, float)
+    L = float(np.linalg.norm(np.asarray(p2, float) - np.asarray(p1, float)))
+    r1 = np.linalg.norm(p_ob - p1, axis=-1)
+    r2 = np.linalg.norm(p_ob - p2, axis=-1)
+    return (r1 + r2) / L
+
+
+def _xyz(p: Sequence[float]) -> tuple[float, float, float]:
+    x, y, z = p
+    return (x, y, z)
 
 
 def _sample_shape(geom, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -165,7 +183,7 @@ def coverage(p1: np.ndarray, p2: np.ndarray, kp: float, points: np.ndarray) -> f
     """Fraction of ``points`` inside D_min (Cx <= Kp, eq (11)); 1.0 when there are none."""
     if len(points) == 0:
         return 1.0
-    return float(np.mean(distance_ratio(points, p1, p2) <= kp + 1e-12))
+    return float(np.mean(_distance_ratio(points, p1, p2) <= kp + 1e-12))
 
 
 def ellipsoid_volume(p1: np.ndarray, p2: np.ndarray, kp: float) -> float:
@@ -210,7 +228,7 @@ def fit_cover(points: np.ndarray, kp: float | None = None, kp_min: float = KP_MI
     r2 = np.einsum("ij,ij->i", rel, rel) - x0 * x0
     r2 = np.maximum(r2, 0.0)
     span = float(x0.max() - x0.min()) or 1e-3
-    best = None
+    best: tuple[float, float, float, float] | None = None
     for off in np.linspace(-0.15 * span, 0.15 * span, n_offsets):
         x = x0 - off
         xm = float(np.max(np.abs(x)))
@@ -222,23 +240,16 @@ def fit_cover(points: np.ndarray, kp: float | None = None, kp_min: float = KP_MI
         else:
             e_min = 1.0 - 1.0 / (kp_min * kp_min)
             e_max = 1.0 - 1.0 / (kp_max * kp_max)
-
-            def volumes(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-                # least b^2 containing every point for each a; Kp < kp_min is fattened to kp_min
-                b2 = np.max(r2[None, :] / (1.0 - (x * x)[None, :] / (a * a)[:, None]), axis=1)
-                b2 = np.maximum(b2, a * a * e_min)
-                return np.where(b2 <= a * a * e_max, a * b2, np.inf), b2
-
-            a = xm * np.geomspace(1.0 + 1e-6, 20.0, n_axes)  # candidate semi-major axes
-            v, b2 = volumes(a)
+            axes = xm * np.geomspace(1.0 + 1e-6, 20.0, n_axes)  # candidate semi-major axes
+            v, b2 = _cover_volumes(axes, x, r2, e_min, e_max)
             i = int(np.argmin(v))
             if np.isfinite(v[i]):  # refine between the neighbours of the best a
-                a = np.linspace(a[max(i - 1, 0)], a[min(i + 1, len(a) - 1)], 81)
-                v, b2 = volumes(a)
+                axes = np.linspace(axes[max(i - 1, 0)], axes[min(i + 1, len(axes) - 1)], 81)
+                v, b2 = _cover_volumes(axes, x, r2, e_min, e_max)
                 i = int(np.argmin(v))
             cands = []
             if np.isfinite(v[i]):
-                cands.append((float(v[i]), off, float(a[i]), 1.0 / math.sqrt(1.0 - b2[i] / (a[i] * a[i]))))
+                cands.append((float(v[i]), off, float(axes[i]), 1.0 / math.sqrt(1.0 - b2[i] / (axes[i] * axes[i]))))
             for k_fixed in (kp_min, kp_max):  # the bounds, solved exactly (tight)
                 e = 1.0 - 1.0 / (k_fixed * k_fixed)
                 a0 = math.sqrt(float(np.max(x * x + r2 / e))) * (1.0 + 1e-9)
@@ -246,6 +257,8 @@ def fit_cover(points: np.ndarray, kp: float | None = None, kp_min: float = KP_MI
             cand = min(cands)
         if best is None or cand[0] < best[0]:
             best = cand
+    if best is None:
+        raise ValueError("fit_cover: n_offsets must be at least 1")
     _, off, a, k = best
     c = a / k
     if kp is None:
@@ -253,6 +266,18 @@ def fit_cover(points: np.ndarray, kp: float | None = None, kp_min: float = KP_MI
         k = a / c
     mid = centre + off * u
     return mid - c * u, mid + c * u, float(k)
+
+
+def _cover_volumes(a: np.ndarray, x: np.ndarray, r2: np.ndarray, e_min: float,
+                   e_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """Volume (over 4/3 pi) of the least cover with semi-major axis ``a`` (each), and its b^2.
+
+    ``x``, ``r2``: the points' axial offsets and squared radial distances.  The least b^2
+    containing every point for each a; Kp < kp_min is fattened to kp_min, Kp > kp_max is inf.
+    """
+    b2 = np.max(r2[None, :] / (1.0 - (x * x)[None, :] / (a * a)[:, None]), axis=1)
+    b2 = np.maximum(b2, a * a * e_min)
+    return np.where(b2 <= a * a * e_max, a * b2, np.inf), b2
 
 
 def fit_covers(robot: Robot, n: int = 4000, seed: int = 0, kp_min: float = KP_MIN,
@@ -275,8 +300,8 @@ def fit_covers(robot: Robot, n: int = 4000, seed: int = 0, kp_min: float = KP_MI
         frame = robot.model.frames[robot.model.getFrameId(link)]
         # points are in the joint frame; express the foci in the link frame
         p1l, p2l = (frame.placement.actInv(p) for p in (p1, p2))
-        out.append(EllipsoidSpec(name=f"{link}_fit", frame=link, p1=tuple(map(float, p1l)),
-                                 p2=tuple(map(float, p2l)), kp=math.ceil(kp * 1e6) / 1e6))
+        out.append(EllipsoidSpec(name=f"{link}_fit", frame=link, p1=_xyz([float(v) for v in p1l]),
+                                 p2=_xyz([float(v) for v in p2l]), kp=math.ceil(kp * 1e6) / 1e6))
     return out
 
 
@@ -322,7 +347,7 @@ def cover_report(robot: Robot, ellipsoids: list[EllipsoidSpec] | None = None, n:
         pts = cache[j]
         p1 = fr.placement.act(np.asarray(e.p1, float))
         p2 = fr.placement.act(np.asarray(e.p2, float))
-        out.append(CoverReport(name=e.name, link=joint_link_name(robot, j), frame=e.frame, p1=tuple(e.p1),
-                               p2=tuple(e.p2), kp=e.kp, coverage=coverage(p1, p2, e.kp, pts),
+        out.append(CoverReport(name=e.name, link=joint_link_name(robot, j), frame=e.frame, p1=_xyz(e.p1),
+                               p2=_xyz(e.p2), kp=e.kp, coverage=coverage(p1, p2, e.kp, pts),
                                volume_ratio=volume_ratio(p1, p2, e.kp, pts), fitted=fitted))
     return out

@@ -2,7 +2,7 @@
 
 Damped least squares (Levenberg-Marquardt) on the end-effector **position**
 only (3 equations, ``robot.nq`` unknowns), with Pinocchio's exact frame
-Jacobian:
+Jacobian::
 
     e   = p_target - p_ee(q)                           [m]
     J   = translational part (3 x nv) of the frame Jacobian of
@@ -17,7 +17,7 @@ call (``seed``), so the same seed gives the same solutions.
 
 A converged configuration is returned only if it is within ``tol`` [m] of the
 target, inside the joint limits, and -- when a
-:class:`~vfplan_pin.collision.CollisionChecker` is given -- its exact Coal
+:class:`~vfplan_pin.model.collision.CollisionChecker` is given -- its exact Coal
 clearance is larger than ``margin`` [m].  An unreachable target is a status,
 not an exception.
 """
@@ -32,8 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 from vfplan_pin.model.collision import CollisionChecker
-from vfplan_pin.model.robot import Robot
-from vfplan_pin.model.robot import reach_bound
+from vfplan_pin.model.robot import Robot, reach_bound
 
 __all__ = ["IKResult", "solve_ik", "IK_STATUSES"]
 

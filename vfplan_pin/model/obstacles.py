@@ -192,6 +192,13 @@ def _se3_mul(pose: pin.SE3, local_centre: np.ndarray) -> pin.SE3:
     return pose * pin.SE3(np.eye(3), local_centre)
 
 
+def _required(size: tuple[float, float, float] | None) -> tuple[float, float, float]:
+    """``size`` of a box or plate spec, which the spec's validation guarantees is set."""
+    if size is None:
+        raise TypeError("a box or plate obstacle needs a size")
+    return size
+
+
 def build_obstacle(spec: ObstacleSpec, source: str = "<api>", key_path: str = "obstacles") -> Obstacle:
     """Build the Coal geometry of an obstacle.
 
@@ -201,10 +208,10 @@ def build_obstacle(spec: ObstacleSpec, source: str = "<api>", key_path: str = "o
     pose = spec.pose.se3()
     t = spec.type
     if t == "box":
-        return Obstacle(spec, [coal.Box(*spec.size)], [pose])
+        return Obstacle(spec, [coal.Box(*_required(spec.size))], [pose])
     if t == "plate":
         shapes, placements = [], []
-        for centre, size in plate_boxes(spec.size, spec.holes):
+        for centre, size in plate_boxes(_required(spec.size), spec.holes):
             shapes.append(coal.Box(*size))
             placements.append(_se3_mul(pose, centre))
         return Obstacle(spec, shapes, placements)

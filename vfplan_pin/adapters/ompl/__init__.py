@@ -13,7 +13,7 @@ Four pieces, for ompl >= 2.0 (nanobind bindings; ``from ompl import base``):
   may return a path with colliding segments, so nothing leaves this module
   unchecked: a colliding simplification falls back to the unsimplified path,
   and a colliding path is a ``failed`` plan.
-* :class:`VirtualForcePlanner` -- a subclass of ``ompl.base.Planner`` that
+* :class:`VirtualForceOMPLPlanner` -- a subclass of ``ompl.base.Planner`` that
   plans with the paper's virtual-force dynamics; it works wherever an OMPL
   planner does (``og.SimpleSetup.setPlanner``, ``ompl.tools.Benchmark``).
 * :func:`refine_path` -- drives the VF dynamics along any path (e.g. from
@@ -35,7 +35,7 @@ be called (its return type is not bound); OMPL's seed 0 is ignored, so
 from __future__ import annotations
 
 from vfplan_pin.adapters.ompl.global_plan import GlobalPlan, plan_global
-from vfplan_pin.adapters.ompl.planner import VirtualForceOMPLPlanner, VirtualForcePlanner
+from vfplan_pin.adapters.ompl.planner import VirtualForceOMPLPlanner
 from vfplan_pin.adapters.ompl.refine import RefinedPath, refine_path
 from vfplan_pin.adapters.ompl.space import (
     REFUSED_PLANNERS,
@@ -43,7 +43,7 @@ from vfplan_pin.adapters.ompl.space import (
     array_to_path,
     array_to_state,
     goal_from_target,
-    make_planner,
+    ompl_planner,
     path_to_array,
     planner_names,
     seed_ompl,
@@ -69,13 +69,12 @@ __all__ = [
     "PathCheck",
     "GlobalPlan",
     "RefinedPath",
-    "VirtualForcePlanner",
     "VirtualForceOMPLPlanner",
     "space_information",
     "seed_ompl",
     "silence_leak_warnings",
     "planner_names",
-    "make_planner",
+    "ompl_planner",
     "plan_global",
     "refine_path",
     "goal_from_target",

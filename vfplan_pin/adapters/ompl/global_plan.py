@@ -3,26 +3,38 @@
 from __future__ import annotations
 
 import math
+import numbers
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from ompl import base as ob
 from ompl import geometric as og
 
-from vfplan_pin.adapters.ompl.space import array_to_state, make_planner, path_to_array, seed_ompl, space_information
+from vfplan_pin.adapters.ompl.space import array_to_state, ompl_planner, path_to_array, seed_ompl, space_information
+from vfplan_pin.engine.result import Status
+from vfplan_pin.errors import ConfigError
+from vfplan_pin.io.ompl_names import global_planner_problem
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.paths import CHECK_RESOLUTION, STRICT_RESOLUTION, check_path, path_length
 from vfplan_pin.model.robot import Robot
+
+__all__ = ["GlobalPlan", "plan_global"]
+
 
 @dataclass
 class GlobalPlan:
     """The outcome of :func:`plan_global`.
 
     Attributes:
-        status: ``exact`` (a dense-checked, collision-free path to the goal),
-            ``approximate`` (a dense-checked path that stops short of the goal)
-            or ``failed``.
+        status: :attr:`Status.REACHED <vfplan_pin.engine.result.Status.REACHED>`: a
+            dense-checked, collision-free path to the goal (OMPL's exact
+            solution); :attr:`Status.NO_PATH`: none, either no path at all or
+            only a dense-checked path that stops short of the goal
+            (``approximate``; OMPL's approximate solution).
+        approximate: ``status`` is ``NO_PATH`` but ``path`` is a dense-checked,
+            collision-free path that stops short of the goal.
         path: Joint waypoints (N, nq) [rad]; straight joint-space segments in between.
         planning_time_s: OMPL's planning time [s].
         simplify_time_s: Simplification time [s] (0 without simplification).
@@ -36,9 +48,13 @@ class GlobalPlan:
         check_time_s: Time of the dense Coal checks [s].
         ompl_status: OMPL's status string.
         seed: The seed given.
+        iterations_used: Polls of the termination condition during the solve (RRTConnect
+            polls once per iteration), at most ``iterations`` when that budget was given.
+        budget_exhausted: The solve stopped because the ``iterations`` budget ran out.
+        time_cap_hit: The solve stopped because ``time_limit`` (wall clock) ran out.
     """
 
-    status: str
+    status: Status
     path: np.ndarray
     planning_time_s: float
     simplify_time_s: float
@@ -51,16 +67,48 @@ class GlobalPlan:
     check_time_s: float = 0.0
     ompl_status: str = ""
     seed: int = 0
+    approximate: bool = False
+    iterations_used: int = 0
+    budget_exhausted: bool = False
+    time_cap_hit: bool = False
 
     @property
     def success(self) -> bool:
-        return self.status == "exact"
+        """A dense-checked, collision-free path to the goal."""
+        return self.status is Status.REACHED
+
+
+class _Budget:
+    """The termination condition of one solve: an iteration budget, a wall-clock cap, a caller's condition."""
+
+    def __init__(self, iterations: int | None, time_limit: float, ptc) -> None:
+        self.iterations = iterations
+        self.time_limit = float(time_limit)
+        self.ptc = ptc
+        self.polls = 0
+        self.exhausted = False
+        self.cap_hit = False
+        self.t0 = time.perf_counter()
+
+    def __call__(self) -> bool:
+        self.polls += 1
+        if self.iterations is not None and self.polls > self.iterations:
+            self.exhausted = True
+            return True
+        if time.perf_counter() - self.t0 > self.time_limit:
+            self.cap_hit = True
+            return True
+        return bool(self.ptc()) if self.ptc is not None else False
+
+    @property
+    def used(self) -> int:
+        return self.polls if self.iterations is None else min(self.polls, self.iterations)
 
 
 def plan_global(robot: Robot, obstacles: Sequence[Obstacle], start, goal_q, *, planner: str = "RRTConnect",
-                time_limit: float = 1.0, seed: int = 0, simplify: bool = True, allowed_contacts=(),
-                resolution: float = CHECK_RESOLUTION, margin: float = 0.0,
-                check_resolution: float = STRICT_RESOLUTION) -> GlobalPlan:
+                time_limit: float = 1.0, iterations: int | None = None, ptc=None, seed: int = 0,
+                simplify: bool = True, allowed_contacts=(), resolution: float = CHECK_RESOLUTION,
+                margin: float = 0.0, check_resolution: float = STRICT_RESOLUTION) -> GlobalPlan:
     """Plan from ``start`` to ``goal_q`` (joint configurations [rad]) with an OMPL planner.
 
     The planner's path is simplified (``simplifyMax``; if that path fails the
@@ -74,49 +122,69 @@ def plan_global(robot: Robot, obstacles: Sequence[Obstacle], start, goal_q, *, p
         robot, obstacles, allowed_contacts: The problem.
         start, goal_q: Joint configurations [rad].
         planner: Name of a geometric OMPL planner (see :func:`planner_names`).
-        time_limit: Planning time budget [s].
+        time_limit: Planning time budget [s]; with ``iterations``, a wall-clock safety
+            cap (``time_cap_hit`` says it was reached).
+        iterations: A deterministic budget: the solve stops after this many polls of
+            its termination condition (RRTConnect polls once per iteration), whatever
+            the machine's speed (``budget_exhausted``, ``iterations_used``); ``None``:
+            no iteration budget.
+        ptc: An extra termination condition (an ``ompl.base.PlannerTerminationCondition``
+            or any callable without arguments returning true to stop), polled with
+            the budget and the cap.
         seed: Seeds OMPL's random generator (:func:`seed_ompl`): same seed, same path
             (for planners that stop at their first solution, like RRTConnect; an
-            anytime planner cut by the time limit depends on timing).
+            anytime planner cut by the time limit depends on timing, one cut by
+            ``iterations`` does not).
         simplify: Simplify the path.
         resolution: Motion-check spacing [rad] (at most 0.01).
         margin: Required clearance [m] of valid states (and of the final check).
         check_resolution: Spacing of the final dense check [rad] (at most ``resolution``).
 
     Raises:
-        ValueError: unknown planner name, malformed start/goal.
+        ConfigError: unknown or refused planner name (the message lists the known
+            ones), malformed start/goal, a bad budget (also a ``ValueError``).
     """
     n = robot.nq
     q0 = np.asarray(start, float).reshape(-1)
     qg = np.asarray(goal_q, float).reshape(-1)
     if q0.shape != (n,) or qg.shape != (n,) or not (np.all(np.isfinite(q0)) and np.all(np.isfinite(qg))):
-        raise ValueError(f"start and goal_q: expected {n} finite joint values [rad] each")
-    if not (time_limit > 0 and math.isfinite(time_limit)):
-        raise ValueError(f"time_limit: expected a finite number > 0 [s], got {time_limit!r}")
+        raise ConfigError("plan_global.start, goal_q", f"{n} finite joint values [rad] each",
+                          (q0.shape, qg.shape))
+    if not (isinstance(time_limit, numbers.Real) and time_limit > 0 and math.isfinite(time_limit)):
+        raise ConfigError("plan_global.time_limit", "a finite number > 0 [s]", time_limit)
+    if iterations is not None and not (isinstance(iterations, numbers.Integral) and not isinstance(iterations, bool)
+                                       and iterations >= 1):
+        raise ConfigError("plan_global.iterations", "an integer >= 1, or None (no iteration budget)", iterations)
+    if ptc is not None and not callable(ptc):
+        raise ConfigError("plan_global.ptc", "an ompl PlannerTerminationCondition or a callable", ptc)
+    if (why := global_planner_problem(planner)) is not None:
+        raise ConfigError("plan_global.planner", why, planner)
     resolution = min(float(resolution), CHECK_RESOLUTION)
     check_resolution = min(float(check_resolution), resolution)
     seed_ompl(seed)
     si, checker = space_information(robot, obstacles, allowed_contacts, resolution, margin)
-    pl = make_planner(planner, si)  # raises before any planning for a bad name
+    pl = ompl_planner(planner, si)
     name = pl.getName()
     empty = np.zeros((0, n))
     for what, q in (("start", q0), ("goal", qg)):
         if not robot.within_limits(q):
-            return GlobalPlan("failed", empty, 0.0, 0.0, name, f"{what} outside the joint limits", seed=seed)
+            return GlobalPlan(Status.NO_PATH, empty, 0.0, 0.0, name, f"{what} outside the joint limits", seed=seed)
         if not checker.is_valid(q):
             c = checker.collision.clearance(q)
-            return GlobalPlan("failed", empty, 0.0, 0.0, name,
+            return GlobalPlan(Status.NO_PATH, empty, 0.0, 0.0, name,
                               f"{what} in collision or within the margin: {c.link} to {c.obstacle} "
                               f"{c.distance * 1000:.1f} mm", seed=seed)
     ss = og.SimpleSetup(si)
     ss.setStartAndGoalStates(array_to_state(si, q0), array_to_state(si, qg))
     ss.setPlanner(pl)
-    st = ss.solve(float(time_limit))
+    budget = _Budget(iterations, time_limit, ptc)
+    st = ss.solve(ob.PlannerTerminationCondition(budget))
     t_plan = ss.getLastPlanComputationTime()
     ompl_status = st.asString()
+    spent = {"iterations_used": budget.used, "budget_exhausted": budget.exhausted, "time_cap_hit": budget.cap_hit}
     if not ss.haveSolutionPath():
-        return GlobalPlan("failed", empty, t_plan, 0.0, name, f"no path: OMPL says {ompl_status}",
-                          ompl_status=ompl_status, seed=seed)
+        return GlobalPlan(Status.NO_PATH, empty, t_plan, 0.0, name, f"no path: OMPL says {ompl_status}",
+                          ompl_status=ompl_status, seed=seed, **spent)
     exact = bool(ss.haveExactSolutionPath())
     sol = ss.getSolutionPath()
     raw = path_to_array(sol, n)
@@ -152,22 +220,20 @@ def plan_global(robot: Robot, obstacles: Sequence[Obstacle], start, goal_q, *, p
             chosen, used = cand, label
             break
     if chosen is None:
-        return GlobalPlan("failed", raw, t_plan, t_simp, name,
+        return GlobalPlan(Status.NO_PATH, raw, t_plan, t_simp, name,
                           f"the planner's path collides under the dense Coal check "
                           f"(min clearance {check.min_clearance_m * 1000:.2f} mm)", raw_path=raw,
                           min_clearance_m=check.min_clearance_m, length_rad=path_length(raw),
-                          check_time_s=t_chk, ompl_status=ompl_status, seed=seed)
-    status = "exact" if exact else "approximate"
+                          check_time_s=t_chk, ompl_status=ompl_status, seed=seed, **spent)
+    status = Status.REACHED if exact else Status.NO_PATH
     note = ""
     if attempts and used != "simplifyMax":
         note = (f" ({used}: simplifyMax's path collided under the dense check)" if used != "raw" else
                 " (unsimplified: the simplified paths collided under the dense check)")
     gap = float(np.linalg.norm(chosen[-1] - qg))
-    msg = (f"{name}: {status} path, {len(chosen)} waypoints, {path_length(chosen):.3f} rad, "
+    msg = (f"{name}: {'exact' if exact else 'approximate'} path, {len(chosen)} waypoints, {path_length(chosen):.3f} rad, "
            f"min clearance {check.min_clearance_m * 1000:.1f} mm{note}"
            + ("" if exact else f", ends {gap:.3f} rad from the goal"))
     return GlobalPlan(status, chosen, t_plan, t_simp, name, msg, raw_path=raw, simplified=used != "raw",
                       min_clearance_m=check.min_clearance_m, length_rad=path_length(chosen),
-                      check_time_s=t_chk, ompl_status=ompl_status, seed=seed)
-
-
+                      check_time_s=t_chk, ompl_status=ompl_status, seed=seed, approximate=not exact, **spent)

@@ -1,111 +1,36 @@
-"""The virtual-force method as an ``ompl.base.Planner``."""
+"""The virtual-force method as an ``ompl.base.Planner``.
+
+Its runs go through the one engine (:class:`~vfplan_pin.engine.loop.Engine`):
+a VF phase towards the goal's end-effector position, then a goal phase with
+the springs at the goal configuration; OMPL's termination condition is polled
+between steps.
+"""
 
 from __future__ import annotations
 
-import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from ompl import base as ob
 
 from vfplan_pin.adapters.ompl.space import array_to_path, array_to_state, state_to_array
-from vfplan_pin.config import DynamicsParams, PlannerConfig
-from vfplan_pin.engine.eq15_dynamics import SpringDamperDynamics
-from vfplan_pin.methods.vf import VirtualForcePlanner as _VFCore
+from vfplan_pin.config import PlannerConfig
+from vfplan_pin.engine.build import build_engine
+from vfplan_pin.engine.eq15_dynamics import critical_stiffness
+from vfplan_pin.engine.loop import StopRule
+from vfplan_pin.engine.references import GoalConfiguration, TargetSequence
+from vfplan_pin.engine.result import Status, Target
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.paths import CHECK_RESOLUTION
 from vfplan_pin.model.robot import Robot
 
-# ----------------------------------------------------------------------
-# the VF dynamics, stepped from outside planner.py (so that OMPL's termination
-# condition can be checked between steps, and the spring rest can move)
-class _VFStepper:
-    """One VF integration step = :meth:`VirtualForcePlanner.step_forces` + one implicit step of eq (15)."""
-
-    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], config: PlannerConfig | None,
-                 allowed_contacts, resolution: float):
-        self.robot = robot
-        self.core = _VFCore(robot, obstacles, config, allowed_contacts)
-        self.config = self.core.config
-        self.checker = self.core.checker
-        self.resolution = resolution
-        self.data = robot.model.createData()
-
-    def dynamics(self, q_rest, stiffness=None) -> SpringDamperDynamics:
-        dp = self.config.dynamics
-        if stiffness is not None:
-            dp = DynamicsParams(mode=dp.mode, dt=dp.dt, inertia=dp.inertia, stiffness=tuple(stiffness),
-                                damping=dp.damping)
-        r = self.robot
-        return SpringDamperDynamics(r.model, dp, q_rest, r.lower, r.upper)
-
-    def forces(self, q, v, target):
-        """Every force at (q, v) and their torque (a :class:`~vfplan_pin.planner.StepForces`)."""
-        return self.core.step_forces(q, v, target)
-
-    def step(self, q, v, target, dyn) -> tuple[np.ndarray, np.ndarray]:
-        """One VF iteration: ``(q+, v+)``."""
-        return dyn.step(q, v, self.core.step_forces(q, v, target).tau)
-
-    def ee(self, q) -> np.ndarray:
-        return np.array(self.robot.ee_position(q, self.data), dtype=float)
-
-    def motion_free(self, qa, qb) -> bool:
-        """Exact collision test of the straight joint segment, every ``resolution`` rad or less."""
-        d = float(np.linalg.norm(qb - qa))
-        n = max(1, math.ceil(d / self.resolution - 1e-9))
-        for k in range(1, n + 1):
-            if self.checker.in_collision(qa + (k / n) * (qb - qa)):
-                return False
-        return True
-
-
-def _tracking_stiffness(config: PlannerConfig, nq: int, time_s: float) -> tuple[float, ...]:
-    """Spring constants that make each joint critically damped: k = beta^2 / (4 I) [N m/rad]."""
-    dp = config.dynamics
-    inertia = np.array(dp.inertia_vector(nq), float)
-    beta = np.array(dp.damping_vector(nq), float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        k = np.where(inertia > 0, beta * beta / (4.0 * np.where(inertia > 0, inertia, 1.0)), 0.0)
-    # never softer than the inertia over time_s^2 / 4 (rigid_body mode, zero damping)
-    return tuple(float(x) for x in np.maximum(k, inertia / (4.0 * time_s * time_s)))
-
-
-def _converge(stepper: _VFStepper, q, v, q_goal, *, stiffness, tol: float, max_iterations: int,
-              stall_window: int, should_stop: Callable[[], bool] | None = None, check_every: int = 10
-              ) -> tuple[list[np.ndarray], np.ndarray, str]:
-    """VF dynamics with the springs resting at ``q_goal`` and the end-effector pulled to its FK.
-
-    Returns ``(states, v, reason)``: the new states (not including ``q``) and
-    why it stopped: ``converged`` (within ``tol`` rad), ``stalled``,
-    ``collision`` (the colliding step is dropped), ``max_iterations``, ``terminated``.
-    """
-    target = stepper.ee(q_goal)
-    dyn = stepper.dynamics(q_goal, stiffness)
-    out: list[np.ndarray] = []
-    best, last = math.inf, 0
-    for it in range(max_iterations):
-        err = float(np.linalg.norm(q - q_goal))
-        if err <= tol:
-            return out, v, "converged"
-        if err < best - 1e-3:
-            best, last = err, it
-        elif it - last >= stall_window:
-            return out, v, "stalled"
-        if should_stop is not None and it % check_every == 0 and should_stop():
-            return out, v, "terminated"
-        q1, v1 = stepper.step(q, v, target, dyn)
-        if not stepper.motion_free(q, q1):
-            return out, v, "collision"
-        q, v = q1, v1
-        out.append(q.copy())
-    return out, v, "max_iterations"
+__all__ = ["VirtualForceOMPLPlanner"]
 
 
 # ----------------------------------------------------------------------
 # the VF method as an OMPL planner
-class VirtualForcePlanner(ob.Planner):
+class VirtualForceOMPLPlanner(ob.Planner):
     """The virtual-force planner as an ``ompl.base.Planner``.
 
     Usable wherever an OMPL planner is (``og.SimpleSetup.setPlanner``,
@@ -115,7 +40,7 @@ class VirtualForcePlanner(ob.Planner):
        state (``nextGoal``: the state of a ``GoalState``, a sample otherwise);
     2. **VF phase** -- the paper's method: the end-effector is pulled to the
        goal's forward kinematics, the 3D-F2 field pushes the links, the springs
-       rest at the start (as in :class:`vfplan_pin.planner.VirtualForcePlanner`);
+       rest at the start (as in :class:`vfplan_pin.methods.vf.VirtualForcePlanner`);
        it stops when the end-effector is within ``ee_tolerance`` [m], stalls,
        collides, or hits the iteration cap;
     3. **goal phase** -- if the arm is not yet at the goal configuration, the
@@ -154,8 +79,9 @@ class VirtualForcePlanner(ob.Planner):
         self.nq = robot.nq
         self.resolution = si.getStateSpace().getLongestValidSegmentLength() if si.isSetup() else CHECK_RESOLUTION
         self.resolution = min(self.resolution, CHECK_RESOLUTION)
-        self.stepper = _VFStepper(robot, obstacles, config, allowed_contacts, self.resolution)
-        self.config = self.stepper.config
+        self.config = config or PlannerConfig()
+        self.engine = build_engine(robot, obstacles, self.config, allowed_contacts, step_check_rad=self.resolution)
+        self._data = robot.model.createData()
         self.ee_tolerance = float(ee_tolerance)
         self.joint_tolerance = float(joint_tolerance)
         self.connect_distance = float(connect_distance)
@@ -213,55 +139,26 @@ class VirtualForcePlanner(ob.Planner):
 
     # -- the VF run ------------------------------------------------------
     def _plan(self, q0: np.ndarray, qg: np.ndarray, ptc) -> tuple[list[np.ndarray], dict]:
-        cfg = self.config
-        term = cfg.termination
-        sp = self.stepper
-        target = sp.ee(qg)
-        dyn = sp.dynamics(q0)
-        q, v = q0.copy(), np.zeros(self.nq)
-        states = [q.copy()]
-        best, last_improve = math.inf, 0
-        reason = "max_iterations"
-        it = 0
-        err = math.inf
-        while True:
-            sf = sp.forces(q, v, target)
-            d = target - sf.ee
-            err = math.sqrt(float(d @ d))
-            if err <= self.ee_tolerance:
-                reason = "reached"
-                break
-            if err < best - term.stall_tolerance:
-                best, last_improve = err, it
-            elif it - last_improve >= term.stall_window:
-                reason = "stalled"
-                break
-            if it >= term.max_iterations:
-                break
-            if it % self.check_every == 0 and ptc():
-                reason = "terminated"
-                break
-            q1, v1 = dyn.step(q, v, sf.tau)
-            it += 1
-            if not sp.motion_free(q, q1):
-                reason = "collision"
-                break
-            q, v = q1, v1
-            states.append(q.copy())
-        info = {"vf_status": reason, "vf_iterations": it, "vf_error_m": err}
+        term = self.config.termination
+        eng = self.engine
+        target = np.asarray(self.robot.ee_position(qg, self._data), float)
+        # VF phase: the paper's method, pulled to the goal's end-effector position, springs at the start
+        ref = TargetSequence([Target(position=tuple(target), tolerance=self.ee_tolerance)], None,
+                             eng.dynamics(q0).stiffness, eng.dynamics(q0).inertia)
+        stop = StopRule(max_iterations=term.max_iterations, stall_window=term.stall_window,
+                        stall_tolerance=term.stall_tolerance, should_stop=ptc, check_every=self.check_every,
+                        keep_colliding_step=False)
+        out, trace = eng.run(q0, ref, stop)
+        info = {"vf_status": str(out.status), "vf_iterations": out.steps, "vf_error_m": ref.error_m}
         goal_reason = "skipped"
-        if reason != "terminated" and float(np.linalg.norm(q - qg)) > self.joint_tolerance:
-            k = _tracking_stiffness(cfg, self.nq, 1.0)
-            more, v, goal_reason = _converge(sp, q, v, qg, stiffness=k, tol=self.joint_tolerance,
-                                             max_iterations=term.max_iterations, stall_window=term.stall_window,
-                                             should_stop=ptc, check_every=self.check_every)
-            states.extend(more)
+        if out.status is not Status.TERMINATED and float(np.linalg.norm(out.q - qg)) > self.joint_tolerance:
+            # goal phase: springs at the goal configuration (critically damped), the field still on
+            goal_stop = StopRule(max_iterations=term.max_iterations, stall_window=term.stall_window,
+                                 stall_tolerance=1e-3, should_stop=ptc, check_every=self.check_every,
+                                 keep_colliding_step=False)
+            out2, trace = eng.run(out.q, GoalConfiguration(qg, target, self.joint_tolerance), goal_stop, rest=qg,
+                                  stiffness=critical_stiffness(self.config.dynamics, self.nq), v0=out.v, trace=trace)
+            goal_reason = "converged" if out2.status is Status.REACHED else str(out2.status)
         info["goal_phase"] = goal_reason
-        info["iterations"] = len(states) - 1
-        return states, info
-
-
-#: Alias (the class lives in ``vfplan_pin.ompl``; ``vfplan_pin.VirtualForcePlanner`` is the plain planner).
-VirtualForceOMPLPlanner = VirtualForcePlanner
-
-
+        info["iterations"] = len(trace.path) - 1
+        return [np.array(x) for x in trace.path], info

@@ -3,18 +3,21 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from vfplan_pin.adapters.ompl.planner import _tracking_stiffness, _VFStepper
 from vfplan_pin.adapters.ompl.space import _as_array
 from vfplan_pin.config import PlannerConfig
+from vfplan_pin.engine.build import build_engine
+from vfplan_pin.engine.eq15_dynamics import critical_stiffness
+from vfplan_pin.engine.loop import Engine, StopRule
+from vfplan_pin.engine.references import Carrot
+from vfplan_pin.engine.result import Status
 from vfplan_pin.model.obstacles import Obstacle
-from vfplan_pin.model.paths import CHECK_RESOLUTION, check_path, densify, path_length, smoothness
+from vfplan_pin.model.paths import CHECK_RESOLUTION, check_path, path_length, smoothness
 from vfplan_pin.model.robot import Robot
 
 # ----------------------------------------------------------------------
@@ -57,66 +60,26 @@ class RefinedPath:
 REFINE_ATTRACTION_N = 20.0
 
 
-def _pursue(stepper: _VFStepper, wps: np.ndarray, *, lead: float, rate: float, k_track, tol: float,
+def _pursue(engine: Engine, wps: np.ndarray, *, lead: float, rate: float, k_track: np.ndarray, tol: float,
             max_iterations: int, stall_window: int = 60, min_lead: float | None = None,
             free_distance: float = 0.05) -> tuple[np.ndarray | None, str]:
-    """VF motion along the polyline ``wps`` by carrot following.
+    """VF motion along the polyline ``wps`` by carrot following (:class:`~vfplan_pin.engine.references.Carrot`).
 
     Returns ``(states, reason)``; ``states`` is ``None`` when a step collides
     (``collision``), the arm stops progressing (``stalled``) or the iteration
     cap is hit (``max_iterations``).
     """
-    n = stepper.robot.nq
-    min_lead = lead if min_lead is None else min_lead
-    ref = densify(wps, min(0.02, min_lead / 4))
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ref, axis=0), axis=1))])
-    total = float(s[-1])
-    q, v = wps[0].copy(), np.zeros(n)
-    track = stepper.dynamics(ref[0], k_track)
-    settle = stepper.dynamics(ref[-1], k_track)
-    zero = np.zeros(n)
-    out = [q.copy()]
-    i, sc = 0, 0.0
-    best, last = math.inf, 0  # progress: remaining arc length, then distance to the end
-    field_on = True
-    for it in range(max_iterations):
-        win = ref[i:i + 64]
-        i += int(np.argmin(np.sum((win - q) ** 2, axis=1)))  # the arm's progress along the path (monotone)
-        ld = lead
-        if min_lead < lead:
-            clr = stepper.checker.clearance(q).distance
-            ld = min_lead + (lead - min_lead) * min(max(clr / free_distance, 0.0), 1.0)
-        sc = min(sc + rate, max(sc, float(s[i]) + ld), total)
-        if sc >= total - 1e-12:
-            err = float(np.linalg.norm(q - ref[-1]))
-            if err <= tol:
-                out.append(wps[-1].copy())
-                return np.array(out), "converged"
-            progress = total + err
-            # settle: springs at the last waypoint and no pull (a saturating pull dithers around a
-            # point it has reached); the field stays on until the arm stops closing in, then the
-            # springs alone finish (the waypoint itself may lie inside the field)
-            tau = stepper.forces(q, v, stepper.ee(q)).tau if field_on else zero
-            q1, v1 = settle.step(q, v, tau)
-        else:
-            progress = 2.0 * total - float(s[i])
-            j = int(np.searchsorted(s, sc))
-            a = (sc - s[j - 1]) / (s[j] - s[j - 1]) if j > 0 and s[j] > s[j - 1] else 1.0
-            qr = ref[j - 1] + a * (ref[j] - ref[j - 1]) if j > 0 else ref[0]
-            track.set_rest(qr)
-            q1, v1 = track.step(q, v, stepper.forces(q, v, stepper.ee(qr)).tau)
-        if progress < best - 1e-4:
-            best, last = progress, it
-        elif it - last >= stall_window:
-            if sc >= total - 1e-12 and field_on:
-                field_on, last = False, it
-            else:
-                return None, "stalled"
-        if not stepper.motion_free(q, q1):
-            return None, "collision"
-        q, v = q1, v1
-        out.append(q.copy())
-    return None, "max_iterations"
+    robot, checker = engine.robot, engine.checker
+    data = robot.model.createData()
+    carrot = Carrot(wps, lead=lead, min_lead=lead if min_lead is None else min_lead, rate=rate,
+                    free_distance=free_distance, tol=tol, clearance=lambda q: checker.clearance(q).distance,
+                    forward=lambda q: np.asarray(robot.ee_position(q, data), float))
+    stop = StopRule(max_iterations=max_iterations, stall_window=stall_window, stall_tolerance=1e-4,
+                    keep_colliding_step=False)
+    out, trace = engine.run(wps[0], carrot, stop, rest=carrot.ref[0], stiffness=k_track)
+    if out.status is not Status.REACHED:
+        return None, str(out.status)
+    return np.vstack([np.array(trace.path), wps[-1][None, :]]), "converged"
 
 
 def refine_path(robot: Robot, obstacles: Sequence[Obstacle], path, *, config: PlannerConfig | None = None,
@@ -134,8 +97,8 @@ def refine_path(robot: Robot, obstacles: Sequence[Obstacle], path, *, config: Pl
       ``lead`` [rad] in free space and shrinks linearly to ``min_lead`` as the
       arm's exact clearance drops below ``free_distance`` [m]: the arm cuts
       corners far from obstacles and hugs the path near them.
-    * Every iteration is one VF step (:meth:`vfplan_pin.planner.VirtualForcePlanner.step_forces`
-      and eq (15)) with the springs resting at the carrot (critically damped
+    * Every iteration is one VF step of the engine (:class:`~vfplan_pin.engine.loop.Engine`,
+      eqs (1)-(24)) with the springs resting at the carrot (critically damped
       stiffness, so the arm follows in joint space without overshoot), the
       end-effector pulled to the carrot's forward kinematics and the 3D-F2 field
       pushing the links off obstacles.  Inertia and damping round the path's
@@ -178,8 +141,8 @@ def refine_path(robot: Robot, obstacles: Sequence[Obstacle], path, *, config: Pl
     if config is None:
         base = PlannerConfig()
         config = base.replace(attraction=dataclasses.replace(base.attraction, k_att=REFINE_ATTRACTION_N))
-    stepper = _VFStepper(robot, obstacles, config, allowed_contacts, resolution)
-    chk = stepper.checker
+    engine = build_engine(robot, obstacles, config, allowed_contacts, step_check_rad=resolution)
+    chk = engine.checker
     keep = [0] + [i for i in range(1, len(p_in)) if np.linalg.norm(p_in[i] - p_in[i - 1]) > 1e-9]
     wps = p_in[keep]
     before = check_path(chk, p_in, resolution)
@@ -189,7 +152,7 @@ def refine_path(robot: Robot, obstacles: Sequence[Obstacle], path, *, config: Pl
                            sm_before, sm_before, 0.0, 0.0, time_s=time.perf_counter() - t0,
                            message="a single configuration: nothing to refine")
     threshold = max(before.min_clearance_m, 0.0)
-    k_track = _tracking_stiffness(stepper.config, n, 1.0)
+    k_track = critical_stiffness(config.dynamics, n, 1.0)
 
     attempts = ((lead, free_distance), (lead / 2, free_distance), (lead, 2 * free_distance))
 
@@ -198,7 +161,7 @@ def refine_path(robot: Robot, obstacles: Sequence[Obstacle], path, *, config: Pl
             return None
         original = smoothness(wps[a:b + 1])
         for ld, fd in attempts:
-            piece, _ = _pursue(stepper, wps[a:b + 1], lead=ld, min_lead=min(min_lead, ld), free_distance=fd,
+            piece, _ = _pursue(engine, wps[a:b + 1], lead=ld, min_lead=min(min_lead, ld), free_distance=fd,
                                rate=rate, k_track=k_track, tol=joint_tolerance, max_iterations=max_iterations)
             if piece is None:
                 continue

@@ -224,7 +224,7 @@ def planner_names() -> list[str]:
     return sorted(out)
 
 
-def make_planner(name: str, si: ob.SpaceInformation) -> ob.Planner:
+def ompl_planner(name: str, si: ob.SpaceInformation) -> ob.Planner:
     """An ``og`` planner by (case-insensitive) name.
 
     Raises:

@@ -1,0 +1,225 @@
+"""What the engine drives towards: a :class:`Reference` says, each step, where to pull and where the springs rest.
+
+Three references cover every method:
+
+* :class:`TargetSequence`: end-effector targets in order (the paper's method;
+  a joint-space goal captures the springs near it), optionally with a spring
+  rest per target (the hybrid's intermediate goals);
+* :class:`GoalConfiguration`: a joint configuration (springs at it, the
+  end-effector pulled to its forward kinematics);
+* :class:`Carrot`: a point moving along a joint path (path refinement).
+
+Each returns a :class:`Command` per step, or ``None`` when it is reached, and
+a progress value (lower is better) that the engine's stall rule watches.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from vfplan_pin.engine.result import Target
+from vfplan_pin.forces.base import RobotState
+from vfplan_pin.model.paths import densify
+
+__all__ = ["Command", "Reference", "TargetSequence", "GoalConfiguration", "Carrot", "CAPTURE_RADIUS_M"]
+
+#: For a joint-space goal: within this end-effector distance [m] the springs take the arm to the goal posture.
+CAPTURE_RADIUS_M = 0.05
+
+
+@dataclass
+class Command:
+    """One step's reference.
+
+    Attributes:
+        target: Where F_att pulls the end-effector [m]; ``None``: no pull.
+        progress: Distance still to go (any unit; lower is better) for the stall rule.
+        rest: New spring rest configuration [rad], or ``None`` (unchanged).
+        stiffness: New spring stiffness k_sp [N m/rad], or ``None`` (unchanged).
+        field_on: Whether the repulsive field acts.
+        reset_progress: A new sub-goal began: the stall rule starts over.
+    """
+
+    target: np.ndarray | None
+    progress: float
+    rest: np.ndarray | None = None
+    stiffness: np.ndarray | None = None
+    field_on: bool = True
+    reset_progress: bool = False
+
+
+class Reference(Protocol):
+    """Where to go, step by step."""
+
+    def command(self, step: int, q: np.ndarray, state: RobotState) -> Command | None:
+        """This step's command at ``q``, or ``None``: reached."""
+        ...
+
+    def on_stall(self, step: int) -> bool:
+        """The stall rule fired; return ``True`` if the reference changed and the run goes on."""
+        ...
+
+
+class TargetSequence:
+    """End-effector targets visited in order (the paper's method).
+
+    **Joint-space goals** (``Target.configuration``).  The end-effector is
+    pulled to the goal's forward-kinematics position as usual.  Once it is
+    within :data:`CAPTURE_RADIUS_M` of it, the springs' rest moves to the
+    goal configuration and their stiffness rises to ``capture_stiffness``
+    (``I / (1 s)^2`` per joint: critically damped with beta = I / 1 s), which
+    brings the arm into the goal posture; the field keeps acting.  The target
+    is reached when the end-effector is within its tolerance and every joint
+    within ``joint_tolerance``.  Progress (for the stall rule) is the
+    end-effector error [m] plus 0.1 m per radian of joint error.
+
+    Args:
+        targets: The targets.
+        rests: Optional spring rest configuration per target [rad]: when the run
+            turns to target ``i`` the rest moves to ``rests[i]``.
+        base_stiffness, capture_stiffness: k_sp before and after a joint-space capture [N m/rad].
+    """
+
+    def __init__(self, targets: Sequence[Target], rests: Sequence[np.ndarray] | None, base_stiffness: np.ndarray,
+                 capture_stiffness: np.ndarray):
+        self.goals = [np.asarray(t.position, float) for t in targets]
+        self.tols = [float(t.tolerance) for t in targets]
+        self.jtols = [float(t.joint_tolerance) for t in targets]
+        self.qgoals = [None if t.configuration is None else np.asarray(t.configuration, float) for t in targets]
+        self.rests = None if rests is None else [np.asarray(r, float) for r in rests]
+        self.base_stiffness = np.asarray(base_stiffness, float)
+        self.capture_stiffness = np.asarray(capture_stiffness, float)
+        self.index = 0
+        self.captured = False
+        self.reached_steps: list[int] = []
+        self.error_m = math.inf
+
+    @property
+    def current(self) -> np.ndarray:
+        return self.goals[min(self.index, len(self.goals) - 1)]
+
+    def _errors(self, q: np.ndarray, ee: np.ndarray) -> tuple[float, float]:
+        g = self.goals[self.index]
+        ex, ey, ez = g[0] - ee[0], g[1] - ee[1], g[2] - ee[2]
+        err = math.sqrt(ex * ex + ey * ey + ez * ez)
+        qg = self.qgoals[self.index]
+        return err, (0.0 if qg is None else float(np.max(np.abs(q - qg))))
+
+    def command(self, step: int, q: np.ndarray, state: RobotState) -> Command | None:
+        err, jerr = self._errors(q, state.ee)
+        rest = stiffness = None
+        switched = False
+        while err <= self.tols[self.index] and (self.qgoals[self.index] is None or jerr <= self.jtols[self.index]):
+            self.reached_steps.append(step)
+            switched = True
+            if self.captured:
+                stiffness = self.base_stiffness
+                self.captured = False
+            if self.index + 1 == len(self.goals):
+                self.error_m = err
+                return None
+            self.index += 1
+            if self.rests is not None:
+                rest = self.rests[self.index]
+            err, jerr = self._errors(q, state.ee)
+        qg = self.qgoals[self.index]
+        if qg is not None and not self.captured and err <= CAPTURE_RADIUS_M:
+            rest, stiffness = qg, self.capture_stiffness
+            self.captured = True
+        self.error_m = err
+        return Command(target=self.goals[self.index], progress=err + 0.1 * jerr, rest=rest, stiffness=stiffness,
+                       reset_progress=switched)
+
+    def on_stall(self, step: int) -> bool:
+        return False
+
+
+class GoalConfiguration:
+    """A joint configuration: the springs rest at it, the end-effector is pulled to its FK.
+
+    Reached within ``tol`` [rad] (Euclidean); progress is the joint distance [rad].
+    """
+
+    def __init__(self, q_goal: np.ndarray, target: np.ndarray, tol: float):
+        self.q_goal = np.asarray(q_goal, float)
+        self.target = np.asarray(target, float)
+        self.tol = float(tol)
+        self._first = True
+
+    def command(self, step: int, q: np.ndarray, state: RobotState) -> Command | None:
+        err = float(np.linalg.norm(q - self.q_goal))
+        if err <= self.tol:
+            return None
+        rest = self.q_goal if self._first else None
+        self._first = False
+        return Command(target=self.target, progress=err, rest=rest)
+
+    def on_stall(self, step: int) -> bool:
+        return False
+
+
+class Carrot:
+    """A reference configuration (the carrot) moving along a joint path, with the springs resting on it.
+
+    The carrot moves at most ``rate`` [rad] of joint-space arc length per step
+    and at most a lead ahead of the arm's progress along the path.  The lead
+    is ``lead`` [rad] in free space and shrinks linearly to ``min_lead`` as the
+    arm's exact clearance (``clearance(q)`` [m]) drops below
+    ``free_distance`` [m]: the arm cuts corners far from obstacles and hugs the
+    path near them.  The end-effector is pulled to the carrot's forward
+    kinematics.  When the carrot reaches the last waypoint the pull is
+    switched off (a saturating pull dithers around a point it has reached) and
+    the springs settle the arm within ``tol`` [rad]; when that stalls, the
+    field is switched off too (the waypoint itself may lie inside the field),
+    and the springs alone finish.
+
+    Args:
+        waypoints: (N, nq) path [rad].
+        lead, min_lead, rate, free_distance, tol: See above.
+        clearance: Exact clearance at a configuration [m] (only used when ``min_lead < lead``).
+        forward: End-effector position of a configuration [m].
+    """
+
+    def __init__(self, waypoints: np.ndarray, *, lead: float, min_lead: float, rate: float, free_distance: float,
+                 tol: float, clearance: Callable[[np.ndarray], float], forward: Callable[[np.ndarray], np.ndarray]):
+        self.lead, self.min_lead, self.rate = float(lead), float(min_lead), float(rate)
+        self.free_distance, self.tol = float(free_distance), float(tol)
+        self.clearance, self.forward = clearance, forward
+        self.ref = densify(waypoints, min(0.02, self.min_lead / 4))
+        self.s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(self.ref, axis=0), axis=1))])
+        self.total = float(self.s[-1])
+        self.i = 0
+        self.sc = 0.0
+        self.field_on = True
+        self.settling = False
+
+    def command(self, step: int, q: np.ndarray, state: RobotState) -> Command | None:
+        ref, s = self.ref, self.s
+        win = ref[self.i:self.i + 64]
+        self.i += int(np.argmin(np.sum((win - q) ** 2, axis=1)))  # the arm's progress along the path (monotone)
+        ld = self.lead
+        if self.min_lead < self.lead:
+            clr = self.clearance(q)
+            ld = self.min_lead + (self.lead - self.min_lead) * min(max(clr / self.free_distance, 0.0), 1.0)
+        self.sc = min(self.sc + self.rate, max(self.sc, float(s[self.i]) + ld), self.total)
+        if self.sc >= self.total - 1e-12:
+            err = float(np.linalg.norm(q - ref[-1]))
+            if err <= self.tol:
+                return None
+            self.settling = True
+            return Command(target=None, progress=self.total + err, rest=ref[-1], field_on=self.field_on)
+        j = int(np.searchsorted(s, self.sc))
+        a = (self.sc - s[j - 1]) / (s[j] - s[j - 1]) if j > 0 and s[j] > s[j - 1] else 1.0
+        qr = ref[j - 1] + a * (ref[j] - ref[j - 1]) if j > 0 else ref[0]
+        return Command(target=self.forward(qr), progress=2.0 * self.total - float(s[self.i]), rest=qr)
+
+    def on_stall(self, step: int) -> bool:
+        if self.settling and self.field_on:
+            self.field_on = False
+            return True
+        return False

@@ -1,0 +1,122 @@
+"""One state's forces and torques: attraction + repulsive field + eq (24) -> tau (eq (21)).
+
+The one place the family is put together, used by every planner through the
+engine (:mod:`vfplan_pin.engine.loop`) and by :meth:`ForceAssembly.inspect`,
+which shows one state's forces without running a plan.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vfplan_pin.forces.base import EllipsoidActivity, Field, FieldActivity, Kinematics, PointForces, RobotState
+from vfplan_pin.forces.eq01_04_attraction import AttractiveForce
+from vfplan_pin.forces.eq17_21_torques import PointForce, torques
+from vfplan_pin.forces.eq24_dmin_cancellation import cancellations
+
+__all__ = ["ForceAssembly", "StepForces", "Step"]
+
+
+@dataclass
+class Step:
+    """The forces of one engine step, as the trace records them.
+
+    Attributes:
+        tau: Joint torques [N m], eq (21).
+        attraction: F_att [N] (zero when the pull is off).
+        activity: The field's activity per carrier.
+    """
+
+    tau: np.ndarray
+    attraction: np.ndarray
+    activity: FieldActivity
+
+
+@dataclass
+class StepForces:
+    """All forces of one state, and the torque they make (for inspection).
+
+    Attributes:
+        attraction: F_att [N] on the end-effector.
+        forces: Every point force (``source``: ``attraction``, ``field:<carrier>:<obstacle>``,
+            ``exact:<carrier>:<obstacle>``, ``cancel:<carrier>`` or ``cancel``).
+        tau: Joint torques [N m], eq (21).
+        er: Speed ratio Er.
+        ee: End-effector position [m].
+        activity: Field activity per carrier.
+    """
+
+    attraction: np.ndarray
+    forces: list[PointForce]
+    tau: np.ndarray
+    er: float
+    ee: np.ndarray
+    activity: list[EllipsoidActivity]
+
+    @property
+    def repulsion(self) -> np.ndarray:
+        """Sum of the repulsive forces (without eq (24) cancellations) [N]."""
+        fs = [f.force for f in self.forces if f.source.startswith(("field:", "exact:"))]
+        return np.sum(fs, axis=0) if fs else np.zeros(3)
+
+
+class ForceAssembly:
+    """Eqs (1)-(24) at one state.
+
+    Args:
+        kinematics: The robot's :class:`~vfplan_pin.forces.base.Kinematics`.
+        attraction: The pull on the end-effector.
+        field: The repulsive field (``None``: none).
+        cancel_attraction: The reading of eq (24) (:attr:`~vfplan_pin.config.FieldParams.cancel_attraction`).
+    """
+
+    def __init__(self, kinematics: Kinematics, attraction: AttractiveForce, field: Field | None,
+                 cancel_attraction: bool | str = True):
+        self.kinematics = kinematics
+        self.robot = kinematics.robot
+        self.attraction = attraction
+        self.field = field
+        self.cancel_attraction = cancel_attraction
+        self._carriers = np.array(field.carrier_joints if field is not None else (), dtype=np.int64)
+        self._n_carriers = len(self._carriers)
+        self._zero3 = np.zeros(3)
+
+    def _parts(self, state: RobotState, target: np.ndarray | None, field_on: bool):
+        att = self.attraction.compute(state, target) if target is not None else PointForces.empty("attraction")
+        f_att = att.force[0] if len(att) else self._zero3
+        if self.field is not None and field_on:
+            rep, act = self.field.repulsion(state)
+            cancel, mask = cancellations(self.cancel_attraction, f_att, act, self._carriers,
+                                         self.kinematics.support, self.robot.ee_joint, state.ee)
+        else:
+            rep, act = PointForces.empty("field"), FieldActivity.idle(self._n_carriers)
+            cancel, mask = PointForces.empty("cancel"), None
+        return att, f_att, rep, act, cancel, mask
+
+    def step(self, state: RobotState, target: np.ndarray | None, field_on: bool = True) -> Step:
+        """Torques of one state: F_att towards ``target`` (``None``: no pull), the field if ``field_on``."""
+        att, f_att, rep, act, cancel, mask = self._parts(state, target, field_on)
+        tau = torques(state.J, self.kinematics.support, ((att, None), (rep, None), (cancel, mask)), self.robot.nq)
+        return Step(tau=tau, attraction=f_att, activity=act)
+
+    def inspect(self, state: RobotState, target: np.ndarray) -> StepForces:
+        """Every force of one state as :class:`PointForce` s, with the torque (for inspection and tests)."""
+        att, f_att, rep, act, cancel, mask = self._parts(state, target, True)
+        tau = torques(state.J, self.kinematics.support, ((att, None), (rep, None), (cancel, mask)), self.robot.nq)
+        out = [PointForce(self.robot.ee_joint, state.ee.copy(), f_att.copy(), "attraction")]
+        tag = getattr(self.field, "source_tag", "field")
+        for j in range(len(rep)):
+            out.append(PointForce(int(rep.joint[j]), rep.point[j].copy(), rep.force[j].copy(),
+                                  f"{tag}:{int(rep.carrier[j])}:{int(rep.obstacle[j])}"))
+        only = None if mask is None else tuple(int(i) for i in np.flatnonzero(mask))
+        for j in range(len(cancel)):
+            label = "cancel" if mask is not None else f"cancel:{int(cancel.carrier[j])}"
+            out.append(PointForce(int(cancel.joint[j]), cancel.point[j].copy(), cancel.force[j].copy(), label,
+                                  only=only))
+        activity = [EllipsoidActivity(min_cx=float(act.min_cx[k]), force=float(act.force[k]),
+                                      in_dmax=bool(act.in_dmax[k]), in_dmin=bool(act.in_dmin[k]))
+                    for k in range(self._n_carriers)]
+        return StepForces(attraction=f_att.copy(), forces=out, tau=tau, er=state.er, ee=state.ee.copy(),
+                          activity=activity)

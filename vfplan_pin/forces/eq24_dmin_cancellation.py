@@ -1,0 +1,64 @@
+"""Eq (24), second case: inside D_min the repulsion "reduces the action of the attractive force".
+
+    F'_rep = F_rep          if Cx < Kp + Er  (inside D_max)
+           = F_rep - F_att  if Cx <= Kp      (inside D_min)          (24)
+
+The two cases overlap; inside D_min the second wins.  It is applied once per
+carrier whose D_min is hit, from the :class:`~vfplan_pin.forces.base.FieldActivity`
+its field reports, whatever the field (ellipsoids or exact distances).  Two
+readings, chosen by :attr:`~vfplan_pin.config.FieldParams.cancel_attraction`:
+
+* ``True`` (default, literal): ``-F_att`` acts on the hit link, at the point of
+  its deepest repulsion, through that point's exact Jacobian.  The
+  attraction's pull through the link is reduced by the lever-arm difference
+  only; ``(p_ee - p_link) x F_att`` remains.
+* ``"support"``: in the paper's own recursion, eqs (17)-(19), each joint's
+  torque is its link vector times the force transmitted from outboard, so
+  subtracting F_att at a link removes the attraction from every joint inboard
+  of it.  This mode removes the attraction's torque on the joints that carry a
+  hit link (their union, once): ``-F_att`` at the end-effector, masked to them.
+
+Measured (UR5, fitted covers): the literal mode solves every shipped
+scenario, and lets the wrist hit a small wall across its way (status
+``collision``); ``support`` avoids that collision but stalls the UR5 box
+scenario, because its upper-arm cover always holds the bench it is mounted
+on, which then switches off the shoulder joints' attraction.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vfplan_pin.forces.base import FieldActivity, PointForces
+
+__all__ = ["cancellations"]
+
+
+def cancellations(mode: bool | str, f_att: np.ndarray, activity: FieldActivity, carrier_joints: np.ndarray,
+                  support: np.ndarray, ee_joint: int, ee: np.ndarray) -> tuple[PointForces, np.ndarray | None]:
+    """The forces of eq (24)'s second case, and the joint mask they are limited to.
+
+    Args:
+        mode: ``FieldParams.cancel_attraction`` (``True``, ``"support"`` or ``False``).
+        f_att: The attraction [N].
+        activity: The field's activity (its ``in_dmin`` and ``deepest_point``).
+        carrier_joints: (n_carriers,) the body each carrier is on.
+        support: (njoints, nv) 0/1 support matrix of the model.
+        ee_joint, ee: The end-effector's body and position [m] (``support`` mode).
+
+    Returns:
+        ``(forces, mask)``: ``mask`` is ``None`` (literal mode) or the (nv,)
+        0/1 joints the cancellation may move (``support`` mode).
+    """
+    hit = np.flatnonzero(activity.in_dmin)
+    if not mode or not len(hit) or not np.any(f_att):
+        return PointForces.empty("cancel"), None
+    if mode == "support":
+        mask = np.max(support[carrier_joints[hit]], axis=0).astype(np.int8)
+        none = np.array([-1], dtype=np.int64)
+        return PointForces(np.array([ee_joint], dtype=np.int64), ee.reshape(1, 3), -f_att.reshape(1, 3), none, none,
+                           "cancel"), mask
+    n = len(hit)
+    return PointForces(carrier_joints[hit].astype(np.int64), activity.deepest_point[hit].copy(),
+                       np.tile(-f_att, (n, 1)), hit.astype(np.int64), np.full(n, -1, dtype=np.int64),
+                       "cancel"), None

@@ -1,0 +1,273 @@
+"""Compiled kernels of the force family: the per-iteration arithmetic, in numba.
+
+Each kernel is plain numpy-on-arrays code, compiled once (``numba.njit``,
+cached on disk) and called once per iteration with every (ellipsoid,
+obstacle) pair at once, so that the Python interpreter is crossed a handful of
+times per iteration instead of once per pair.  The same source runs
+uncompiled through ``kernel.py_func``; ``benchmarks/iteration_cost.py``
+measures both.  Set ``VFPLAN_JIT=0`` to run everything uncompiled (debugging).
+
+The equations are those of :mod:`vfplan_pin.forces.eq10_14_ellipsoid_field`
+(the scalar reference implementation, tested against these kernels),
+:mod:`vfplan_pin.forces.eq24_dmin_cancellation` and
+:mod:`vfplan_pin.forces.eq17_21_torques`.
+
+Conventions: ``J`` is Pinocchio's world-frame joint Jacobian ``data.J``
+(6, nv), linear part first: column i is the spatial velocity of joint i's
+motion at the world origin.  The velocity of a world point p carried by body
+b is ``sum_{i in support(b)} (J_lin[:, i] + J_ang[:, i] x p) qd_i``, so a force
+F at p gives ``tau_i = J_lin[:, i] . F + J_ang[:, i] . (p x F)`` for i in
+support(b) and 0 elsewhere (eq (20)).  ``support`` is a (njoints, nv) 0/1
+matrix.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+__all__ = ["JIT", "kinematics", "cull", "field_forces", "accumulate_torques", "paper_step", "sweep_bound"]
+
+JIT = os.environ.get("VFPLAN_JIT", "1") != "0"
+
+if JIT:
+    from numba import njit
+else:  # pragma: no cover - debugging path
+
+    def njit(*args, **kwargs):  # type: ignore[no-redef]
+        def wrap(fn):
+            fn.py_func = fn
+            return fn
+
+        return wrap(args[0]) if args and callable(args[0]) else wrap
+
+
+_EPS_DIR = 1e-9
+
+
+@njit(cache=True)
+def kinematics(placements, J, v, foci_local, foci_slot, ee_local, ee_slot, ee_support, vmax, foci, ee_out):
+    """Foci (eqs (8)-(9)), end-effector position and speed ratio Er (eq (10)).
+
+    Args:
+        placements: (n_read, 4, 4) world placements of the joints read.
+        J: (6, nv) world Jacobian.
+        v: (nv,) joint velocities [rad/s].
+        foci_local: (n_ell, 2, 3) foci in their joint frames [m].
+        foci_slot: (n_ell,) index into ``placements`` of each ellipsoid's joint.
+        ee_local: (3,) end-effector point in its joint frame; ``ee_slot`` its placement index.
+        ee_support: (nv,) 0/1, the joints carrying the end-effector.
+        vmax: Vmax [m/s].
+        foci: (n_ell, 2, 3) output, world foci [m].
+        ee_out: (6,) output, end-effector position [m] and velocity [m/s].
+
+    Returns:
+        Er, clamped to [0, 1].
+    """
+    for k in range(foci_local.shape[0]):
+        M = placements[foci_slot[k]]
+        for e in range(2):
+            for r in range(3):
+                foci[k, e, r] = (M[r, 0] * foci_local[k, e, 0] + M[r, 1] * foci_local[k, e, 1]
+                                 + M[r, 2] * foci_local[k, e, 2] + M[r, 3])
+    M = placements[ee_slot]
+    px = M[0, 0] * ee_local[0] + M[0, 1] * ee_local[1] + M[0, 2] * ee_local[2] + M[0, 3]
+    py = M[1, 0] * ee_local[0] + M[1, 1] * ee_local[1] + M[1, 2] * ee_local[2] + M[1, 3]
+    pz = M[2, 0] * ee_local[0] + M[2, 1] * ee_local[1] + M[2, 2] * ee_local[2] + M[2, 3]
+    vx = vy = vz = 0.0
+    for i in range(J.shape[1]):
+        if ee_support[i] == 0 or v[i] == 0.0:
+            continue
+        wx, wy, wz = J[3, i], J[4, i], J[5, i]
+        vx += (J[0, i] + wy * pz - wz * py) * v[i]
+        vy += (J[1, i] + wz * px - wx * pz) * v[i]
+        vz += (J[2, i] + wx * py - wy * px) * v[i]
+    ee_out[0], ee_out[1], ee_out[2] = px, py, pz
+    ee_out[3], ee_out[4], ee_out[5] = vx, vy, vz
+    er = math.sqrt(vx * vx + vy * vy + vz * vz) / vmax
+    if not er > 0.0:
+        return 0.0
+    return min(er, 1.0)
+
+
+@njit(cache=True)
+def cull(foci, reach, centres, halves, out):
+    """The (ellipsoid, obstacle part) pairs whose part's box reaches the D_max bounding sphere.
+
+    ``reach[k]`` is the radius |L| (Kp + Er) / 2 of D_max's bounding sphere about
+    the centre of ellipsoid k; a part whose axis-aligned box is further away
+    gets exactly zero force from it, so culling changes nothing.  Writes the
+    pairs as rows (k, part) of ``out`` and returns how many.
+    """
+    n = 0
+    for k in range(foci.shape[0]):
+        cx = 0.5 * (foci[k, 0, 0] + foci[k, 1, 0])
+        cy = 0.5 * (foci[k, 0, 1] + foci[k, 1, 1])
+        cz = 0.5 * (foci[k, 0, 2] + foci[k, 1, 2])
+        r2 = reach[k] * reach[k]
+        for i in range(centres.shape[0]):
+            gx = max(abs(cx - centres[i, 0]) - halves[i, 0], 0.0)
+            gy = max(abs(cy - centres[i, 1]) - halves[i, 1], 0.0)
+            gz = max(abs(cz - centres[i, 2]) - halves[i, 2], 0.0)
+            if gx * gx + gy * gy + gz * gz <= r2:
+                out[n, 0] = k
+                out[n, 1] = i
+                n += 1
+    return n
+
+
+@njit(cache=True)
+def _magnitude(cx, kp, er, kf, er_eps):
+    """Eqs (12), (24): |F_rep| (see :func:`~vfplan_pin.forces.eq10_14_ellipsoid_field.repulsion_magnitude`)."""
+    if not cx == cx:  # NaN: no force from an undefined ratio (never produced by the callers)
+        return 0.0
+    if er < er_eps or er <= 0.0:  # the Er -> 0+ limit of eq (12): a step at Cx = Kp
+        if cx < kp:
+            return kf
+        if cx == kp:
+            return kf / (1.0 + math.exp(-5.0))  # = Kf e^5 / (1 + e^5)
+        return 0.0
+    if cx >= kp + er:
+        return 0.0
+    x = -10.0 * ((cx - kp) / er - 0.5)  # divide first: no overflow for a huge Er
+    if x >= 0.0:
+        return kf / (1.0 + math.exp(-x))
+    ex = math.exp(x)
+    return kf * ex / (1.0 + ex)
+
+
+@njit(cache=True)
+def field_forces(foci, kp, er, kf, er_eps, cand_k, cand_p, cand_cx, cand_push, cand_fallback,
+                 points, forces, mags, min_cx, force_norm, in_dmax, deepest_cx, deepest_point):
+    """Eqs (12)-(14): one repulsion per candidate (ellipsoid k, obstacle point P_ob).
+
+    Direction: from P_ob to the foot of its perpendicular on the link SEGMENT
+    P1P2 (clamped), i.e. eq (13) abeam the segment and, in its end caps,
+    towards the nearest end (the head-on reading; see
+    :func:`~vfplan_pin.forces.eq10_14_ellipsoid_field.repulsion_direction`).
+    ``cand_push[j]`` (finite) overrides it when the obstacle reaches across the
+    link axis (Coal's separating direction).  The force acts at the clamped
+    foot.  Per ellipsoid it accumulates the smallest Cx, the norm of the summed
+    force, whether something is inside D_max, and the deepest repulsion's Cx
+    and application point (for eq (24)).
+    """
+    n_ell = foci.shape[0]
+    sx = np.zeros(n_ell)
+    sy = np.zeros(n_ell)
+    sz = np.zeros(n_ell)
+    for k in range(n_ell):
+        min_cx[k] = np.inf
+        deepest_cx[k] = np.inf
+        in_dmax[k] = False
+    for j in range(cand_k.shape[0]):
+        k = cand_k[j]
+        cx = cand_cx[j]
+        if cx < min_cx[k]:
+            min_cx[k] = cx
+        mag = _magnitude(cx, kp[k], er, kf, er_eps)
+        mags[j] = mag
+        x1, y1, z1 = foci[k, 0, 0], foci[k, 0, 1], foci[k, 0, 2]
+        ax, ay, az = foci[k, 1, 0] - x1, foci[k, 1, 1] - y1, foci[k, 1, 2] - z1
+        L = math.sqrt(ax * ax + ay * ay + az * az)
+        ox, oy, oz = cand_p[j, 0], cand_p[j, 1], cand_p[j, 2]
+        t = 0.0
+        if L > 0.0:
+            ax, ay, az = ax / L, ay / L, az / L
+            t = min(max((ox - x1) * ax + (oy - y1) * ay + (oz - z1) * az, 0.0), L)
+        fx, fy, fz = x1 + t * ax, y1 + t * ay, z1 + t * az  # clamped foot: the application point
+        points[j, 0], points[j, 1], points[j, 2] = fx, fy, fz
+        if mag <= 0.0:
+            forces[j, 0] = forces[j, 1] = forces[j, 2] = 0.0
+            continue
+        px, py, pz = cand_push[j, 0], cand_push[j, 1], cand_push[j, 2]
+        if px == px:  # finite push: the obstacle reaches across the axis
+            dx, dy, dz = px, py, pz
+        else:
+            dx, dy, dz = fx - ox, fy - oy, fz - oz
+            n = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if n > _EPS_DIR:
+                dx, dy, dz = dx / n, dy / n, dz / n
+            else:  # P_ob on the segment: the fallbacks of eq (13)
+                dx, dy, dz = _fallback_direction(cand_fallback[j], x1, y1, z1, ax, ay, az, L, t)
+        forces[j, 0], forces[j, 1], forces[j, 2] = dx * mag, dy * mag, dz * mag
+        sx[k] += dx * mag
+        sy[k] += dy * mag
+        sz[k] += dz * mag
+        in_dmax[k] = True
+        if cx < deepest_cx[k]:
+            deepest_cx[k] = cx
+            deepest_point[k, 0], deepest_point[k, 1], deepest_point[k, 2] = fx, fy, fz
+    for k in range(n_ell):
+        force_norm[k] = math.sqrt(sx[k] * sx[k] + sy[k] * sy[k] + sz[k] * sz[k])
+
+
+@njit(cache=True)
+def _fallback_direction(c, x1, y1, z1, ax, ay, az, L, t):
+    """Direction when P_ob lies on the segment: from the obstacle's centre ``c`` to the segment, else a fixed axis."""
+    if c[0] == c[0]:
+        # perpendicular from the centre onto the segment
+        tc = 0.0
+        if L > 0.0:
+            tc = min(max((c[0] - x1) * ax + (c[1] - y1) * ay + (c[2] - z1) * az, 0.0), L)
+        dx, dy, dz = x1 + tc * ax - c[0], y1 + tc * ay - c[1], z1 + tc * az - c[2]
+        n = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if n > _EPS_DIR:
+            return dx / n, dy / n, dz / n
+    # a fixed axis perpendicular to L
+    if abs(ax) < 0.9:
+        bx, by, bz = 1.0, 0.0, 0.0
+    else:
+        bx, by, bz = 0.0, 1.0, 0.0
+    d = bx * ax + by * ay + bz * az
+    bx, by, bz = bx - d * ax, by - d * ay, bz - d * az
+    n = math.sqrt(bx * bx + by * by + bz * bz)
+    return bx / n, by / n, bz / n
+
+
+@njit(cache=True)
+def accumulate_torques(J, support, joints, points, forces, mask, tau):
+    """Eq (20)/(21): ``tau += sum_k J_k^T F_k`` over point forces (rows of ``points``/``forces``).
+
+    ``joints[k]`` is the body (joint id) force k acts on; ``mask`` (nv,) 0/1
+    limits which joints a force may move when ``mask[0] >= 0`` (eq (24),
+    ``support`` reading); pass ``mask[0] = -1`` for none.
+    """
+    nv = J.shape[1]
+    for k in range(joints.shape[0]):
+        b = joints[k]
+        if b <= 0:
+            continue  # a force on the fixed base makes no joint torque
+        Fx, Fy, Fz = forces[k, 0], forces[k, 1], forces[k, 2]
+        if Fx == 0.0 and Fy == 0.0 and Fz == 0.0:
+            continue
+        px, py, pz = points[k, 0], points[k, 1], points[k, 2]
+        mx, my, mz = py * Fz - pz * Fy, pz * Fx - px * Fz, px * Fy - py * Fx  # p x F
+        for i in range(nv):
+            if support[b, i] == 0 or (mask[0] >= 0 and mask[i] == 0):
+                continue
+            tau[i] += J[0, i] * Fx + J[1, i] * Fy + J[2, i] * Fz + J[3, i] * mx + J[4, i] * my + J[5, i] * mz
+
+
+@njit(cache=True)
+def paper_step(q, v, tau, inertia, damping, stiffness, q_rest, lhs, dt, lower, upper, q_out, v_out):
+    """Eq (15) with a diagonal I, one implicit step (see :mod:`vfplan_pin.engine.eq15_dynamics`)."""
+    for i in range(q.shape[0]):
+        vn = (inertia[i] * v[i] + dt * (tau[i] - stiffness[i] * (q[i] - q_rest[i]))) / lhs[i]
+        qn = q[i] + dt * vn
+        if qn < lower[i]:
+            qn, vn = lower[i], 0.0
+        elif qn > upper[i]:
+            qn, vn = upper[i], 0.0
+        q_out[i] = qn
+        v_out[i] = vn
+
+
+@njit(cache=True)
+def sweep_bound(radii, qa, qb):
+    """``sum_i r_i |qb_i - qa_i|`` [m]: how far any point of the robot moves along qa -> qb at most."""
+    s = 0.0
+    for i in range(qa.shape[0]):
+        s += radii[i] * abs(qb[i] - qa[i])
+    return s
