@@ -20,8 +20,12 @@ What is measured, per run:
 * ``iteration``: :attr:`PlanResult.time_per_iteration_us`, the median wall time
   of one loop iteration (kinematics, forces, torques, dynamics step and the
   in-loop Coal collision test; not the exact clearance pass after the loop).
+* ``floor``: the Pinocchio work of one iteration alone, at the same states
+  (:meth:`Kinematics.floor`: ``computeJointJacobians`` and reading ``data.J``
+  and the placements the forces need); the target is ``iteration`` at most
+  10x ``floor``, per run;
 * ``forces+torques``, ``dynamics``, ``collision``: the loop replayed with the
-  public pieces at the same states: :meth:`VirtualForcePlanner.step_forces`
+  engine's pieces at the same states: ``Kinematics.state`` + ``ForceAssembly.step``
   (kinematics + eqs (1)-(4), (10)-(14), (24) + eq (21)),
   :meth:`SpringDamperDynamics.step` (eq (15)) and
   :meth:`CollisionChecker.in_collision`, each timed alone; medians over the steps.
@@ -65,8 +69,10 @@ TASK1 = ROOT / "scenarios" / "paper_task1.yaml"
 #: The paper's reported cost: "approximately 0.1 sec per iteration" (MATLAB 7.1,
 #: Pentium 4 2.8 GHz; Task 1: 16 s in 164 iterations).
 PAPER_US_PER_ITERATION = 100_000.0
-#: The issue's target for one iteration on one core.
-TARGET_US = 100.0
+#: The target: one iteration (forces, torques, dynamics and the in-loop collision test) at most this many
+#: times the kinematic floor measured in the same run (:meth:`vfplan_pin.forces.base.Kinematics.floor`:
+#: ``computeJointJacobians`` and reading ``data.J`` and the placements the forces need).
+TARGET_FLOOR_RATIO = 10.0
 
 FULL_SIZES = (100, 1_000, 10_000, 100_000)
 QUICK_SIZES = (100, 1_000, 10_000)
@@ -137,11 +143,11 @@ def replay_pieces(case: Case, res, states: list | None = None) -> dict:
     for k in range(res.iterations):
         ti = min(sum(1 for s in res.target_steps if s <= k), len(goals) - 1)
         t0 = clock()
-        sf = pl.step_forces(q, v, goals[ti])
+        step = pl.engine.assembly.step(pl.engine.kinematics.state(pl.engine.data, q, v), goals[ti])
         t1 = clock()
         if states is not None:
             states.append((q, v, goals[ti]))
-        q, v = dyn.step(q, v, sf.tau)
+        q, v = dyn.step(q, v, step.tau)
         t2 = clock()
         pl.checker.in_collision(q)
         t3 = clock()
@@ -158,19 +164,47 @@ def replay_pieces(case: Case, res, states: list | None = None) -> dict:
 
 
 def time_at_states(case: Case, states: list) -> dict:
-    """step_forces and in_collision of ``case`` at given states (another case's path) [us]."""
+    """The forces (state + assembly step) and in_collision of ``case`` at given states (another case's path) [us]."""
     pl = case.planner
     clock = time.perf_counter
     t_forces, t_coll = [], []
+    eng = pl.engine
     for q, v, target in states:
         t0 = clock()
-        pl.step_forces(q, v, target)
+        eng.assembly.step(eng.kinematics.state(eng.data, q, v), target)
         t1 = clock()
         pl.checker.in_collision(q)
         t2 = clock()
         t_forces.append(t1 - t0)
         t_coll.append(t2 - t1)
     return {"forces_at_ref_us": float(np.median(t_forces)) * 1e6, "collision_at_ref_us": float(np.median(t_coll)) * 1e6}
+
+
+def kinematic_floor(case: Case, path: np.ndarray) -> float:
+    """Median time [us] of the Pinocchio work alone at the states of ``path``: the floor of an iteration."""
+    kin = case.planner.engine.kinematics
+    data = case.planner.robot.model.createData()
+    clock = time.perf_counter
+    ts = []
+    for q in path:
+        t0 = clock()
+        kin.floor(data, q)
+        ts.append(clock() - t0)
+    return float(np.median(ts)) * 1e6
+
+
+def uncompiled_iteration_us(repeats: int) -> float:
+    """Time per iteration of Task 1 with the same kernels uncompiled (``VFPLAN_JIT=0``), in a subprocess [us]."""
+    import subprocess
+
+    code = (f"import statistics; from vfplan_pin import build_problem, load_scenario, make_planner; "
+            f"pb = build_problem(load_scenario({str(TASK1)!r})); pl = make_planner(pb); pl.plan(pb.start, pb.targets); "
+            f"print(statistics.median(pl.plan(pb.start, pb.targets).time_per_iteration_us for _ in range({repeats})))")
+    env = dict(os.environ, VFPLAN_JIT="0")
+    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    if out.returncode != 0:
+        return math.nan
+    return float(out.stdout.strip().splitlines()[-1])
 
 
 def run_once(case: Case, ref_states: list | None = None, record: list | None = None) -> dict:
@@ -182,6 +216,7 @@ def run_once(case: Case, ref_states: list | None = None, record: list | None = N
            "status": str(res.status), "compute_time_s": res.compute_time_s, "check_time_s": res.check_time_s,
            "min_clearance_m": res.min_clearance_m}
     gc.collect()
+    out["floor_us"] = kinematic_floor(case, res.path)
     out.update(replay_pieces(case, res, record))
     if ref_states is not None:
         gc.collect()
@@ -215,6 +250,9 @@ def summarise(cases: list[Case]) -> dict:
             "collision_at_ref_us": median([r.get("collision_at_ref_us", math.nan) for r in c.runs]),
             # ratios within each run, then the median over runs
             "iteration_ratio": median([c.runs[i]["iteration_us"] / base.runs[i]["iteration_us"] for i in range(n_rep)]),
+            "floor_us": median([r["floor_us"] for r in c.runs]),
+            "floor_ratio": median([r["iteration_us"] / r["floor_us"] for r in c.runs]),
+            "engine_floor_ratio": median([(r["forces_us"] + r["dynamics_us"]) / r["floor_us"] for r in c.runs]),
             "forces_ratio": median([c.runs[i]["forces_us"] / base.runs[i]["forces_us"] for i in range(n_rep)]),
             "forces_at_ref_ratio": median([c.runs[i].get("forces_at_ref_us", math.nan) / base.runs[i]["forces_us"]
                                            for i in range(n_rep)]),
@@ -239,8 +277,8 @@ def growth_exponent(rows: dict, key: str) -> float | None:
 
 
 def print_table(rows: dict, repeats: int) -> None:
-    head = (f"{'case':<17} {'iteration':>9} {'+-%':>4} {'x paper':>7} {'forces+torques':>14} {'x paper':>7} "
-            f"{'dynamics':>8} {'collision':>9} {'iters':>5}  status")
+    head = (f"{'case':<17} {'iteration':>9} {'+-%':>4} {'x paper':>7} {'floor':>6} {'x floor':>7} "
+            f"{'forces+torques':>14} {'x paper':>7} {'dynamics':>8} {'collision':>9} {'iters':>5}  status")
     print(f"Each case on its own plan. Median of {repeats} per-run medians [us per iteration]; "
           f"'x paper' = ratio to the task1 paper row in the same run")
     print(head)
@@ -249,10 +287,13 @@ def print_table(rows: dict, repeats: int) -> None:
         iters = "/".join(str(i) for i in r["iterations"])
         status = "/".join(r["status"])
         print(f"{label:<17} {r['iteration_us']:9.1f} {r['iteration_spread_pct'] / 2:4.0f} {r['iteration_ratio']:7.2f} "
-              f"{r['forces_us']:14.1f} {r['forces_ratio']:7.2f} {r['dynamics_us']:8.1f} {r['collision_us']:9.1f} "
+              f"{r['floor_us']:6.1f} {r['floor_ratio']:7.1f} {r['forces_us']:14.1f} {r['forces_ratio']:7.2f} "
+              f"{r['dynamics_us']:8.1f} {r['collision_us']:9.1f} "
               f"{iters:>5}  {status}")
-    print("+-%: half the range of the per-run medians.  forces+torques, dynamics, collision: the same steps "
-          "replayed with step_forces, SpringDamperDynamics.step, in_collision, each timed alone.")
+    print("+-%: half the range of the per-run medians.  floor: the Pinocchio work of one iteration alone "
+          "(computeJointJacobians, data.J and the placements the forces need), at the same states; x floor: "
+          "iteration / floor, per run.  forces+torques, dynamics, collision: the same steps replayed with "
+          "Kinematics.state + ForceAssembly.step, SpringDamperDynamics.step, in_collision, each timed alone.")
 
 
 def print_growth_table(rows: dict, n_states: int) -> None:
@@ -281,6 +322,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="iteration cap of the cloud plans (default: the scenario's)")
     ap.add_argument("--cpu", type=int, default=None, help="pin the process to this CPU (Linux)")
     ap.add_argument("--json", type=Path, default=None, metavar="PATH", help="also write the numbers here")
+    ap.add_argument("--skip-uncompiled", action="store_true", help="do not time the uncompiled kernels")
     args = ap.parse_args(argv)
     repeats = args.repeats if args.repeats is not None else (3 if args.quick else 7)
     if repeats < 1:
@@ -337,10 +379,17 @@ def main(argv: list[str] | None = None) -> int:
     if g_fo is not None:
         print(f"cloud growth {_count_label(min(sizes))}..{_count_label(max(sizes))} points, same states (log-log fit): "
               f"forces+torques ~ N^{g_fo:.2f}, collision ~ N^{g_co:.2f}")
-    verdict = "met" if p["iteration_us"] <= TARGET_US else "NOT met"
-    print(f"target: <= {TARGET_US:.0f} us median per iteration on one core -> task1 paper "
-          f"{p['iteration_us']:.1f} us ({verdict}); task1 rigid_body {rb['iteration_us']:.1f} us "
-          f"({'met' if rb['iteration_us'] <= TARGET_US else 'NOT met'})")
+    def verdict(r):
+        return "met" if r["floor_ratio"] <= TARGET_FLOOR_RATIO else "NOT met"
+
+    print(f"target: an iteration <= {TARGET_FLOOR_RATIO:.0f}x the kinematic floor (same run) -> task1 paper "
+          f"{p['iteration_us']:.1f} us = {p['floor_ratio']:.1f}x {p['floor_us']:.1f} us ({verdict(p)}); "
+          f"task1 rigid_body {rb['floor_ratio']:.1f}x ({verdict(rb)}); without the in-loop collision test "
+          f"(forces, torques, dynamics) {p['engine_floor_ratio']:.1f}x")
+    if not args.skip_uncompiled:
+        unc = uncompiled_iteration_us(3)
+        print(f"the same kernels uncompiled (VFPLAN_JIT=0, subprocess): task1 paper {unc:.1f} us per iteration "
+              f"= {unc / p['iteration_us']:.1f}x the compiled ones")
     print(f"paper: ~{PAPER_US_PER_ITERATION:,.0f} us per iteration (0.1 s, MATLAB 7.1 on a Pentium 4 2.8 GHz) "
           f"-> task1 paper is {PAPER_US_PER_ITERATION / p['iteration_us']:,.0f}x faster (other machine and language)")
     dev = max(r["replay_max_deviation_rad"] for r in rows.values())
@@ -355,7 +404,7 @@ def main(argv: list[str] | None = None) -> int:
             "repeats": repeats,
             "sizes": list(sizes),
             "seed": args.seed,
-            "target_us": TARGET_US,
+            "target_floor_ratio": TARGET_FLOOR_RATIO,
             "paper_us_per_iteration": PAPER_US_PER_ITERATION,
             "environment": {
                 "python": platform.python_version(),

@@ -11,4 +11,4 @@ targets:
   - {position: [0.45, -0.35, 0.30], tolerance: 0.005}
 allowed_contacts:
   - [panda_link0, bench]
-planner: {method: vf, preset: paper, max_iterations: 2000}
+planner: {method: vf, max_iterations: 2000}

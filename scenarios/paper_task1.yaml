@@ -21,5 +21,5 @@ obstacles:
       - {center: [0, -0.20], size: [0.22, 0.22]}   # lower hole, z = 0.09..0.31
 targets:
   - {position: [0.57, 0, 0.50], tolerance: 0.005}  # 0.1 m behind the upper hole
-planner: {method: vf, preset: paper, max_iterations: 2000}
+planner: {method: vf, max_iterations: 2000}
 paper_reference: {iterations: 164, travel_distance_mm: 1525, compute_time_s: 16}

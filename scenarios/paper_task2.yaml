@@ -26,5 +26,5 @@ targets:
   - {position: [0.35, 0, 0.40], tolerance: 0.02}
   # Behind the upper hole, as in Task 1.
   - {position: [0.57, 0, 0.50], tolerance: 0.005}
-planner: {method: vf, preset: paper, max_iterations: 3000}
+planner: {method: vf, max_iterations: 3000}
 paper_reference: {iterations: 455, travel_distance_mm: 2220, compute_time_s: 43}

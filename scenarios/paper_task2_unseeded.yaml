@@ -26,4 +26,4 @@ targets:
   - {position: [0.49, 0, 0.20], tolerance: 0.005}
   # Behind the upper hole, as in Task 1.
   - {position: [0.57, 0, 0.50], tolerance: 0.005}
-planner: {method: vf, preset: paper, max_iterations: 3000}
+planner: {method: vf, max_iterations: 3000}

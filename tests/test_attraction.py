@@ -14,8 +14,8 @@ import math
 import numpy as np
 import pytest
 
-from vfplan_pin.forces.eq01_04_attraction import attraction_magnitude, attractive_force, target_distance
 from vfplan_pin.config import AttractionParams
+from vfplan_pin.forces.eq01_04_attraction import attraction_magnitude, attractive_force, target_distance
 
 K_ATT, K_S, K_ZERO = 200.0, 1.0e4, 1.0e-3
 PARAMS = AttractionParams(k_att=K_ATT, k_s=K_S, k_zero=K_ZERO)

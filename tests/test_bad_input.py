@@ -158,7 +158,7 @@ CASES = [
      "planner.hybrid.global_planner", r"last valid state"),
     ("ompl-iterations-zero", _mut(lambda d: d["planner"].update(hybrid={"ompl_iterations": 0})), None,
      "planner.hybrid.ompl_iterations", r"integer >= 1"),
-    ("preset-not-paper", _mut(lambda d: d["planner"].update(preset="fast")), None, "planner.preset", r"paper"),
+    ("preset-removed", _mut(lambda d: d["planner"].update(preset="paper")), None, "planner", r"preset"),
     ("rate-too-high", _mut(_set("timing", {"rate_hz": 1.0e6})), None, "timing.rate_hz", r"<= 100000"),
     ("velocity-scale-zero", _mut(_set("timing", {"velocity_scale": 0})), None, "timing.velocity_scale", r"> ?0"),
 ]

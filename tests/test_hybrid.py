@@ -7,14 +7,13 @@ import json
 from pathlib import Path
 
 import numpy as np
-
-from vfplan_pin.engine.loop import RunOutcome
 import pytest
 
 from vfplan_pin import CollisionChecker, Status, build_problem, load_scenario, make_planner, parse_scenario, plan
-from vfplan_pin.cli.main import main
-from vfplan_pin.methods.hybrid import HybridPlanner, cut_waypoints
 from vfplan_pin.adapters.ompl import densify
+from vfplan_pin.cli.main import main
+from vfplan_pin.engine.loop import RunOutcome
+from vfplan_pin.methods.hybrid import HybridPlanner, cut_waypoints
 
 REPO = Path(__file__).resolve().parent.parent
 SCENARIOS = REPO / "scenarios"

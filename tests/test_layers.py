@@ -2,7 +2,7 @@
 
 Layers, inner to outer::
 
-    0 errors, config   1 model   2 forces   3 engine   4 io   5 adapters   6 methods, api   7 cli, bench
+    0 errors, config, _jit   1 model   2 forces   3 engine   4 io   5 adapters   6 methods, api   7 cli, bench
 
 A module may import ``vfplan_pin`` modules of its own layer or of inner layers only; every
 ``import`` counts, function-local ones included, except those under ``if TYPE_CHECKING:``.
@@ -18,8 +18,6 @@ import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
-import pytest
-
 PACKAGE = "vfplan_pin"
 ROOT = Path(__file__).resolve().parent.parent / PACKAGE
 
@@ -27,6 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent / PACKAGE
 LAYERS = {
     "errors": 0,
     "config": 0,
+    "_jit": 0,  # numba's njit with the VFPLAN_JIT=0 fallback (used by model and forces)
     "model": 1,
     "forces": 2,
     "engine": 3,
@@ -215,7 +214,6 @@ def test_checker_sees_local_imports_and_skips_type_checking(tmp_path):
     assert [s.split(" imports ")[1] for s in heavy] == ["ruckig.core"]
 
 
-@pytest.mark.xfail(strict=True, reason="__init__ still imports timing eagerly; lead fixes")
 def test_import_loads_no_optional_dependency():
     code = "import vfplan_pin, sys; assert 'ruckig' not in sys.modules and 'ompl' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)

@@ -20,6 +20,7 @@ from ompl import util as ou  # noqa: E402
 
 from vfplan_pin import CollisionChecker, load_robot  # noqa: E402
 from vfplan_pin.adapters import ompl as vo  # noqa: E402
+from vfplan_pin.engine.result import Status  # noqa: E402
 from vfplan_pin.model.ik import solve_ik  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
@@ -134,7 +135,7 @@ def test_path_conversions_round_trip(task1):
 
 def test_plan_global_task1_is_dense_checked_collision_free(task1, goal_q, checker, rrt_plan):
     g = rrt_plan
-    assert g.status == "exact", g.message
+    assert g.status is Status.REACHED and g.success, g.message
     assert g.planner == "RRTConnect"
     assert np.allclose(g.path[0], task1.start) and np.allclose(g.path[-1], goal_q)
     assert dense_clearance(checker, g.path) > 0.0
@@ -146,7 +147,7 @@ def test_plan_global_task1_is_dense_checked_collision_free(task1, goal_q, checke
 def test_plan_global_same_seed_same_path(task1, goal_q):
     a = vo.plan_global(task1.robot, task1.obstacles, task1.start, goal_q, time_limit=5.0, seed=3)
     b = vo.plan_global(task1.robot, task1.obstacles, task1.start, goal_q, time_limit=5.0, seed=3)
-    assert a.status == b.status == "exact"
+    assert a.status is b.status is Status.REACHED
     assert np.array_equal(a.raw_path, b.raw_path) and np.array_equal(a.path, b.path)
 
 
@@ -163,7 +164,7 @@ def test_plan_global_start_in_collision_is_failed(task1, goal_q, checker):
     res = solve_ik(task1.robot, (0.3, 0.0, -0.01), None, seed=0)
     assert res.ok and checker.in_collision(res.q)
     g = vo.plan_global(task1.robot, task1.obstacles, res.q, goal_q, time_limit=0.5)
-    assert g.status == "failed" and "start" in g.message
+    assert g.status is Status.NO_PATH and "start" in g.message
 
 
 # ----------------------------------------------------------------------

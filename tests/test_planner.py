@@ -65,7 +65,8 @@ def test_task1_clearance_is_exact_coal(task1_result, task1_problem):
     """Independent re-check: a fresh checker over every 10th step agrees."""
     chk = CollisionChecker(task1_problem.robot, task1_problem.obstacles, task1_problem.scenario.allowed_contacts)
     for k in range(0, len(task1_result.path), 10):
-        assert chk.clearance(task1_result.path[k]).distance == pytest.approx(task1_result.clearance_m[k], abs=1e-5)  # GJK tolerance
+        got = chk.clearance(task1_result.path[k]).distance
+        assert got == pytest.approx(task1_result.clearance_m[k], abs=1e-5)  # GJK tolerance
 
 
 def test_task2_reaches_every_target_in_order(task2_result):

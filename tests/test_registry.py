@@ -139,10 +139,10 @@ def test_planner_block_reads_ompl_iterations_and_checks_the_global_planner():
         parse_scenario(_scenario({"hybrid": {"global_planner": "pdst"}}))
 
 
-def test_deprecated_preset_paper_is_accepted_and_ignored():
-    assert parse_scenario(_scenario({"preset": "paper"})).planner == PlannerConfig()
-    with pytest.raises(ScenarioError, match=r"planner\.preset: one of: paper"):
-        parse_scenario(_scenario({"preset": "fast"}))
+def test_preset_is_gone():
+    """The dead ``preset`` option was removed: the defaults are the paper's constants."""
+    with pytest.raises(ScenarioError, match=r"planner"):
+        parse_scenario(_scenario({"preset": "paper"}))
 
 
 def test_ompl_names_are_the_adapters():
@@ -153,6 +153,6 @@ def test_ompl_names_are_the_adapters():
     assert ompl_names.REFUSED_PLANNERS == space.REFUSED_PLANNERS
     for name in space.planner_names():
         assert ompl_names.global_planner_problem(name) is None
-        assert ompl_names.global_planner_problem(name.lower()) is None  # case-insensitive, as make_planner
+        assert ompl_names.global_planner_problem(name.lower()) is None  # case-insensitive, as ompl_planner
     for name in ("LBKPIECE1", "PDST", "NoSuch", ""):
         assert ompl_names.global_planner_problem(name) is not None

@@ -11,8 +11,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from vfplan_pin.io.robot_file import load_robot
 from vfplan_pin.forces.eq17_21_torques import PointForce, joint_torques, point_jacobian
+from vfplan_pin.io.robot_file import load_robot
 
 ROBOTS = ["denso_vs6556", "ur5", "panda"]
 H = 1e-6

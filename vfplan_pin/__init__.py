@@ -11,17 +11,29 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 from vfplan_pin.api import make_planner, plan
-from vfplan_pin.model.collision import Clearance, CollisionChecker
 from vfplan_pin.config import AttractionParams, DynamicsParams, FieldParams, PlannerConfig, TerminationParams
-from vfplan_pin.errors import InputError, RobotError, ScenarioError, VfplanError
+from vfplan_pin.engine.result import PlanResult, Status, Target
+from vfplan_pin.errors import ConfigError, InputError, RobotError, ScenarioError, VfplanError
+from vfplan_pin.io.robot_file import load_robot
+from vfplan_pin.io.scenario import Problem, Scenario, TimingOptions, build_problem, load_scenario, parse_scenario
+from vfplan_pin.methods.vf import StepForces, VirtualForcePlanner
+from vfplan_pin.model.collision import Clearance, CollisionChecker
 from vfplan_pin.model.ik import IKResult, solve_ik
 from vfplan_pin.model.obstacles import Obstacle, ObstacleSpec, Pose, build_obstacle
-from vfplan_pin.methods.vf import StepForces, VirtualForcePlanner
-from vfplan_pin.engine.result import PlanResult, Status, Target
-from vfplan_pin.io.robot_file import load_robot
 from vfplan_pin.model.robot import EllipsoidSpec, Robot
-from vfplan_pin.io.scenario import Problem, Scenario, TimingOptions, build_problem, load_scenario, parse_scenario
-from vfplan_pin.adapters.timing import TimedTrajectory, TimingLimits, time_path
+
+#: Names served lazily: the Ruckig adapter loads ruckig only when timing is asked for.
+_LAZY = {"TimedTrajectory": "vfplan_pin.adapters.timing", "TimingLimits": "vfplan_pin.adapters.timing",
+         "time_path": "vfplan_pin.adapters.timing"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'vfplan_pin' has no attribute {name!r}")
+
 
 __all__ = [
     "__version__",
@@ -33,6 +45,7 @@ __all__ = [
     "TerminationParams",
     "PlannerConfig",
     "VfplanError",
+    "ConfigError",
     "InputError",
     "ScenarioError",
     "RobotError",

@@ -34,7 +34,6 @@ extensions = [
     "sphinx.ext.autosummary",
     "sphinx.ext.napoleon",
 ]
-templates_path = ["_templates"]
 exclude_patterns = ["_build"]
 
 autosummary_generate = True

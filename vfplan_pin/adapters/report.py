@@ -569,166 +569,11 @@ def pack_commands(commands: Iterable) -> list[bytes]:
 
 
 # ----------------------------------------------------------------------
-_PAGE = """<!DOCTYPE html>
-<html lang="en">
-<head>
-<meta charset="utf-8">
-<meta name="viewport" content="width=device-width, initial-scale=1">
-<meta name="generator" content="vfplan-pin">
-<link rel="icon" href="data:,">
-<title>%(title)s</title>
-<style>
-  body { margin: 0; font-family: system-ui, -apple-system, "Segoe UI", sans-serif; background: #f4f5f7;
-         color: #1d1f23; }
-  header { height: 44px; box-sizing: border-box; padding: 10px 16px; background: #23272e; color: #eef; font-size: 15px;
-           white-space: nowrap; overflow: hidden; text-overflow: ellipsis; }
-  header b { color: #fff; } header .ok { color: #7ee787; } header .bad { color: #ff7b72; }
-  #stage { position: relative; height: 600px; background: #111; }
-  #meshcat-pane { position: absolute; inset: 0; overflow: hidden; }
-  #hud { position: absolute; left: 10px; top: 10px; padding: 6px 9px; background: rgba(20,22,26,0.72); color: #eef;
-         font: 12px/1.45 ui-monospace, monospace; border-radius: 4px; pointer-events: none; white-space: pre; }
-  #legend { position: absolute; left: 10px; bottom: 10px; padding: 5px 8px; background: rgba(20,22,26,0.72);
-            color: #eef; font-size: 12px; border-radius: 4px; pointer-events: none; }
-  #legend span { display: inline-block; width: 10px; height: 10px; margin: 0 4px 0 10px; border-radius: 2px;
-                 vertical-align: -1px; }
-  #controls { display: flex; align-items: center; gap: 10px; height: 40px; padding: 0 16px; background: #2d323b;
-              color: #eef; font-size: 13px; }
-  #controls button { min-width: 72px; padding: 4px 10px; font-size: 13px; cursor: pointer; }
-  #scrub { flex: 1; }
-  main { max-width: 1200px; margin: 0 auto; padding: 12px 16px 40px; }
-  h2 { font-size: 17px; margin: 22px 0 8px; }
-  .plots { display: grid; grid-template-columns: repeat(auto-fit, minmax(520px, 1fr)); gap: 12px; }
-  .plots figure { margin: 0; background: #fff; border: 1px solid #dde; border-radius: 4px; padding: 6px; }
-  .plots img { width: 100%%; height: auto; display: block; }
-  .plots figcaption { font-size: 12px; color: #555; padding: 4px 2px 0; }
-  table { border-collapse: collapse; background: #fff; font-size: 13px; }
-  td, th { border: 1px solid #dde; padding: 4px 10px; text-align: left; vertical-align: top; }
-  th { background: #eef0f4; font-weight: 600; }
-  td.num { font-variant-numeric: tabular-nums; }
-  p.note { font-size: 12px; color: #555; max-width: 900px; }
-</style>
-</head>
-<body>
-<header>%(header)s</header>
-<div id="stage">
-  <div id="meshcat-pane"></div>
-  <div id="hud">loading the replay...</div>
-  <div id="legend"><span style="background:%(c_link)s"></span>robot<span
-    style="background:%(c_dmin)s"></span>D_min / D_max
-    <span style="background:%(c_act)s"></span>field on<span style="background:%(c_obs)s"></span>obstacle<span
-    style="background:%(c_tgt)s"></span>target<span style="background:%(c_path)s"></span>end-effector path</div>
-</div>
-<div id="controls">
-  <button id="play" type="button">Play</button>
-  <input id="scrub" type="range" min="0" max="%(iterations)d" step="1" value="0" aria-label="iteration">
-  <span id="itlabel">iteration 0 / %(iterations)d</span>
-</div>
-<main>
-%(body)s
-</main>
-<script>
-%(bundle)s
-</script>
-<script>
-var VFPLAN_INFO = %(info)s;
-var VFPLAN_CMDS = %(commands)s;
-(function () {
-  "use strict";
-  var INFO = VFPLAN_INFO, CMDS = VFPLAN_CMDS;
-  var hud = document.getElementById("hud");
-  try { start(); } catch (e) {
-    hud.textContent = "replay error: " + e;
-    console.error("vfplan-report: error " + e);
-  }
-  function start() {
-  var pane = document.getElementById("meshcat-pane");
-  var viewer = new MeshCat.Viewer(pane);
-  window.viewer = viewer;
-  // meshcat sizes its canvas to the window height; size it to its pane instead
-  var setSize = viewer.set_3d_pane_size.bind(viewer);
-  viewer.set_3d_pane_size = function (w, h) {
-    setSize(w === undefined ? pane.clientWidth : w, h === undefined ? pane.clientHeight : h);
-  };
-  function bytes(b64) {
-    var s = atob(b64), a = new Uint8Array(s.length);
-    for (var i = 0; i < s.length; i++) a[i] = s.charCodeAt(i);
-    return a;
-  }
-  for (var k = 0; k < CMDS.length; k++) viewer.handle_command_bytearray(bytes(CMDS[k]));
-  viewer.set_3d_pane_size();
-  var anim = viewer.animator, fps = INFO.fps, n = INFO.it.length;
-  var btn = document.getElementById("play"), scrub = document.getElementById("scrub");
-  var label = document.getElementById("itlabel");
-  function frameAt(iter) {  // the last frame at or before an iteration
-    var lo = 0, hi = n - 1;
-    while (lo < hi) { var mid = (lo + hi + 1) >> 1; if (INFO.it[mid] <= iter) lo = mid; else hi = mid - 1; }
-    return lo;
-  }
-  function show(iter) {
-    var f = frameAt(iter);
-    var c = INFO.clr[f];
-    label.textContent = "iteration " + INFO.it[f] + " / " + INFO.iterations;
-    hud.textContent = "iteration  " + INFO.it[f] + " / " + INFO.iterations +
-      "\\nEr         " + INFO.er[f].toFixed(3) +
-      "\\nclearance  " + (c === null ? "n/a" : c.toFixed(1) + " mm") +
-      "\\nfield on   " + (INFO.act[f].length ? INFO.act[f].join(", ") : "-");
-  }
-  function seek(iter) {
-    if (!anim || !anim.actions || !anim.actions.length) { show(iter); return; }
-    anim.seek(iter / fps);
-    anim.display_progress(iter / fps);
-    show(iter);
-  }
-  var hasAnim = anim && anim.actions && anim.actions.length > 0;
-  btn.disabled = !hasAnim;
-  function playing() { return hasAnim && anim.playing; }
-  btn.addEventListener("click", function () {
-    if (!hasAnim) return;
-    if (playing()) { anim.pause(); }
-    else {
-      if (Number(scrub.value) >= INFO.iterations) { anim.reset(); }
-      else { anim.seek(Number(scrub.value) / fps); }
-      anim.play();
-    }
-  });
-  scrub.addEventListener("input", function () {
-    if (playing()) anim.pause();
-    seek(Number(scrub.value));
-  });
-  function tick() {
-    if (hasAnim) {
-      btn.textContent = playing() ? "Pause" : "Play";
-      if (playing()) {
-        var it = Math.min(INFO.iterations, Math.round(anim.time * fps));
-        scrub.value = it;
-        show(it);
-      }
-    }
-    requestAnimationFrame(tick);
-  }
-  var m = /iteration=(\\d+)/.exec(location.hash);
-  if (m && hasAnim) {
-    anim.play(); anim.pause();
-    var it0 = Math.min(INFO.iterations, Number(m[1]));
-    scrub.value = it0;
-    seek(it0);
-  } else {
-    show(0);
-  }
-  window.vfplanReplay = { seek: seek, info: INFO };
-  console.log("vfplan-report: ready, " + CMDS.length + " commands, " + n + " frames, animation " +
-              (hasAnim ? anim.actions.length + " clips" : "none"));
-  if (m && hasAnim) {
-    var f0 = frameAt(Number(m[1]));
-    console.log("vfplan-report: at iteration " + INFO.it[f0] + ", field on: " + (INFO.act[f0].join(",") || "-"));
-  }
-  tick();
-  }
-})();
-</script>
-</body>
-</html>
-"""
+def _page_template() -> str:
+    """The report page, a ``%``-format template shipped as package data (``adapters/templates/report.html``)."""
+    from importlib.resources import files
+
+    return (files("vfplan_pin.adapters") / "templates" / "report.html").read_text(encoding="utf-8")
 
 
 def _css(rgb: Sequence[float]) -> str:
@@ -814,7 +659,7 @@ def report_html(problem, result: PlanResult, metrics: dict | None = None,
     if scene.skipped:
         notes.append("Not drawn (unsupported geometry): " + ", ".join(scene.skipped))
     parts.append("\n".join(f'<p class="note">{html.escape(t)}</p>' for t in notes))
-    return _PAGE % {
+    return _page_template() % {
         "title": html.escape(title),
         "header": header,
         "iterations": int(scene.info.get("iterations", result.iterations)),

@@ -175,10 +175,10 @@ def load_mbm_problem(robot_name: str, family: str, index: int, data_dir: str | N
     ``validity`` is ``{"valid", "reason", "start_clearance_m", "goal_clearance_m"}``
     (exact Coal, robot against the scene).
     """
-    from vfplan_pin.model.collision import CollisionChecker
     from vfplan_pin.io.moveit import import_moveit, mbm_robot, problem_archive
-    from vfplan_pin.model.obstacles import build_obstacle
     from vfplan_pin.io.scenario import Problem, parse_scenario
+    from vfplan_pin.model.collision import CollisionChecker
+    from vfplan_pin.model.obstacles import build_obstacle
 
     robot = mbm_robot(robot_name, data_dir)
     arch = problem_archive(robot_name, data_dir)
@@ -531,7 +531,7 @@ def markdown_table(summary: dict) -> str:
                   "| --- | --- | " + " | ".join("---" for _ in s["methods"]) + " |"]
         for f in fams:
             cells = []
-            for m, e in s["methods"].items():
+            for e in s["methods"].values():
                 fe = e["families"][f]
                 cells.append(f"{fe['solved']}/{fe['runs']}, {_fmt_time(fe['median_time_s'])}")
             lines.append(f"| {f} | {s['families'][f]['valid']}/{s['families'][f]['problems']} | "
@@ -633,6 +633,7 @@ def ompl_log_text(summary: dict, hostname: str | None = None, date: str | None =
         out.append(f"{len(valid)} runs")
         for rec in valid:
             r = rec["runs"].get(m)
+            vals: list[object]
             if r is None:
                 vals = [None] * len(props)
             else:
@@ -797,7 +798,7 @@ def run_bench(settings: BenchSettings, families: list[str] | None = None, limit:
             log = Path(tmp) / "benchmark.log"
             log.write_text(ompl_log_text(summary), encoding="utf-8")
             summary["sqlite_tables"] = log_to_sqlite(log, Path(tmp) / "benchmark.db")
-            files = {"results.md": markdown_table(summary),
+            files: dict[str, str | bytes] = {"results.md": markdown_table(summary),
                      "results.json": json.dumps(summary, indent=1, allow_nan=False) + "\n",
                      "benchmark.log": log.read_text(encoding="utf-8"),
                      "benchmark.db": (Path(tmp) / "benchmark.db").read_bytes()}

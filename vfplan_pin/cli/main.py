@@ -128,7 +128,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
         timed, timing_metrics = time_result(problem, result, timing)
         metrics = metrics_dict(scenario.name, problem.robot, result, scenario.paper_reference,
                                {**(getattr(planner, "info", None) or {}), **timing_metrics})
-        files = {"metrics.json": metrics_json(metrics), "trajectory.csv": trajectory_csv(problem.robot, result)}
+        files: dict[str, str | bytes] = {"metrics.json": metrics_json(metrics),
+                                         "trajectory.csv": trajectory_csv(problem.robot, result)}
         if timed is not None:
             files["timed_trajectory.csv"] = timed.csv(problem.robot.joint_names)
         bar.update(label="report" if args.html else "write")
@@ -165,8 +166,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 def time_result(problem, result, timing):
     """Time a plan with Ruckig; ``(TimedTrajectory | None, metrics keys)``."""
-    from vfplan_pin.model.collision import CollisionChecker
     from vfplan_pin.adapters.timing import TimingLimits, time_path
+    from vfplan_pin.model.collision import CollisionChecker
 
     if len(result.path) < 2 or float(np.max(np.abs(np.ptp(result.path, axis=0)))) == 0.0:
         return None, {"duration_s": 0.0}
@@ -262,8 +263,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_covers(args: argparse.Namespace) -> int:
     import json
 
-    from vfplan_pin.model.covers import cover_report, fit_cover, fit_covers, link_surface_points
     from vfplan_pin.io.robot_file import load_robot
+    from vfplan_pin.model.covers import cover_report, fit_cover, fit_covers, link_surface_points
     from vfplan_pin.model.robot import EllipsoidSpec
 
     lo, hi = COVER_SAMPLES

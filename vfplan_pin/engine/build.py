@@ -31,7 +31,7 @@ def build_engine(robot: Robot, obstacles: Sequence[Obstacle], config: PlannerCon
     """
     kin = Kinematics(robot)
     field = (ExactDistanceForce(robot, obstacles, config.field, allowed_contacts) if config.method == "vf-exact"
-             else EllipsoidFieldForce(robot, obstacles, config.field, kin))
+             else EllipsoidFieldForce(robot, obstacles, config.field))
     assembly = ForceAssembly(kin, AttractiveForce(robot, config.attraction), field, config.field.cancel_attraction)
     return Engine(assembly, config.dynamics, checker or CollisionChecker(robot, obstacles, allowed_contacts),
                   step_check_rad)

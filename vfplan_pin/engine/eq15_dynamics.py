@@ -97,15 +97,9 @@ class SpringDamperDynamics:
         self._lhs_diag = self.inertia + dt * self.damping + dt * dt * self.stiffness
         self._extra_diag = dt * self.damping + dt * dt * self.stiffness
         self.inertia_scale = 1.0
-        self._symmetrise = False
         if params.mode == "rigid_body":
-            M0 = pin.crba(model, self.data, self.q_rest)
-            # older Pinocchio versions fill only the upper triangle
-            self._symmetrise = not np.allclose(M0, M0.T)
-            if self._symmetrise:
-                M0 = np.triu(M0) + np.triu(M0, 1).T
-            self.inertia_scale = float(np.sum(self.inertia) / np.trace(M0))
-        self._diag = np.diag_indices(n)
+            # the kernel reads only M's upper triangle (some Pinocchio versions fill no more)
+            self.inertia_scale = float(np.sum(self.inertia) / np.trace(pin.crba(model, self.data, self.q_rest)))
 
     def set_rest(self, q_rest: np.ndarray) -> None:
         self.q_rest = np.array(q_rest, dtype=float)
@@ -130,24 +124,13 @@ class SpringDamperDynamics:
         dt = self.dt
         if self.params.mode == "paper":
             q_new, v_new = np.empty_like(self.q_rest), np.empty_like(self.q_rest)
-            kernels.paper_step(np.asarray(q, float), np.asarray(v, float), np.asarray(tau, float), self.inertia,
-                               self.damping, self.stiffness, self.q_rest, self._lhs_diag, dt, self.lower,
-                               self.upper, q_new, v_new)
+            kernels.paper_step(q, v, tau, self.inertia, self.damping, self.stiffness, self.q_rest, self._lhs_diag, dt,
+                               self.lower, self.upper, q_new, v_new)
             return q_new, v_new
-        rhs_force = tau - self.stiffness * (q - self.q_rest)
         M = pin.crba(self.model, self.data, q)
-        if self._symmetrise:
-            M = np.triu(M) + np.triu(M, 1).T
-        M = M * self.inertia_scale
-        A = M.copy()
-        A[self._diag] += self._extra_diag
-        v_new = np.linalg.solve(A, M @ v + dt * rhs_force)
-        q_new = q + dt * v_new
-        low = q_new < self.lower
-        high = q_new > self.upper
-        if low.any() or high.any():
-            q_new = np.clip(q_new, self.lower, self.upper)
-            v_new = np.where(low | high, 0.0, v_new)
+        q_new, v_new = np.empty_like(self.q_rest), np.empty_like(self.q_rest)
+        kernels.rigid_step(M, self.inertia_scale, self._extra_diag, q, v, tau, self.stiffness, self.q_rest, dt,
+                           self.lower, self.upper, q_new, v_new)
         return q_new, v_new
 
 

@@ -99,7 +99,7 @@ class Engine:
         self.checker = checker
         self.step_check_rad = float(step_check_rad)
         self.data = self.robot.model.createData()
-        self.n_carriers = len(getattr(assembly.field, "carrier_joints", ()))
+        self.n_carriers = len(assembly.field.carrier_joints)
 
     def dynamics(self, rest: np.ndarray, stiffness: np.ndarray | None = None) -> SpringDamperDynamics:
         """Eq (15) for this robot, the springs at ``rest`` [rad] (and ``stiffness`` [N m/rad], default the params')."""

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vfplan_pin.forces import kernels
 from vfplan_pin.forces.base import EllipsoidActivity, Field, FieldActivity, Kinematics, PointForces, RobotState
 from vfplan_pin.forces.eq01_04_attraction import AttractiveForce
 from vfplan_pin.forces.eq17_21_torques import PointForce, torques
@@ -68,25 +69,28 @@ class ForceAssembly:
     Args:
         kinematics: The robot's :class:`~vfplan_pin.forces.base.Kinematics`.
         attraction: The pull on the end-effector.
-        field: The repulsive field (``None``: none).
+        field: The repulsive field.
         cancel_attraction: The reading of eq (24) (:attr:`~vfplan_pin.config.FieldParams.cancel_attraction`).
     """
 
-    def __init__(self, kinematics: Kinematics, attraction: AttractiveForce, field: Field | None,
+    def __init__(self, kinematics: Kinematics, attraction: AttractiveForce, field: Field,
                  cancel_attraction: bool | str = True):
         self.kinematics = kinematics
         self.robot = kinematics.robot
         self.attraction = attraction
         self.field = field
         self.cancel_attraction = cancel_attraction
-        self._carriers = np.array(field.carrier_joints if field is not None else (), dtype=np.int64)
+        self._carriers = np.array(field.carrier_joints, dtype=np.int64)
         self._n_carriers = len(self._carriers)
         self._zero3 = np.zeros(3)
+        self._no_rep = PointForces.empty("field")
+        self._cancel_code = {True: 1, "support": 2}.get(cancel_attraction, 0) if cancel_attraction else 0
+        self._mask = np.zeros(self.robot.nq, dtype=np.int8)
 
     def _parts(self, state: RobotState, target: np.ndarray | None, field_on: bool):
         att = self.attraction.compute(state, target) if target is not None else PointForces.empty("attraction")
         f_att = att.force[0] if len(att) else self._zero3
-        if self.field is not None and field_on:
+        if field_on:
             rep, act = self.field.repulsion(state)
             cancel, mask = cancellations(self.cancel_attraction, f_att, act, self._carriers,
                                          self.kinematics.support, self.robot.ee_joint, state.ee)
@@ -96,9 +100,21 @@ class ForceAssembly:
         return att, f_att, rep, act, cancel, mask
 
     def step(self, state: RobotState, target: np.ndarray | None, field_on: bool = True) -> Step:
-        """Torques of one state: F_att towards ``target`` (``None``: no pull), the field if ``field_on``."""
-        att, f_att, rep, act, cancel, mask = self._parts(state, target, field_on)
-        tau = torques(state.J, self.kinematics.support, ((att, None), (rep, None), (cancel, mask)), self.robot.nq)
+        """Torques of one state: F_att towards ``target`` (``None``: no pull), the field if ``field_on``.
+
+        One compiled pass (:func:`~vfplan_pin.forces.kernels.step_torques`) over the same forces and
+        the same eq (24) rule that :meth:`inspect` lists one by one (tested equal).
+        """
+        f_att = self.attraction.force(state, target) if target is not None else self._zero3
+        if field_on:
+            rep, act = self.field.repulsion(state)
+            mode = self._cancel_code
+        else:
+            rep, act, mode = self._no_rep, FieldActivity.idle(self._n_carriers), 0
+        tau = np.empty(self.robot.nq)
+        kernels.step_torques(state.J, self.kinematics.support, self.robot.ee_joint, state.ee, f_att, rep.joint,
+                             rep.point, rep.force, act.in_dmin, self._carriers, act.deepest_point, mode, self._mask,
+                             tau)
         return Step(tau=tau, attraction=f_att, activity=act)
 
     def inspect(self, state: RobotState, target: np.ndarray) -> StepForces:
@@ -108,6 +124,8 @@ class ForceAssembly:
         out = [PointForce(self.robot.ee_joint, state.ee.copy(), f_att.copy(), "attraction")]
         tag = getattr(self.field, "source_tag", "field")
         for j in range(len(rep)):
+            if not np.any(rep.force[j]):
+                continue  # a part that lost to another part of its obstacle, or outside D_max
             out.append(PointForce(int(rep.joint[j]), rep.point[j].copy(), rep.force[j].copy(),
                                   f"{tag}:{int(rep.carrier[j])}:{int(rep.obstacle[j])}"))
         only = None if mask is None else tuple(int(i) for i in np.flatnonzero(mask))

@@ -68,6 +68,8 @@ class RobotState:
         ee_velocity: End-effector linear velocity [m/s].
         er: Speed ratio Er of eq (10) [-].
         foci: World foci of every ellipsoid, (n_ell, 2, 3) [m] (eqs (8)-(9)).
+        ellipsoid_rotation, ellipsoid_centre: Each D_min's world placement, (n_ell, 3, 3) and
+            (n_ell, 3) [m]: its centre, and a rotation taking z onto the focal axis.
     """
 
     q: np.ndarray
@@ -78,6 +80,8 @@ class RobotState:
     ee_velocity: np.ndarray
     er: float
     foci: np.ndarray
+    ellipsoid_rotation: np.ndarray
+    ellipsoid_centre: np.ndarray
 
 
 class Kinematics:
@@ -98,28 +102,42 @@ class Kinematics:
         slot = {j: i for i, j in enumerate(joints)}
         self.foci_local = np.ascontiguousarray(robot.ellipsoid_foci, dtype=float).reshape(-1, 2, 3)
         self.foci_slot = np.array([slot[j] for j in robot.ellipsoid_joint], dtype=np.int64)
+        n_ell = len(self.foci_slot)
+        self.ell_R_local = np.zeros((n_ell, 3, 3))
+        self.ell_c_local = np.zeros((n_ell, 3))
+        for k in range(n_ell):
+            p1, p2 = self.foci_local[k]
+            self.ell_c_local[k] = 0.5 * (p1 + p2)
+            self.ell_R_local[k] = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]),
+                                                                (p2 - p1) / np.linalg.norm(p2 - p1)).matrix()
         self.ee_local = np.asarray(robot.ee_offset, dtype=float).copy()
         self.ee_slot = slot[robot.ee_joint]
         self.support = support_matrix(model)
         self.ee_support = self.support[robot.ee_joint].copy()
         self.vmax = float(robot.vmax)
+        self._foci = np.empty_like(self.foci_local)
+        self._R = np.empty_like(self.ell_R_local)
+        self._c = np.empty_like(self.ell_c_local)
         self._placements = np.zeros((len(joints), 4, 4))
-        self._ee6 = np.zeros(6)
 
     def state(self, data: pin.Data, q: np.ndarray, v: np.ndarray) -> RobotState:
-        """Kinematics, Jacobians, foci, end-effector position and velocity, Er at (q, v)."""
+        """Kinematics, Jacobians, foci, end-effector position and velocity, Er at (q, v).
+
+        The state's ``foci`` and ellipsoid placements are buffers of this object, overwritten by the
+        next call (the engine uses one state per step); ``ee`` and ``ee_velocity`` are its own.
+        """
         pin.computeJointJacobians(self.model, data, q)
         P = self._placements
         oMi = data.oMi
         for i, j in enumerate(self.read_joints):
             P[i] = oMi[j].homogeneous
         J = data.J
-        foci = np.empty_like(self.foci_local)
-        ee6 = self._ee6
-        er = kernels.kinematics(P, J, v, self.foci_local, self.foci_slot, self.ee_local, self.ee_slot,
-                                self.ee_support, self.vmax, foci, ee6)
-        return RobotState(q=q, v=v, data=data, J=J, ee=ee6[:3].copy(), ee_velocity=ee6[3:].copy(), er=er,
-                          foci=foci)
+        foci, R, c = self._foci, self._R, self._c  # reused: a state is valid until the next one
+        ee6 = np.empty(6)
+        er = kernels.kinematics(P, J, v, self.foci_local, self.foci_slot, self.ell_R_local, self.ell_c_local,
+                                self.ee_local, self.ee_slot, self.ee_support, self.vmax, foci, R, c, ee6)
+        return RobotState(q=q, v=v, data=data, J=J, ee=ee6[:3], ee_velocity=ee6[3:], er=er, foci=foci,
+                          ellipsoid_rotation=R, ellipsoid_centre=c)
 
     def floor(self, data: pin.Data, q: np.ndarray) -> None:
         """The Pinocchio work alone: ``computeJointJacobians`` and reading ``data.J`` and the placements."""
@@ -206,7 +224,7 @@ class Field(Force, Protocol):
 
 @dataclass
 class EllipsoidActivity:
-    """One carrier's :class:`FieldActivity`, as an object (for inspection, :class:`~vfplan_pin.forces.assemble.StepForces`).
+    """One carrier's :class:`FieldActivity`, as an object (for :class:`~vfplan_pin.forces.assemble.StepForces`).
 
     Attributes:
         min_cx: Smallest Cx over the obstacles near it (``inf`` if none) [-].

@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from vfplan_pin.config import FieldParams
 from vfplan_pin.forces import kernels
-from vfplan_pin.forces.base import FieldActivity, Kinematics, PointForces, RobotState
+from vfplan_pin.forces.base import FieldActivity, PointForces, RobotState
 from vfplan_pin.forces.proximity import ObstacleProximity
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.robot import Robot
@@ -37,22 +37,25 @@ class EllipsoidFieldForce:
         robot: The robot and its covers.
         obstacles: The scene.
         params: Kf, the Er -> 0 threshold.
-        kinematics: The robot's :class:`Kinematics` (for the ellipsoids' placements).
     """
 
-    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], params: FieldParams,
-                 kinematics: Kinematics | None = None):
+    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], params: FieldParams):
         self.robot = robot
         self.params = params
         self.obstacles = list(obstacles)
-        self.kinematics = kinematics or Kinematics(robot)
         self.kp = np.array([e.kp for e in robot.ellipsoids], dtype=float)
         self.carrier_kp = self.kp
         self.lengths = np.linalg.norm(robot.ellipsoid_foci[:, 1] - robot.ellipsoid_foci[:, 0], axis=1)
-        self.proximity = ObstacleProximity(self.obstacles, self.lengths, self.kp, robot.ellipsoid_foci)
+        self.proximity = ObstacleProximity(self.obstacles, self.lengths, self.kp)
         self.carrier_joints = tuple(robot.ellipsoid_joint)
         self.carrier_names = tuple(e.name for e in robot.ellipsoids)
         self._joints = np.array(self.carrier_joints, dtype=np.int64)
+        cap = len(self.proximity._k)
+        # output buffers, reused by every call (the engine uses a step's forces before the next step)
+        self._bodies = np.zeros(cap, dtype=np.int64)
+        self._points = np.zeros((cap, 3))
+        self._forces = np.zeros((cap, 3))
+        self._mags = np.zeros(cap)
 
     def world_foci(self, data: pin.Data, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Eqs (8)-(9): the foci of ellipsoid ``k`` in the world [m] (frames placed)."""
@@ -60,29 +63,28 @@ class EllipsoidFieldForce:
         return data.oMf[a].translation.copy(), data.oMf[b].translation.copy()
 
     def repulsion(self, state: RobotState) -> tuple[PointForces, FieldActivity]:
-        """Every repulsion at ``state`` and what the field did on each ellipsoid."""
-        foci = state.foci
+        """Every repulsion at ``state`` and what the field did on each ellipsoid.
+
+        The returned forces are views into buffers that the next call reuses;
+        rows whose part lost to another part of the same obstacle have zero force.
+        """
         n = len(self.carrier_joints)
         if n == 0:
             return PointForces.empty("field"), FieldActivity.idle(0)
         reaches = 0.5 * self.lengths * (self.kp + state.er)
-        kin = self.kinematics
-        c = self.proximity.candidates(foci, reaches, kin._placements, kin.foci_slot)
-        m = len(c.k)
-        points = np.empty((m, 3))
-        forces = np.empty((m, 3))
-        mags = np.empty(m)
-        min_cx, force_norm, in_dmax, deepest_cx, deepest = (np.empty(n), np.empty(n), np.empty(n, bool),
-                                                            np.empty(n), np.zeros((n, 3)))
+        c = self.proximity.candidates(state.foci, reaches, state.ellipsoid_rotation, state.ellipsoid_centre)
+        m = len(c)
+        act = FieldActivity(min_cx=np.empty(n), force=np.empty(n), in_dmax=np.empty(n, bool),
+                            in_dmin=np.empty(n, bool), deepest_point=np.zeros((n, 3)))
+        deepest_cx = np.empty(n)
         p = self.params
-        kernels.field_forces(foci, self.kp, state.er, p.k_f, p.er_epsilon, c.k, c.point, c.cx, c.push, c.fallback,
-                             points, forces, mags, min_cx, force_norm, in_dmax, deepest_cx, deepest)
-        on = mags > 0.0
-        k = c.k[on]
-        pf = PointForces(self._joints[k], points[on], forces[on], k.copy(), c.obstacle[on].copy(), "field")
-        act = FieldActivity(min_cx=min_cx, force=force_norm, in_dmax=in_dmax, in_dmin=deepest_cx <= self.kp,
-                            deepest_point=deepest)
-        return pf, act
+        bodies, points, forces = self._bodies[:m], self._points[:m], self._forces[:m]
+        kernels.field_forces(state.foci, self.kp, self._joints, state.er, p.k_f, p.er_epsilon, c.k, c.obstacle,
+                             c.point, c.distance, c.separation, self.proximity.centres, bodies, points,
+                             forces, self._mags[:m], act.min_cx, act.force, act.in_dmax, deepest_cx,
+                             act.deepest_point)
+        np.less_equal(deepest_cx, self.kp, out=act.in_dmin)
+        return PointForces(bodies, points, forces, c.k, c.obstacle, "field"), act
 
     def compute(self, state: RobotState, target: np.ndarray) -> PointForces:
         return self.repulsion(state)[0]

@@ -1,7 +1,7 @@
 """The 3D-F2 ellipsoid force field, eqs (10)-(14) and (24) of the paper.
 
 A link is covered by the ellipsoid D_min with foci P1, P2 and major axis
-``Kp |L|`` (L = P2 - P1).  For an obstacle point P_ob:
+``Kp |L|`` (L = P2 - P1).  For an obstacle point P_ob::
 
     Er = V_i / V_max                                         (10)
     Cx = (|R1| + |R2|) / |L|,  R_k = P_ob - P_k               (11)

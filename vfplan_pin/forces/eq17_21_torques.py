@@ -67,8 +67,8 @@ def joint_torques(model: pin.Model, data: pin.Data, forces: Iterable[PointForce]
             continue  # a force on the fixed base produces no joint torque
         if pf.only is not None:
             r = pf.point - data.oMi[pf.joint].translation
-            w = np.concatenate([pf.force, np.cross(r, pf.force)])
-            t = pin.getJointJacobian(model, data, pf.joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).T @ w
+            wrench = np.concatenate([pf.force, np.cross(r, pf.force)])
+            t = pin.getJointJacobian(model, data, pf.joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).T @ wrench
             idx = list(pf.only)
             tau[idx] += t[idx]
             continue
@@ -83,8 +83,8 @@ def joint_torques(model: pin.Model, data: pin.Data, forces: Iterable[PointForce]
         w[3] += py * fz - pz * fy
         w[4] += pz * fx - px * fz
         w[5] += px * fy - py * fx
-    for j, w in wrenches.items():
-        tau += pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).T @ np.array(w)
+    for j, wj in wrenches.items():
+        tau += pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).T @ np.array(wj)
     return tau
 
 

@@ -33,6 +33,8 @@ from vfplan_pin.forces.base import FieldActivity, PointForces
 
 __all__ = ["cancellations"]
 
+_NONE = PointForces.empty("cancel")
+
 
 def cancellations(mode: bool | str, f_att: np.ndarray, activity: FieldActivity, carrier_joints: np.ndarray,
                   support: np.ndarray, ee_joint: int, ee: np.ndarray) -> tuple[PointForces, np.ndarray | None]:
@@ -50,9 +52,9 @@ def cancellations(mode: bool | str, f_att: np.ndarray, activity: FieldActivity, 
         ``(forces, mask)``: ``mask`` is ``None`` (literal mode) or the (nv,)
         0/1 joints the cancellation may move (``support`` mode).
     """
+    if not mode or not activity.in_dmin.any() or not (f_att[0] or f_att[1] or f_att[2]):
+        return _NONE, None
     hit = np.flatnonzero(activity.in_dmin)
-    if not mode or not len(hit) or not np.any(f_att):
-        return PointForces.empty("cancel"), None
     if mode == "support":
         mask = np.max(support[carrier_joints[hit]], axis=0).astype(np.int8)
         none = np.array([-1], dtype=np.int64)

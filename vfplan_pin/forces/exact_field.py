@@ -35,11 +35,11 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.config import FieldParams
-from vfplan_pin.model.covers import joint_link_name, link_surface_points
-from vfplan_pin.forces.eq10_14_ellipsoid_field import repulsion_magnitude
 from vfplan_pin.forces.base import FieldActivity, PointForces, RobotState
+from vfplan_pin.forces.eq10_14_ellipsoid_field import repulsion_magnitude
+from vfplan_pin.model.collision import CollisionChecker
+from vfplan_pin.model.covers import joint_link_name, link_surface_points
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.robot import Robot
 

@@ -24,31 +24,20 @@ matrix.
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
-__all__ = ["JIT", "kinematics", "cull", "field_forces", "accumulate_torques", "paper_step", "sweep_bound"]
+from vfplan_pin._jit import JIT, njit
 
-JIT = os.environ.get("VFPLAN_JIT", "1") != "0"
-
-if JIT:
-    from numba import njit
-else:  # pragma: no cover - debugging path
-
-    def njit(*args, **kwargs):  # type: ignore[no-redef]
-        def wrap(fn):
-            fn.py_func = fn
-            return fn
-
-        return wrap(args[0]) if args and callable(args[0]) else wrap
+__all__ = ["JIT", "kinematics", "cull", "field_forces", "accumulate_torques", "step_torques", "paper_step"]
 
 
 _EPS_DIR = 1e-9
 
 
-@njit(cache=True)
-def kinematics(placements, J, v, foci_local, foci_slot, ee_local, ee_slot, ee_support, vmax, foci, ee_out):
+@njit
+def kinematics(placements, J, v, foci_local, foci_slot, ell_R_local, ell_c_local, ee_local, ee_slot, ee_support,
+               vmax, foci, ell_R, ell_t, ee_out):
     """Foci (eqs (8)-(9)), end-effector position and speed ratio Er (eq (10)).
 
     Args:
@@ -60,7 +49,10 @@ def kinematics(placements, J, v, foci_local, foci_slot, ee_local, ee_slot, ee_su
         ee_local: (3,) end-effector point in its joint frame; ``ee_slot`` its placement index.
         ee_support: (nv,) 0/1, the joints carrying the end-effector.
         vmax: Vmax [m/s].
+        ell_R_local, ell_c_local: (n_ell, 3, 3), (n_ell, 3): each D_min's placement in its joint frame
+            (rotation taking z onto the focal axis, centre).
         foci: (n_ell, 2, 3) output, world foci [m].
+        ell_R, ell_t: (n_ell, 3, 3), (n_ell, 3) output, each D_min's world placement.
         ee_out: (6,) output, end-effector position [m] and velocity [m/s].
 
     Returns:
@@ -72,6 +64,12 @@ def kinematics(placements, J, v, foci_local, foci_slot, ee_local, ee_slot, ee_su
             for r in range(3):
                 foci[k, e, r] = (M[r, 0] * foci_local[k, e, 0] + M[r, 1] * foci_local[k, e, 1]
                                  + M[r, 2] * foci_local[k, e, 2] + M[r, 3])
+        for r in range(3):
+            ell_t[k, r] = (M[r, 0] * ell_c_local[k, 0] + M[r, 1] * ell_c_local[k, 1] + M[r, 2] * ell_c_local[k, 2]
+                           + M[r, 3])
+            for c in range(3):
+                ell_R[k, r, c] = (M[r, 0] * ell_R_local[k, 0, c] + M[r, 1] * ell_R_local[k, 1, c]
+                                  + M[r, 2] * ell_R_local[k, 2, c])
     M = placements[ee_slot]
     px = M[0, 0] * ee_local[0] + M[0, 1] * ee_local[1] + M[0, 2] * ee_local[2] + M[0, 3]
     py = M[1, 0] * ee_local[0] + M[1, 1] * ee_local[1] + M[1, 2] * ee_local[2] + M[1, 3]
@@ -92,7 +90,7 @@ def kinematics(placements, J, v, foci_local, foci_slot, ee_local, ee_slot, ee_su
     return min(er, 1.0)
 
 
-@njit(cache=True)
+@njit
 def cull(foci, reach, centres, halves, out):
     """The (ellipsoid, obstacle part) pairs whose part's box reaches the D_max bounding sphere.
 
@@ -118,7 +116,7 @@ def cull(foci, reach, centres, halves, out):
     return n
 
 
-@njit(cache=True)
+@njit
 def _magnitude(cx, kp, er, kf, er_eps):
     """Eqs (12), (24): |F_rep| (see :func:`~vfplan_pin.forces.eq10_14_ellipsoid_field.repulsion_magnitude`)."""
     if not cx == cx:  # NaN: no force from an undefined ratio (never produced by the callers)
@@ -138,35 +136,59 @@ def _magnitude(cx, kp, er, kf, er_eps):
     return kf * ex / (1.0 + ex)
 
 
-@njit(cache=True)
-def field_forces(foci, kp, er, kf, er_eps, cand_k, cand_p, cand_cx, cand_push, cand_fallback,
-                 points, forces, mags, min_cx, force_norm, in_dmax, deepest_cx, deepest_point):
-    """Eqs (12)-(14): one repulsion per candidate (ellipsoid k, obstacle point P_ob).
+@njit
+def field_forces(foci, kp, carrier_joint, er, kf, er_eps, cand_k, cand_ob, cand_p, cand_d, cand_sep, centres,
+                 bodies, points, forces, mags, min_cx, force_norm, in_dmax, deepest_cx, deepest_point):
+    """Eqs (11)-(14): one repulsion per (ellipsoid, obstacle), from the obstacle's most-penetrating point.
+
+    Candidates are rows (ellipsoid k, obstacle, P_ob, signed distance d, Coal's
+    separating direction); several rows of one obstacle (its convex parts)
+    compete, and only the one of smallest Cx (eq (11)) acts.
 
     Direction: from P_ob to the foot of its perpendicular on the link SEGMENT
     P1P2 (clamped), i.e. eq (13) abeam the segment and, in its end caps,
     towards the nearest end (the head-on reading; see
     :func:`~vfplan_pin.forces.eq10_14_ellipsoid_field.repulsion_direction`).
-    ``cand_push[j]`` (finite) overrides it when the obstacle reaches across the
-    link axis (Coal's separating direction).  The force acts at the clamped
-    foot.  Per ellipsoid it accumulates the smallest Cx, the norm of the summed
-    force, whether something is inside D_max, and the deepest repulsion's Cx
-    and application point (for eq (24)).
+    When the obstacle overlaps D_min (d < 0) and Coal's separating direction
+    disagrees with it, P_ob lies across the link axis and the force pushes
+    along the separating direction instead.  The force acts at the clamped
+    foot, on ``bodies[j] = carrier_joint[k]``; rows that lose the competition
+    or lie outside D_max get zero force.  Per ellipsoid it accumulates the
+    smallest Cx, the norm of the summed force, whether something is inside
+    D_max, and the deepest repulsion's Cx and application point (for eq (24)).
     """
     n_ell = foci.shape[0]
+    m = cand_k.shape[0]
     sx = np.zeros(n_ell)
     sy = np.zeros(n_ell)
     sz = np.zeros(n_ell)
+    cxs = np.empty(m)
+    n_obstacles = centres.shape[0]
+    best = np.full(n_ell * n_obstacles, -1)
     for k in range(n_ell):
         min_cx[k] = np.inf
         deepest_cx[k] = np.inf
         in_dmax[k] = False
-    for j in range(cand_k.shape[0]):
+    for j in range(m):
         k = cand_k[j]
-        cx = cand_cx[j]
+        a0, a1, a2 = foci[k, 0, 0], foci[k, 0, 1], foci[k, 0, 2]
+        b0, b1, b2 = foci[k, 1, 0], foci[k, 1, 1], foci[k, 1, 2]
+        L = math.sqrt((b0 - a0) ** 2 + (b1 - a1) ** 2 + (b2 - a2) ** 2)
+        p0, p1, p2 = cand_p[j, 0], cand_p[j, 1], cand_p[j, 2]
+        r1 = math.sqrt((p0 - a0) ** 2 + (p1 - a1) ** 2 + (p2 - a2) ** 2)
+        r2 = math.sqrt((p0 - b0) ** 2 + (p1 - b1) ** 2 + (p2 - b2) ** 2)
+        cx = (r1 + r2) / L if L > 0.0 else np.inf
+        cxs[j] = cx
+        slot = k * n_obstacles + cand_ob[j]
+        if best[slot] < 0 or cx < cxs[best[slot]]:
+            best[slot] = j
         if cx < min_cx[k]:
             min_cx[k] = cx
-        mag = _magnitude(cx, kp[k], er, kf, er_eps)
+    for j in range(m):
+        k = cand_k[j]
+        bodies[j] = carrier_joint[k]
+        cx = cxs[j]
+        mag = _magnitude(cx, kp[k], er, kf, er_eps) if best[k * n_obstacles + cand_ob[j]] == j else 0.0
         mags[j] = mag
         x1, y1, z1 = foci[k, 0, 0], foci[k, 0, 1], foci[k, 0, 2]
         ax, ay, az = foci[k, 1, 0] - x1, foci[k, 1, 1] - y1, foci[k, 1, 2] - z1
@@ -181,16 +203,16 @@ def field_forces(foci, kp, er, kf, er_eps, cand_k, cand_p, cand_cx, cand_push, c
         if mag <= 0.0:
             forces[j, 0] = forces[j, 1] = forces[j, 2] = 0.0
             continue
-        px, py, pz = cand_push[j, 0], cand_push[j, 1], cand_push[j, 2]
-        if px == px:  # finite push: the obstacle reaches across the axis
-            dx, dy, dz = px, py, pz
-        else:
-            dx, dy, dz = fx - ox, fy - oy, fz - oz
-            n = math.sqrt(dx * dx + dy * dy + dz * dz)
-            if n > _EPS_DIR:
-                dx, dy, dz = dx / n, dy / n, dz / n
-            else:  # P_ob on the segment: the fallbacks of eq (13)
-                dx, dy, dz = _fallback_direction(cand_fallback[j], x1, y1, z1, ax, ay, az, L, t)
+        dx, dy, dz = fx - ox, fy - oy, fz - oz
+        n = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if n > _EPS_DIR:
+            dx, dy, dz = dx / n, dy / n, dz / n
+        else:  # P_ob on the segment: the fallbacks of eq (13)
+            dx, dy, dz = _fallback_direction(centres[cand_ob[j]], x1, y1, z1, ax, ay, az, L, t)
+        if cand_d[j] < 0.0:
+            s0, s1, s2 = cand_sep[j, 0], cand_sep[j, 1], cand_sep[j, 2]
+            if dx * s0 + dy * s1 + dz * s2 <= 0.0:  # across the axis: push along Coal's separating direction
+                dx, dy, dz = s0, s1, s2
         forces[j, 0], forces[j, 1], forces[j, 2] = dx * mag, dy * mag, dz * mag
         sx[k] += dx * mag
         sy[k] += dy * mag
@@ -203,7 +225,7 @@ def field_forces(foci, kp, er, kf, er_eps, cand_k, cand_p, cand_cx, cand_push, c
         force_norm[k] = math.sqrt(sx[k] * sx[k] + sy[k] * sy[k] + sz[k] * sz[k])
 
 
-@njit(cache=True)
+@njit
 def _fallback_direction(c, x1, y1, z1, ax, ay, az, L, t):
     """Direction when P_ob lies on the segment: from the obstacle's centre ``c`` to the segment, else a fixed axis."""
     if c[0] == c[0]:
@@ -226,7 +248,7 @@ def _fallback_direction(c, x1, y1, z1, ax, ay, az, L, t):
     return bx / n, by / n, bz / n
 
 
-@njit(cache=True)
+@njit
 def accumulate_torques(J, support, joints, points, forces, mask, tau):
     """Eq (20)/(21): ``tau += sum_k J_k^T F_k`` over point forces (rows of ``points``/``forces``).
 
@@ -250,7 +272,7 @@ def accumulate_torques(J, support, joints, points, forces, mask, tau):
             tau[i] += J[0, i] * Fx + J[1, i] * Fy + J[2, i] * Fz + J[3, i] * mx + J[4, i] * my + J[5, i] * mz
 
 
-@njit(cache=True)
+@njit
 def paper_step(q, v, tau, inertia, damping, stiffness, q_rest, lhs, dt, lower, upper, q_out, v_out):
     """Eq (15) with a diagonal I, one implicit step (see :mod:`vfplan_pin.engine.eq15_dynamics`)."""
     for i in range(q.shape[0]):
@@ -264,10 +286,103 @@ def paper_step(q, v, tau, inertia, damping, stiffness, q_rest, lhs, dt, lower, u
         v_out[i] = vn
 
 
-@njit(cache=True)
-def sweep_bound(radii, qa, qb):
-    """``sum_i r_i |qb_i - qa_i|`` [m]: how far any point of the robot moves along qa -> qb at most."""
-    s = 0.0
-    for i in range(qa.shape[0]):
-        s += radii[i] * abs(qb[i] - qa[i])
-    return s
+@njit
+def _add_point_force(J, support, b, px, py, pz, Fx, Fy, Fz, mask, tau):
+    if b <= 0 or (Fx == 0.0 and Fy == 0.0 and Fz == 0.0):
+        return
+    mx, my, mz = py * Fz - pz * Fy, pz * Fx - px * Fz, px * Fy - py * Fx  # p x F
+    for i in range(J.shape[1]):
+        if support[b, i] == 0 or (mask[0] >= 0 and mask[i] == 0):
+            continue
+        tau[i] += J[0, i] * Fx + J[1, i] * Fy + J[2, i] * Fz + J[3, i] * mx + J[4, i] * my + J[5, i] * mz
+
+
+@njit
+def step_torques(J, support, ee_joint, ee, f_att, bodies, points, forces, in_dmin, carrier_joint, deepest_point,
+                 cancel_mode, mask, tau):
+    """Eqs (20), (21) and (24) of one state in one pass: ``tau = J^T (F_att + F_rep + eq (24))``.
+
+    The attraction at the end-effector, every field force, and eq (24)'s
+    second case for each carrier with ``in_dmin``: ``cancel_mode`` 1 (literal)
+    puts ``-F_att`` at the carrier's deepest application point, 2 (``support``)
+    removes the attraction's torque from the joints carrying a hit carrier, 0
+    skips it (see :mod:`vfplan_pin.forces.eq24_dmin_cancellation`, the
+    reference).  ``mask`` is a (nv,) work array.
+    """
+    nv = J.shape[1]
+    for i in range(nv):
+        tau[i] = 0.0
+        mask[i] = 0
+    none = np.full(1, -1, np.int8)
+    _add_point_force(J, support, ee_joint, ee[0], ee[1], ee[2], f_att[0], f_att[1], f_att[2], none, tau)
+    for j in range(bodies.shape[0]):
+        _add_point_force(J, support, bodies[j], points[j, 0], points[j, 1], points[j, 2], forces[j, 0],
+                         forces[j, 1], forces[j, 2], none, tau)
+    if cancel_mode == 0:
+        return
+    any_hit = False
+    for k in range(in_dmin.shape[0]):
+        if not in_dmin[k]:
+            continue
+        any_hit = True
+        if cancel_mode == 1:
+            _add_point_force(J, support, carrier_joint[k], deepest_point[k, 0], deepest_point[k, 1],
+                             deepest_point[k, 2], -f_att[0], -f_att[1], -f_att[2], none, tau)
+        else:
+            for i in range(nv):
+                if support[carrier_joint[k], i]:
+                    mask[i] = 1
+    if cancel_mode == 2 and any_hit:
+        _add_point_force(J, support, ee_joint, ee[0], ee[1], ee[2], -f_att[0], -f_att[1], -f_att[2], mask, tau)
+
+
+@njit
+def rigid_step(M, scale, extra_diag, q, v, tau, stiffness, q_rest, dt, lower, upper, q_out, v_out):
+    """Eq (15) with I = scale M(q), one implicit step (see :mod:`vfplan_pin.engine.eq15_dynamics`).
+
+    Solves ``(s M + dt beta + dt^2 k) qd+ = s M qd + dt (tau - k (q - q_rest))`` by
+    Cholesky; only the upper triangle of ``M`` (Pinocchio's CRBA) is read.
+    """
+    n = q.shape[0]
+    A = np.empty((n, n))
+    b = np.empty(n)
+    for i in range(n):
+        for j in range(n):
+            A[i, j] = scale * (M[i, j] if i <= j else M[j, i])
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += A[i, j] * v[j]
+        b[i] = s + dt * (tau[i] - stiffness[i] * (q[i] - q_rest[i]))
+    for i in range(n):
+        A[i, i] += extra_diag[i]
+    # Cholesky A = L L^T, in place in the lower triangle
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= A[j, k] * A[j, k]
+        A[j, j] = math.sqrt(s)
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / A[j, j]
+    for i in range(n):  # L y = b
+        s = b[i]
+        for k in range(i):
+            s -= A[i, k] * b[k]
+        b[i] = s / A[i, i]
+    for i in range(n - 1, -1, -1):  # L^T x = y
+        s = b[i]
+        for k in range(i + 1, n):
+            s -= A[k, i] * b[k]
+        b[i] = s / A[i, i]
+    for i in range(n):
+        vn = b[i]
+        qn = q[i] + dt * vn
+        if qn < lower[i]:
+            qn, vn = lower[i], 0.0
+        elif qn > upper[i]:
+            qn, vn = upper[i], 0.0
+        q_out[i] = qn
+        v_out[i] = vn

@@ -20,8 +20,9 @@ that sampling an obstacle more finely does not multiply the force:
 Only parts whose bounding box reaches the D_max ellipsoid's bounding sphere
 (centre (P1+P2)/2, radius |L| (Kp + Er) / 2) are queried (one compiled cull,
 :func:`~vfplan_pin.forces.kernels.cull`): beyond it the force is exactly zero,
-so the cull changes nothing.  D_min is rigid in its link's frame, so each
-ellipsoid's Coal placement is its joint's placement times a constant.
+so the cull changes nothing.  This module only asks Coal; choosing each
+obstacle's part of smallest Cx and the direction is the field kernel's
+(:func:`~vfplan_pin.forces.kernels.field_forces`).
 """
 
 from __future__ import annotations
@@ -44,39 +45,41 @@ _EZ = np.array([0.0, 0.0, 1.0])
 
 @dataclass
 class Candidates:
-    """P_ob of every (ellipsoid, obstacle) pair that may be inside D_max (rows), views into reused buffers.
+    """Coal's witness points for the (ellipsoid, obstacle part) pairs that may be inside D_max (rows).
+
+    Views into buffers reused by the next call.
 
     Attributes:
         k: (m,) ellipsoid index.
-        point: (m, 3) P_ob [m].
-        cx: (m,) its Cx, eq (11) [-].
-        push: (m, 3) a unit separating direction when the obstacle reaches across the link axis, else NaN.
-        fallback: (m, 3) the obstacle's centre (used only when P_ob lies on the link segment) [m].
-        obstacle: (m,) obstacle index.
+        obstacle: (m,) obstacle index (several rows of one obstacle compete: the smallest Cx acts).
+        point: (m, 3) the witness point P_ob on the obstacle [m].
+        distance: (m,) Coal's signed distance from D_min [m] (negative: overlapping); +1 for clouds.
+        separation: (m, 3) Coal's separating direction for the ellipsoid (-normal) [-].
     """
 
     k: np.ndarray
-    point: np.ndarray
-    cx: np.ndarray
-    push: np.ndarray
-    fallback: np.ndarray
     obstacle: np.ndarray
+    point: np.ndarray
+    distance: np.ndarray
+    separation: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.k)
 
 
 class ObstacleProximity:
-    """Finds P_ob for every ellipsoid against a fixed set of obstacles.
+    """Finds P_ob candidates for every ellipsoid against a fixed set of obstacles.
 
     Args:
         obstacles: The scene's obstacles (their Coal shapes stay referenced here).
         segment_lengths: |L| of each ellipsoid [m].
         kps: Kp of each ellipsoid [-].
-        foci_local: (n_ell, 2, 3) foci in their joint frames [m] (for the ellipsoids' Coal placements).
     """
 
-    def __init__(self, obstacles: Sequence[Obstacle], segment_lengths: Sequence[float], kps: Sequence[float],
-                 foci_local: np.ndarray | None = None):
+    def __init__(self, obstacles: Sequence[Obstacle], segment_lengths: Sequence[float] | np.ndarray,
+                 kps: Sequence[float] | np.ndarray):
         self.obstacles = list(obstacles)
-        self._shape_parts: list[tuple[int, object, coal.Transform3s]] = []
+        parts: list[tuple[int, object, coal.Transform3s]] = []
         lo, hi = [], []
         self._clouds: list[int] = []
         for oi, ob in enumerate(self.obstacles):
@@ -84,17 +87,19 @@ class ObstacleProximity:
                 self._clouds.append(oi)
                 continue
             for shape, tf in zip(ob.shapes, ob.transforms, strict=True):
-                self._shape_parts.append((oi, shape, tf))
+                parts.append((oi, shape, tf))
             lo.append(ob.aabb_min)
             hi.append(ob.aabb_max)
         lo_a = np.vstack(lo) if lo else np.zeros((0, 3))
         hi_a = np.vstack(hi) if hi else np.zeros((0, 3))
         self._centre = np.ascontiguousarray(0.5 * (lo_a + hi_a))
         self._half = np.ascontiguousarray(0.5 * (hi_a - lo_a))
-        self._centres = np.array([np.mean([pl.translation for pl in ob.placements], axis=0) if ob.points is None
+        self._part_obstacle = [oi for oi, _, _ in parts]
+        self._part_tf = [tf for _, _, tf in parts]
+        #: each obstacle's centre (where eq (13) looks from when P_ob lies on the link segment) [m]
+        self.centres = np.array([np.mean([pl.translation for pl in ob.placements], axis=0) if ob.points is None
                                   else ob.points.mean(axis=0) for ob in self.obstacles]).reshape(-1, 3)
-        n_ell = len(segment_lengths)
-        self.n_ell = n_ell
+        self.n_ell = n_ell = len(segment_lengths)
         self.lengths = np.asarray(segment_lengths, float)
         # D_min as a Coal ellipsoid, major axis along local z: a = Kp L / 2, b = sqrt(a^2 - (L/2)^2)
         self._ellipsoids = []
@@ -102,117 +107,93 @@ class ObstacleProximity:
             a = 0.5 * float(kp) * float(L)
             b = math.sqrt(max(a * a - 0.25 * float(L) ** 2, 1e-12))
             self._ellipsoids.append(coal.Ellipsoid(b, b, a))
-        # each ellipsoid's placement in its joint frame: centre and a rotation taking z onto the axis
-        self._local_R = np.zeros((n_ell, 3, 3))
-        self._local_c = np.zeros((n_ell, 3))
-        if foci_local is not None:
-            for k in range(n_ell):
-                p1, p2 = foci_local[k]
-                self._local_c[k] = 0.5 * (p1 + p2)
-                self._local_R[k] = pin.Quaternion.FromTwoVectors(_EZ, (p2 - p1) / np.linalg.norm(p2 - p1)).matrix()
-        self._functors: dict[tuple[int, int], object] = {}
+        # one cached distance functor per (ellipsoid, part)
+        self._functors = [[coal.ComputeDistance(ell, shape) for _, shape, _ in parts] for ell in self._ellipsoids]
         self._tf = coal.Transform3s()
         self._req = coal.DistanceRequest()
         self._res = coal.DistanceResult()
-        n_parts = len(self._shape_parts)
+        n_parts = len(parts)
         cap = max(1, n_ell * (n_parts + len(self._clouds)))
         self._pairs = np.zeros((max(1, n_ell * n_parts), 2), dtype=np.int64)
         self._k = np.zeros(cap, dtype=np.int64)
-        self._p = np.zeros((cap, 3))
-        self._cx = np.zeros(cap)
-        self._push = np.full((cap, 3), np.nan)
-        self._fb = np.full((cap, 3), np.nan)
         self._ob = np.zeros(cap, dtype=np.int64)
+        self._p = np.zeros((cap, 3))
+        self._d = np.ones(cap)
+        self._sep = np.zeros((cap, 3))
 
-    def candidates(self, foci: np.ndarray, reaches: np.ndarray, placements: np.ndarray | None = None,
-                   slots: np.ndarray | None = None) -> Candidates:
-        """P_ob of every obstacle that may be inside some D_max (see the module docstring).
+    def candidates(self, foci: np.ndarray, reaches: np.ndarray, rotations: np.ndarray,
+                   centres: np.ndarray) -> Candidates:
+        """Coal's witness points of every part that may be inside some D_max (see the module docstring).
 
         Args:
             foci: World foci, shape (n_ell, 2, 3) [m].
             reaches: Bounding radius of each D_max about its centre, shape (n_ell,) [m].
-            placements, slots: The joints' world placements (n, 4, 4) and each
-                ellipsoid's row in them; ``None``: placements from the foci.
+            rotations, centres: Each D_min's world placement, (n_ell, 3, 3) and (n_ell, 3).
         """
         m = 0
-        if len(self._shape_parts):
+        if self._part_tf:
             n_pairs = kernels.cull(foci, reaches, self._centre, self._half, self._pairs)
-            best: dict[tuple[int, int], int] = {}
             last_k = -1
             tf_ell = self._tf
             req, res = self._req, self._res
+            pairs = self._pairs
+            P, D, S, K, OB = self._p, self._d, self._sep, self._k, self._ob
             for r in range(n_pairs):
-                k, i = int(self._pairs[r, 0]), int(self._pairs[r, 1])
+                k, i = int(pairs[r, 0]), int(pairs[r, 1])
                 if k != last_k:
-                    self._place(tf_ell, k, foci, placements, slots)
+                    tf_ell.setRotation(rotations[k])
+                    tf_ell.setTranslation(centres[k])
+                    functors = self._functors[k]
                     last_k = k
-                    p1l, p2l = foci[k, 0].tolist(), foci[k, 1].tolist()
-                    L = self.lengths[k]
-                oi, shape, tf = self._shape_parts[i]
-                f = self._functors.get((k, i))
-                if f is None:
-                    f = self._functors[(k, i)] = coal.ComputeDistance(self._ellipsoids[k], shape)
                 res.clear()
-                d = f(tf_ell, tf, req, res)
-                p_ob = res.getNearestPoint2()
-                pl = p_ob.tolist()
-                cx = (math.dist(pl, p1l) + math.dist(pl, p2l)) / L
-                j = best.get((k, oi))
-                if j is not None and cx >= self._cx[j]:
-                    continue
-                if j is None:
-                    j = best[(k, oi)] = m
-                    m += 1
-                self._k[j], self._cx[j], self._ob[j] = k, cx, oi
-                self._p[j] = p_ob
-                self._fb[j] = self._centres[oi]
-                self._push[j] = np.nan
+                d = functors[i](tf_ell, self._part_tf[i], req, res)
+                oi = self._part_obstacle[i]
+                K[m], OB[m], D[m] = k, oi, d
+                P[m] = res.getNearestPoint2()
                 if d < 0.0:
-                    # eq (13) points from P_ob to its foot on the link segment; if Coal's
-                    # separating direction disagrees, P_ob is across the axis: push along it
-                    sep = -np.asarray(res.normal)
-                    a = foci[k, 0]
-                    u = (foci[k, 1] - a) / L
-                    foot = a + min(max(float((p_ob - a) @ u), 0.0), L) * u
-                    if float((foot - p_ob) @ sep) <= 0.0:
-                        self._push[j] = sep
+                    S[m] = res.normal
+                    S[m] *= -1.0
+                m += 1
         for oi in self._clouds:
             ob = self.obstacles[oi]
+            tree, cloud = ob.kdtree, ob.points
+            if tree is None or cloud is None:
+                continue
             for k in range(self.n_ell):
                 p1, p2 = foci[k, 0], foci[k, 1]
-                idx = ob.kdtree.query_ball_point(0.5 * (p1 + p2), reaches[k])
+                idx = tree.query_ball_point(0.5 * (p1 + p2), reaches[k])
                 if not idx:
                     continue
-                pts = ob.points[idx]
-                cxs = (np.linalg.norm(pts - p1, axis=1) + np.linalg.norm(pts - p2, axis=1)) / self.lengths[k]
-                j = int(np.argmin(cxs))
-                self._k[m], self._cx[m], self._ob[m] = k, float(cxs[j]), oi
-                self._p[m] = pts[j]
-                self._push[m] = np.nan
-                self._fb[m] = self._centres[oi]
+                pts = cloud[idx]
+                cxs = np.linalg.norm(pts - p1, axis=1) + np.linalg.norm(pts - p2, axis=1)
+                self._k[m], self._ob[m], self._d[m] = k, oi, 1.0
+                self._p[m] = pts[int(np.argmin(cxs))]
                 m += 1
-        return Candidates(self._k[:m], self._p[:m], self._cx[:m], self._push[:m], self._fb[:m], self._ob[:m])
-
-    def _place(self, tf: coal.Transform3s, k: int, foci: np.ndarray, placements, slots) -> None:
-        if placements is not None and slots is not None:
-            M = placements[slots[k]]
-            R = M[:3, :3]
-            tf.setRotation(R @ self._local_R[k])
-            tf.setTranslation(R @ self._local_c[k] + M[:3, 3])
-            return
-        p1, p2 = foci[k, 0], foci[k, 1]
-        u = (p2 - p1) / np.linalg.norm(p2 - p1)
-        tf.setTranslation(0.5 * (p1 + p2))
-        tf.setRotation(pin.Quaternion.FromTwoVectors(_EZ, u).matrix())
+        return Candidates(self._k[:m], self._ob[:m], self._p[:m], self._d[:m], self._sep[:m])
 
     def nearest(self, k: int, p1: np.ndarray, p2: np.ndarray,
-                reach: float) -> list[tuple[int, np.ndarray, float, np.ndarray | None]]:
-        """``(obstacle, P_ob, Cx, push)`` of every obstacle near ellipsoid ``k`` at foci (p1, p2) (for inspection)."""
+                reach: float) -> list[tuple[int, np.ndarray, float]]:
+        """``(obstacle, P_ob, Cx)`` of every obstacle near ellipsoid ``k`` at foci (p1, p2): its part of smallest Cx.
+
+        For inspection and tests (the field kernel makes the same choice).
+        """
         foci = np.full((self.n_ell, 2, 3), 1e9)  # far away: nothing near the other ellipsoids
         foci[:, 1, 0] += 1.0
         foci[k, 0], foci[k, 1] = p1, p2
         reaches = np.zeros(self.n_ell)
         reaches[k] = reach
-        c = self.candidates(foci, reaches)
-        return [(int(c.obstacle[j]), c.point[j].copy(), float(c.cx[j]),
-                 None if np.isnan(c.push[j, 0]) else c.push[j].copy()) for j in range(len(c.k))]
+        u = (p2 - p1) / np.linalg.norm(p2 - p1)
+        R = np.tile(np.eye(3), (self.n_ell, 1, 1))
+        R[k] = pin.Quaternion.FromTwoVectors(_EZ, u).matrix()
+        c = np.zeros((self.n_ell, 3))
+        c[k] = 0.5 * (p1 + p2)
+        cand = self.candidates(foci, reaches, R, c)
+        L = float(np.linalg.norm(p2 - p1))
+        best: dict[int, tuple[int, np.ndarray, float]] = {}
+        for j in range(len(cand)):
+            pt = cand.point[j].copy()
+            cx = float((np.linalg.norm(pt - p1) + np.linalg.norm(pt - p2)) / L)
+            oi = int(cand.obstacle[j])
+            if oi not in best or cx < best[oi][2]:
+                best[oi] = (oi, pt, cx)
+        return list(best.values())

@@ -3,11 +3,6 @@
 The config objects know nothing of YAML; this module maps a validated
 :class:`~vfplan_pin.io.schema.Node` onto them, and turns the errors they raise
 into one-line :class:`~vfplan_pin.errors.InputError` exceptions naming the key.
-
-``planner.preset`` is a deprecated key: the shipped scenarios still say
-``preset: paper``, which is accepted and ignored (the defaults *are* the
-paper's constants); any other value is an error.  It goes once no scenario
-uses it.
 """
 
 from __future__ import annotations
@@ -34,11 +29,9 @@ def planner_config_from_node(node: Node | None) -> PlannerConfig:
     """Build from a scenario's ``planner:`` mapping (``None`` = defaults)."""
     if node is None:
         return PlannerConfig()
-    node.mapping({"method", "preset", "max_iterations", "stall_window", "stall_tolerance",
+    node.mapping({"method", "max_iterations", "stall_window", "stall_tolerance",
                   "max_time_s", "seed", "attraction", "field", "dynamics", "hybrid"})
     method = node["method"].string(METHOD_NAMES) if node.get("method") else "vf"
-    if node.get("preset") is not None:
-        node["preset"].string(("paper",))  # deprecated, ignored: the defaults are the paper's constants
     term: dict[str, Any] = {}
     if (n := node.get("max_iterations")) is not None:
         term["max_iterations"] = n.integer(min_value=1, max_value=10_000_000)

@@ -6,7 +6,7 @@ Input validation, so it lives in :mod:`vfplan_pin.io`, below the OMPL adapter
 anything is planned.  ``ompl`` is imported when a name is checked, not before
 (importing a scenario module does not load OMPL).
 
-The rule is :func:`vfplan_pin.adapters.ompl.space.make_planner`'s: a geometric
+The rule is :func:`vfplan_pin.adapters.ompl.space.ompl_planner`'s: a geometric
 OMPL planner (a subclass of ``ompl.base.Planner`` in ``ompl.geometric``), by
 case-insensitive name, except :data:`REFUSED_PLANNERS`.  A test checks that
 :func:`planner_names` and :data:`REFUSED_PLANNERS` are the adapter's.

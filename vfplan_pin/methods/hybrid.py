@@ -109,7 +109,8 @@ class HybridPlanner:
     def _new_info(self) -> dict:
         h = self.config.hybrid
         return {"global_planner": h.global_planner, "ompl_time_s": 0.0, "replans": 0, "intermediate_goals": 0,
-                "ik_time_s": 0.0, "connections": 0, "ompl_segments": 0,
+                "ik_time_s": 0.0, "connections": 0, "ompl_segments": 0, "ompl_solves": 0, "ompl_iterations": 0,
+                "ompl_budget_exhausted": 0, "ompl_time_cap_hits": 0,
                 # the VF layer's own constants (HybridParams.k_att, .stiffness), reported as used
                 "vf_layer_k_att_n": float(h.k_att), "vf_layer_stiffness_nm_per_rad": float(h.stiffness)}
 
@@ -131,8 +132,14 @@ class HybridPlanner:
 
         h = self.config.hybrid
         gp = plan_global(self.robot, self.obstacles, q, goal_q, planner=h.global_planner, time_limit=h.time_limit_s,
-                         seed=seed, allowed_contacts=self.allowed_contacts, margin=h.path_margin_m)
-        self.info["ompl_time_s"] += gp.planning_time_s + gp.simplify_time_s
+                         seed=seed, allowed_contacts=self.allowed_contacts, margin=h.path_margin_m,
+                         iterations=h.ompl_iterations)
+        info = self.info
+        info["ompl_time_s"] += gp.planning_time_s + gp.simplify_time_s
+        info["ompl_solves"] += 1
+        info["ompl_iterations"] += gp.iterations_used
+        info["ompl_budget_exhausted"] += int(gp.budget_exhausted)
+        info["ompl_time_cap_hits"] += int(gp.time_cap_hit)
         return gp
 
     def plan(self, start: np.ndarray, targets: Sequence[Target]) -> PlanResult:
@@ -194,7 +201,8 @@ class HybridPlanner:
         if status is Status.REACHED:
             message = (f"reached {reached} target(s) in {trace.steps} iterations, "
                        f"{self.info['intermediate_goals']} intermediate goals, {self.info['replans']} replans, "
-                       f"{self.info['connections']} final connections, {self.info['ompl_segments']} followed OMPL paths")
+                       f"{self.info['connections']} final connections, "
+                       f"{self.info['ompl_segments']} followed OMPL paths")
         return self._result(trace, status, message, targets, reached, time.perf_counter() - t_start)
 
     def _result(self, trace: Trace, status: Status, message: str, targets: Sequence[Target], reached: int,

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from vfplan_pin._jit import njit
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.robot import Robot
 
@@ -35,6 +36,15 @@ def _chain_length(model: pin.Model, ancestor: int, joint: int) -> float:
         total += float(np.linalg.norm(model.jointPlacements[j].translation))
         j = int(model.parents[j])
     return total
+
+
+@njit
+def _sweep_bound(radii, qa, qb):
+    """``sum_i r_i |qb_i - qa_i|`` [m]: how far any point of the robot moves along qa -> qb at most."""
+    s = 0.0
+    for i in range(qa.shape[0]):
+        s += radii[i] * abs(qb[i] - qa[i])
+    return s
 
 
 @dataclass(frozen=True)
@@ -99,7 +109,8 @@ class CollisionChecker:
         #: the moving bodies (joint ids) that have collision geometry, in order
         self.body_joints = tuple(sorted({j for j in joints if j > 0}))
         self.geometry_model = gm
-        self._sweep: tuple[np.ndarray, pin.GeometryData] | None = None
+        self._sweep: tuple[np.ndarray, object] | None = None
+        self._broadphase = None
         self.data = robot.model.createData()
         self.geometry_data = pin.GeometryData(gm)
         for req in self.geometry_data.distanceRequests:
@@ -128,11 +139,13 @@ class CollisionChecker:
                 for (a, b), r in zip(self._pair_names, self.geometry_data.distanceResults)]
 
     def in_collision(self, q: np.ndarray) -> bool:
-        """True when any checked pair touches or penetrates at ``q``."""
+        """True when any checked pair touches or penetrates at ``q`` (boolean, through the broad phase)."""
         if not self._pair_names:
             return False
-        return bool(pin.computeCollisions(self.robot.model, self.data, self.geometry_model,
-                                          self.geometry_data, np.asarray(q, float), True))
+        if self._broadphase is None:
+            self._broadphase = pin.BroadPhaseManager_NaiveCollisionManager(self.robot.model, self.geometry_model,
+                                                                          self.geometry_data)
+        return bool(pin.computeCollisions(self.robot.model, self.data, self._broadphase, np.asarray(q, float), True))
 
     #: Security margin [m] of :meth:`segment_in_collision`'s one-call test.
     SWEEP_MARGIN = 0.02
@@ -140,12 +153,14 @@ class CollisionChecker:
     def segment_in_collision(self, qa: np.ndarray, qb: np.ndarray, resolution: float = 0.01) -> bool:
         """Does the straight joint motion qa -> qb touch anything?
 
-        No point of the robot moves further than ``sum_i r_i |qb_i - qa_i|``
+        No point of the robot moves further than ``B = sum_i r_i |qb_i - qa_i|``
         during the motion (``r_i``: the largest distance from joint i to any
-        geometry it carries).  When that bound is within :data:`SWEEP_MARGIN`
-        and the robot at ``qb`` inflated by the margin touches nothing, the
-        whole motion is free: one Coal call.  Otherwise every configuration
-        ``resolution`` [rad] apart (max over joints) is tested exactly.
+        geometry it carries).  The motion is cut into ``ceil(B / m)`` equal
+        pieces (``m`` = :data:`SWEEP_MARGIN`); a piece whose end configuration,
+        with the robot inflated by ``m``, touches nothing is free as a whole
+        (one broad-phase call).  A piece whose inflated end touches something
+        is tested exactly at its end and at configurations ``resolution`` [rad]
+        apart (Euclidean, as OMPL's motion checks).
         """
         qa = np.asarray(qa, float)
         qb = np.asarray(qb, float)
@@ -153,17 +168,24 @@ class CollisionChecker:
             return False
         if self._sweep is None:
             self._sweep = self._build_sweep()
-        radii, gd_margin = self._sweep
-        bound = float(radii @ np.abs(qb - qa))
-        if bound <= self.SWEEP_MARGIN and not pin.computeCollisions(
-                self.robot.model, self.data, self.geometry_model, gd_margin, qb, True):
-            return False
-        if self.in_collision(qb):
-            return True
-        n = int(math.ceil(float(np.max(np.abs(qb - qa))) / resolution - 1e-12))
-        return any(self.in_collision(qa + (k / n) * (qb - qa)) for k in range(1, n))
+        radii, bp_margin = self._sweep
+        model, data = self.robot.model, self.data
+        d = qb - qa
+        n_sub = max(1, int(math.ceil(_sweep_bound(radii, qa, qb) / self.SWEEP_MARGIN - 1e-12)))
+        sub = d / n_sub
+        m = max(1, int(math.ceil(math.sqrt(float(sub @ sub)) / resolution - 1e-12)))
+        for s in range(1, n_sub + 1):
+            q_end = qb if s == n_sub else qa + s * sub
+            if not pin.computeCollisions(model, data, bp_margin, q_end, True):
+                continue  # the whole piece is free
+            if self.in_collision(q_end):
+                return True
+            q0 = qa + (s - 1) * sub
+            if any(self.in_collision(q0 + (k / m) * sub) for k in range(1, m)):
+                return True
+        return False
 
-    def _build_sweep(self) -> tuple[np.ndarray, pin.GeometryData]:
+    def _build_sweep(self) -> tuple[np.ndarray, object]:
         model = self.robot.model
         data = model.createData()
         pin.forwardKinematics(model, data, pin.neutral(model))
@@ -184,7 +206,9 @@ class CollisionChecker:
         for req in gd.collisionRequests:
             req.security_margin = self.SWEEP_MARGIN
             req.enable_contact = False
-        return radii, gd
+        # the broad phase inflates each object's box by its pairs' security margin
+        self._sweep_data = gd
+        return radii, pin.BroadPhaseManager_NaiveCollisionManager(model, self.geometry_model, gd)
 
     def path_clearance(self, path: np.ndarray) -> np.ndarray:
         """Minimum signed distance [m] at every configuration of ``path`` (N, nq)."""

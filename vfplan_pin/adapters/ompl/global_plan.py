@@ -231,7 +231,8 @@ def plan_global(robot: Robot, obstacles: Sequence[Obstacle], start, goal_q, *, p
         note = (f" ({used}: simplifyMax's path collided under the dense check)" if used != "raw" else
                 " (unsimplified: the simplified paths collided under the dense check)")
     gap = float(np.linalg.norm(chosen[-1] - qg))
-    msg = (f"{name}: {'exact' if exact else 'approximate'} path, {len(chosen)} waypoints, {path_length(chosen):.3f} rad, "
+    msg = (f"{name}: {'exact' if exact else 'approximate'} path, {len(chosen)} waypoints, "
+           f"{path_length(chosen):.3f} rad, "
            f"min clearance {check.min_clearance_m * 1000:.1f} mm{note}"
            + ("" if exact else f", ends {gap:.3f} rad from the goal"))
     return GlobalPlan(status, chosen, t_plan, t_simp, name, msg, raw_path=raw, simplified=used != "raw",

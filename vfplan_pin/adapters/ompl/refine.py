@@ -20,6 +20,7 @@ from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.paths import CHECK_RESOLUTION, check_path, path_length, smoothness
 from vfplan_pin.model.robot import Robot
 
+
 # ----------------------------------------------------------------------
 # path refinement
 @dataclass

@@ -14,6 +14,7 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
+from vfplan_pin.io.ompl_names import REFUSED_PLANNERS, planner_names
 from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.model.ik import solve_ik
 from vfplan_pin.model.obstacles import Obstacle
@@ -24,12 +25,6 @@ from vfplan_pin.model.robot import Robot
 if ou.getLogLevel().value < ou.LOG_WARN.value:
     ou.setLogLevel(ou.LOG_WARN)
 
-REFUSED_PLANNERS = {
-    "LBKPIECE1": "LBKPIECE1 needs the motion validator's last valid state, which Python motion "
-                 "validators never fill in the ompl 2.0 bindings; use KPIECE1, BKPIECE1 or RRTConnect",
-    "PDST": "PDST needs the motion validator's last valid state, which Python motion validators "
-            "never fill in the ompl 2.0 bindings; use KPIECE1 or RRTConnect",
-}
 
 
 # ----------------------------------------------------------------------
@@ -215,15 +210,6 @@ def goal_from_target(robot: Robot, obstacles: Sequence[Obstacle], target, q_near
 
 # ----------------------------------------------------------------------
 # global planning
-def planner_names() -> list[str]:
-    """Geometric OMPL planners this adapter accepts by name."""
-    out = []
-    for name, cls in vars(og).items():
-        if isinstance(cls, type) and issubclass(cls, ob.Planner) and name not in REFUSED_PLANNERS:
-            out.append(name)
-    return sorted(out)
-
-
 def ompl_planner(name: str, si: ob.SpaceInformation) -> ob.Planner:
     """An ``og`` planner by (case-insensitive) name.
 
