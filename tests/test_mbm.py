@@ -200,7 +200,8 @@ def test_recheck_rejects_a_colliding_path():
     problem, goal, validity, chk = bench.load_mbm_problem("panda", "box", 1, str(DATA))
     line = np.array([problem.start, goal])  # straight through the box wall
     v = bench._recheck(problem.robot, chk, line, goal)
-    assert v["at_goal"] and v["within_limits"] and not v["collision_free"] and v["min_clearance_m"] < 0
+    assert v["at_goal"] and v["within_limits"] and not v["collision_free"]
+    assert v["min_clearance_m"] is None  # boolean re-check: distances only for the report of a path that passes
     assert v["checked"] == math.ceil(np.linalg.norm(goal - problem.start) / bench.RESOLUTION - 1e-9) + 1
 
 
@@ -230,7 +231,7 @@ def test_bench_mbm_end_to_end(robot, panda_run, tmp_path, capsys):
     rc, res, out = panda_run if robot == "panda" else _bench(tmp_path, "ur5", "ur5", "vf,ompl")
     assert rc == 0
     assert res["robot"] == robot and res["problems"] == 2 and res["valid_problems"] == 2
-    assert "self-collision is NOT modelled" in res["validity_model"]
+    assert "self-collision" in res["validity_model"] and res["self_collision_pairs"]
     for m in ("vf", "ompl"):
         e = res["methods"][m]
         assert e["runs"] == 2 and set(e) >= {"success_rate", "median_time_s", "p95_time_s", "families"}
@@ -246,7 +247,7 @@ def test_bench_mbm_end_to_end(robot, panda_run, tmp_path, capsys):
         for r in rec["runs"].values():
             assert r["success"] == (r["collision_free"] and r["within_limits"] and r["at_goal"])
     md = (out / "results.md").read_text()
-    assert "| ompl | 2/2 | 100 % |" in md and "self-collision is not modelled" in md
+    assert "| ompl | 2/2 | 100 % |" in md and "self-collision: " in md
     # the OMPL benchmark log, turned into SQLite by the ompl package's own readBenchmarkLog
     log = (out / "benchmark.log").read_text()
     assert log.startswith("OMPL version ") and f"Experiment mbm_{robot}" in log
@@ -279,7 +280,7 @@ def test_bench_bad_input_exit_2(tmp_path, capsys):
     assert "--families: families of panda: bookshelf_small" in capsys.readouterr().out
     rc = _cli(["bench", "mbm", "--methods", "vf,rrt", "--data", str(DATA), "--out", str(tmp_path / "o")])
     assert rc == 2
-    assert "--methods: names from: vf, vf-exact, hybrid, ompl, pyroboplan (got 'rrt')" in \
+    assert "--methods: names from: vf, vf-exact, hybrid, ompl, plain, pyroboplan (got 'rrt')" in \
         capsys.readouterr().out
     rc = _cli(["bench", "mbm", "--data", str(tmp_path / "nodata"), "--out", str(tmp_path / "o")])
     assert rc == 2

@@ -139,7 +139,7 @@ def test_plan_global_task1_is_dense_checked_collision_free(task1, goal_q, checke
     assert g.planner == "RRTConnect"
     assert np.allclose(g.path[0], task1.start) and np.allclose(g.path[-1], goal_q)
     assert dense_clearance(checker, g.path) > 0.0
-    assert g.min_clearance_m > 0.0 and g.planning_time_s > 0.0
+    assert g.planning_time_s > 0.0 and "certified every 0.01 rad" in g.message
     # the straight joint segment from start to goal collides: the planner had work to do
     assert dense_clearance(checker, np.array([task1.start, goal_q])) < 0.0
 

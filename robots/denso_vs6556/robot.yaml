@@ -2,6 +2,7 @@
 # (see README.md in this folder for where every number comes from).
 name: denso_vs6556
 urdf: denso_vs6556.urdf
+srdf: denso_vs6556.srdf   # self-collision: pairs disabled by sampling (see the file)
 end_effector_frame: flange
 # Vmax of eq (10) [m/s].  Er = V/Vmax sizes D_max.  The planner runs in the
 # paper's pseudo-time (dt = 0.1 s); with the paper's constants the flange moves

@@ -2,6 +2,7 @@
 # The seven arm joints are planned; the fingers are held fixed.
 name: panda
 urdf: example-robot-data:panda_description/urdf/panda.urdf
+srdf: example-robot-data:panda_description/srdf/panda.srdf   # self-collision: its disabled pairs
 end_effector_frame: panda_hand_tcp
 vmax: 0.2
 locked_joints: {panda_finger_joint1: 0.035, panda_finger_joint2: 0.035}

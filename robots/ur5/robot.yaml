@@ -1,6 +1,7 @@
 # Universal Robots UR5 from the installed example-robot-data (no network).
 name: ur5
 urdf: example-robot-data:ur_description/urdf/ur5_robot.urdf
+srdf: example-robot-data:ur_description/srdf/ur5.srdf        # self-collision: its disabled pairs
 end_effector_frame: tool0
 vmax: 0.2
 # No ellipsoids: vfplan fits one least-volume D_min per moving link from the

@@ -7,7 +7,7 @@ made into a :class:`~vfplan_pin.Problem` from :func:`~vfplan_pin.moveit.mbm_robo
 
 1. **checked**: a problem counts only when its start and goal are within the
    joint limits and collision-free under our exact Coal model (robot against
-   the scene; self-collision is not modelled);
+   the scene, and self-collision with the data's SRDF pairs disabled);
 2. **planned** by every method on the same problem: ``vf``, ``vf-exact``,
    ``hybrid``, ``ompl`` (:data:`vfplan_pin.methods.registry.METHODS`, through
    :func:`~vfplan_pin.methods.registry.make_planner`) and, if installed, ``pyroboplan`` (its RRT-Connect,
@@ -29,8 +29,12 @@ one run per valid problem and method) and ``benchmark.db``, the SQLite
 database ``ompl.tools.readBenchmarkLog`` makes of it (for Planner Arena).
 
 Times are wall-clock seconds of the planner's ``plan`` call (for ``ompl``
-that includes ``plan_global``'s dense Coal checks); medians and 95th
-percentiles are over the successful runs.
+that includes ``plan_global``'s certification), less its reported-clearance
+pass (the distances that fill ``PlanResult.clearance_m``, ``check_time_s``,
+recorded apart as ``clearance_report_time_s``); medians and 95th percentiles
+are over the successful runs.  ``plain`` (:func:`_run_plain`) is the floor:
+RRTConnect and ``simplifyMax`` with boolean checks and no certification, what
+a plain script on the same libraries does.
 
 **Budgets are counted in iterations, not seconds**, so that a result does not
 depend on the machine's speed or load: the VF methods stop after
@@ -39,8 +43,9 @@ every global plan of ``hybrid``) after ``--ompl-iterations`` RRTConnect
 iterations (termination-condition polls, :attr:`HybridParams.ompl_iterations
 <vfplan_pin.config.HybridParams.ompl_iterations>` handed to
 :func:`~vfplan_pin.adapters.ompl.plan_global`; measured here, where nothing is
-found: 1500 = 2.0 s for the Panda, 2-6 s for the UR5, whose iterations check
-more geometry), and pyroboplan after ``--peer-iterations`` RRT iterations
+found, with broad-phase boolean checks at MoveIt's resolution: 1,500 iterations
+last about 0.15 s; the default 20,000 about 2 s, of the order of the anchors'
+budgets of 5 s), and pyroboplan after ``--peer-iterations`` RRT iterations
 (1000 = 1.4-2.1 s here).  ``--time-limit`` is only a wall-clock safety cap per
 plan (30 s); a run that reaches it (or the VF wall-clock budget, ``vf_time_s``)
 is flagged (``time_cap_hit``) and is the only kind whose outcome can depend on timing.
@@ -105,7 +110,10 @@ __all__ = [
 #: vfplan's own methods (the registry's), then the external peer.
 OWN_METHODS: tuple[str, ...] = tuple(registry.METHODS)
 PEER_METHODS: tuple[str, ...] = ("pyroboplan",)
-METHODS: tuple[str, ...] = OWN_METHODS + PEER_METHODS
+#: The floor ``ompl`` is compared against: RRTConnect + simplifyMax with boolean broad-phase checks, no
+#: certification (:func:`_run_plain`).  A bench baseline, not a method for users.
+FLOOR_METHODS: tuple[str, ...] = ("plain",)
+METHODS: tuple[str, ...] = OWN_METHODS + FLOOR_METHODS + PEER_METHODS
 
 #: Dense re-check spacing [rad] and goal tolerance [rad, every joint].
 RESOLUTION = 0.01
@@ -153,7 +161,7 @@ class BenchSettings:
     seed: int = 0
     max_iterations: int = 2000
     vf_time_s: float = 20.0
-    ompl_iterations: int = 1500
+    ompl_iterations: int = 20_000
     peer_iterations: int = 1000
     time_limit_s: float = 30.0
     max_replans: int = 3
@@ -192,7 +200,9 @@ def load_mbm_problem(robot_name: str, family: str, index: int, data_dir: str | N
     targets = tuple(dataclasses.replace(t, position=tuple(robot.ee_position(np.asarray(t.configuration))))
                     for t in sc.targets)
     sc = dataclasses.replace(sc, targets=targets)
-    problem = Problem(scenario=sc, robot=robot, obstacles=obstacles, start=start, targets=targets)
+    # the planners' shared checker, and the bench's own, built separately for the independent re-check
+    problem = Problem(scenario=sc, robot=robot, obstacles=obstacles, start=start, targets=targets,
+                      checker=CollisionChecker(robot, obstacles))
     chk = CollisionChecker(robot, obstacles)
     cs, cg = chk.clearance(start), chk.clearance(goal)
     reasons = []
@@ -201,7 +211,8 @@ def load_mbm_problem(robot_name: str, family: str, index: int, data_dir: str | N
             j = int(np.argmax((q < robot.lower - 1e-9) | (q > robot.upper + 1e-9)))
             reasons.append(f"{what} outside the limits of {robot.joint_names[j]}")
         if not c.distance > 0.0:
-            reasons.append(f"{what} in collision: {c.link} with {c.obstacle}, {max(-c.distance, 0) * 1000:.1f} mm")
+            kind = "self-collision" if c.self_collision else "collision"
+            reasons.append(f"{what} in {kind}: {c.link} with {c.obstacle}, {max(-c.distance, 0) * 1000:.1f} mm")
     validity = {"valid": not reasons, "reason": "; ".join(reasons) or None,
                 "start_clearance_m": _f(cs.distance), "goal_clearance_m": _f(cg.distance)}
     return problem, goal, validity, chk
@@ -215,25 +226,34 @@ def _f(x) -> float | None:
 
 
 def _recheck(robot, checker, path: np.ndarray, goal: np.ndarray) -> dict:
-    """Our own verdict on a path: dense Coal clearance, joint limits, end at the goal."""
-    from vfplan_pin.model.paths import densify, path_length
+    """Our own verdict on a path, with the bench's own checker (not the planner's).
+
+    Boolean: every configuration of the path densified to <= :data:`RESOLUTION`
+    rad is tested through the broad phase, self-collision included
+    (:func:`~vfplan_pin.model.paths.certify_path`), and the joint limits; the
+    path must end within :data:`GOAL_TOLERANCE` of the goal.  For the report
+    only, the exact minimum clearance of the densified path of a path that
+    passes (distances, not timed).
+    """
+    from vfplan_pin.model.paths import certify_path, densify, path_length
 
     path = np.asarray(path, float)
     if path.ndim != 2 or len(path) == 0 or path.shape[1] != robot.nq or not np.all(np.isfinite(path)):
         return {"collision_free": False, "within_limits": False, "at_goal": False, "goal_error_rad": None,
                 "min_clearance_m": None, "joint_length_rad": None, "cartesian_length_m": None, "checked": 0}
     dense = densify(path, RESOLUTION)
-    clr = checker.path_clearance(dense)
     inside = bool(np.all((dense >= robot.lower - 1e-9) & (dense <= robot.upper + 1e-9)))
+    free = not certify_path(checker, dense, RESOLUTION, stop_at_first=True)
+    clr = float(np.min(checker.path_distances(dense).overall)) if free else None
     data = robot.model.createData()
     ee = np.array([robot.ee_position(q, data) for q in dense])
     err = float(np.max(np.abs(path[-1] - goal)))
     return {
-        "collision_free": bool(np.all(clr > 0.0)),
+        "collision_free": free,
         "within_limits": inside,
         "at_goal": err <= GOAL_TOLERANCE + 1e-12,
         "goal_error_rad": err,
-        "min_clearance_m": _f(np.min(clr)),
+        "min_clearance_m": _f(clr),
         "joint_length_rad": path_length(path),
         "cartesian_length_m": float(np.sum(np.linalg.norm(np.diff(ee, axis=0), axis=1))) if len(ee) > 1 else 0.0,
         "checked": int(len(dense)),
@@ -289,7 +309,8 @@ def _run_own(problem, method: str, seed: int, s: BenchSettings) -> tuple[np.ndar
     planner = registry.make_planner(problem, method, config=_planner_config(problem, method, seed, s))
     t0 = time.perf_counter()
     res = planner.plan(problem.start, problem.targets)
-    wall = time.perf_counter() - t0
+    # the plan, without the reported-clearance pass that follows it (distances; check_time_s, reported apart)
+    wall = time.perf_counter() - t0 - res.check_time_s
     info = getattr(planner, "info", None) or {}
     vf_like = method in ("vf", "vf-exact", "hybrid")
     uses_ompl = method in ("ompl", "hybrid")
@@ -309,7 +330,52 @@ def _run_own(problem, method: str, seed: int, s: BenchSettings) -> tuple[np.ndar
         "ompl_iterations": counted("ompl_iterations") if s.ompl_iterations > 0 else None,
         "ompl_budget_exhausted": counted("ompl_budget_exhausted"),
         "time_cap_hit": bool(counted("ompl_time_cap_hits")) or res.status is Status.TIME_LIMIT,
+        "clearance_report_time_s": float(res.check_time_s),
         "message": res.message,
+    }
+
+
+def _run_plain(problem, seed: int, s: BenchSettings) -> tuple[np.ndarray | None, dict]:
+    """The floor we compare against (not a method for users): what a plain script on the same libraries does.
+
+    OMPL's RRTConnect at MoveIt's motion resolution (0.005 of the joint space's
+    extent), validity by boolean broad-phase queries (self-collision included)
+    on a fresh checker, ``simplifyMax``, the same iteration budget and seed as
+    ``ompl``; no certification (the bench's re-check judges it).  Timed: the
+    solve and the simplification.
+    """
+    from ompl import base as ob
+    from ompl import geometric as og
+
+    from vfplan_pin.adapters.ompl.global_plan import IterationBudget
+    from vfplan_pin.adapters.ompl.space import array_to_state, path_to_array, seed_ompl, space_information
+    from vfplan_pin.model.collision import CollisionChecker
+    from vfplan_pin.model.paths import moveit_resolution
+
+    robot = problem.robot
+    goal = np.asarray(problem.targets[0].configuration, float)
+    seed_ompl(seed)
+    si, _ = space_information(robot, problem.obstacles, resolution=moveit_resolution(robot.lower, robot.upper),
+                              collision=CollisionChecker(robot, problem.obstacles))
+    ss = og.SimpleSetup(si)
+    ss.setStartAndGoalStates(array_to_state(si, problem.start), array_to_state(si, goal))
+    ss.setPlanner(og.RRTConnect(si))
+    budget = IterationBudget(s.ompl_iterations if s.ompl_iterations > 0 else None, s.time_limit_s, None)
+    t0 = time.perf_counter()
+    ss.solve(ob.PlannerTerminationCondition(budget))
+    ok = bool(ss.haveExactSolutionPath())
+    path = None
+    if ok:
+        pg = ss.getSolutionPath()
+        og.PathSimplifier(si, ss.getGoal()).simplifyMax(pg)
+        path = path_to_array(pg, robot.nq)
+    wall = time.perf_counter() - t0
+    return path, {
+        "status": str(Status.REACHED if ok else Status.NO_PATH), "reported_success": ok, "time_s": wall,
+        "compute_time_s": wall, "iterations": None, "replans": None, "time_per_iteration_us": None,
+        "ompl_time_s": wall, "ompl_solves": 1, "ompl_iterations": budget.used if s.ompl_iterations > 0 else None,
+        "ompl_budget_exhausted": int(budget.exhausted), "time_cap_hit": budget.cap_hit,
+        "message": "RRTConnect + simplifyMax, no certification" if ok else "no path within the budget",
     }
 
 
@@ -381,6 +447,8 @@ def run_problem(settings: BenchSettings, family: str, index: int) -> dict:
         try:
             if m == "pyroboplan":
                 path, r = _run_pyroboplan(problem, goal, checker, seed, settings)
+            elif m == "plain":
+                path, r = _run_plain(problem, seed, settings)
             else:
                 path, r = _run_own(problem, m, seed, settings)
         except Exception as exc:  # a method that crashes is a failed run, reported, not a crashed benchmark
@@ -443,6 +511,14 @@ def _stats(runs: list[dict]) -> dict:
     }
 
 
+def _self_pair_names(settings: BenchSettings) -> tuple[tuple[str, str], ...]:
+    """The (link, link) self-collision pairs checked for the bench's robot."""
+    from vfplan_pin.io.moveit import mbm_robot
+    from vfplan_pin.model.collision import CollisionChecker
+
+    return CollisionChecker(mbm_robot(settings.robot, settings.data_dir), []).self_pair_names
+
+
 def summarize(records: list[dict], settings: BenchSettings, families: list[str], skipped: dict[str, str],
               wall_time_s: float | None = None) -> dict:
     """The ``results.json`` content."""
@@ -464,11 +540,15 @@ def summarize(records: list[dict], settings: BenchSettings, families: list[str],
                          "valid": sum(1 for r in valid if r["family"] == f)} for f in families},
         "invalid": [{"family": r["family"], "index": r["index"], "reason": r["reason"]}
                     for r in records if not r["valid"]],
-        "validity_model": "exact Coal distances, robot collision meshes as convex hulls against the scene "
-                          "primitives, joint limits; self-collision is NOT modelled (robot vs scene only)",
+        "validity_model": "exact Coal, robot collision meshes as convex hulls against the scene primitives; "
+                          "self-collision: every pair of links but those the data's SRDF disables and adjacent "
+                          "links, hulls first and the meshes where two hulls touch; joint limits",
+        "self_collision_pairs": [list(p) for p in _self_pair_names(settings)],
         "success_rule": f"goal within {GOAL_TOLERANCE} rad on every joint, every configuration of the path "
-                        f"densified to <= {RESOLUTION} rad collision-free (exact Coal) and within the limits",
-        "time_rule": "wall-clock seconds of the planner's plan() call; medians and p95 over successful runs",
+                        f"densified to <= {RESOLUTION} rad collision-free (boolean exact Coal, self-collision "
+                        "included, a checker built apart from the planner's) and within the limits",
+        "time_rule": "wall-clock seconds of the planner's plan() call without its reported-clearance pass; "
+                     "medians and p95 over successful runs",
         "methods": methods,
         "skipped_methods": skipped,
         "settings": settings.as_dict(),
@@ -508,7 +588,8 @@ def markdown_table(summary: dict) -> str:
         f"# MotionBenchMaker, {s['robot']}: {s['valid_problems']} valid of {s['problems']} problems",
         "",
         f"Valid = start and goal within the limits and collision-free under our exact Coal model "
-        f"(robot against the scene; **self-collision is not modelled**). Success = {s['success_rule']}. "
+        f"(robot against the scene, and self-collision: {len(s.get('self_collision_pairs', []))} link pairs). "
+        f"Success = {s['success_rule']}. "
         f"Times: {s['time_rule']}. Budgets: {_budget_text(cfg)}. Seed {cfg['seed']}.",
         "",
         "| method | solved | success | median time | p95 time | joint length | Cartesian length | "
@@ -574,7 +655,10 @@ def _planner_settings(method: str, cfg: dict) -> list[str]:
         "vf": vf + ["field = 3D-F2 ellipsoids (fitted covers)"],
         "vf-exact": vf + ["field = exact Coal witness points"],
         "ompl": ["global_planner = RRTConnect", f"iterations_per_solve = {cfg['ompl_iterations']}",
-                 f"time_cap_s = {cfg['time_limit_s']:g}", "simplify = simplifyMax, dense Coal check every 0.0025 rad"],
+                 f"time_cap_s = {cfg['time_limit_s']:g}", "motion_resolution = 0.005 x extent (MoveIt)",
+                 "simplify = simplifyMax, certified every 0.01 rad (boolean), failing segments replanned"],
+        "plain": ["global_planner = RRTConnect", f"iterations_per_solve = {cfg['ompl_iterations']}",
+                  "motion_resolution = 0.005 x extent (MoveIt)", "simplify = simplifyMax, no certification"],
         "hybrid": ["global_planner = RRTConnect", f"iterations_per_solve = {cfg['ompl_iterations']}",
                    f"time_cap_s = {cfg['time_limit_s']:g}", f"max_replans = {cfg['max_replans']}",
                    f"max_iterations = {cfg['max_iterations']}", "waypoint_spacing_rad = 0.5"],
@@ -611,8 +695,8 @@ def ompl_log_text(summary: dict, hostname: str | None = None, date: str | None =
            f"Starting at {date or time.strftime('%Y-%m-%d %H:%M:%S')}",
            "<<<|",
            f"vfplan bench mbm: MotionBenchMaker {s['robot']}, families {', '.join(fams)}.",
-           f"Valid problems: {s['valid_problems']} of {s['problems']} (exact Coal, robot vs scene; "
-           "self-collision not modelled).",
+           f"Valid problems: {s['valid_problems']} of {s['problems']} (exact Coal, robot vs scene and "
+           "self-collision).",
            f"Success: {s['success_rule']}.",
            f"Settings: {json.dumps(cfg, sort_keys=True)}",
            "|>>>",
@@ -835,8 +919,9 @@ def _add_mbm_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data", default=None,
                    help=f"MotionBenchMaker data folder (default ${DATA_ENV} or ../shared/data/motionbenchmaker)")
     p.add_argument("--max-iterations", type=int, default=2000, help="VF iteration cap (default 2000)")
-    p.add_argument("--ompl-iterations", type=int, default=1500,
-                   help="RRTConnect iterations per OMPL solve (ompl, hybrid); 1500 = 2 s here (default); 0: no cap")
+    p.add_argument("--ompl-iterations", type=int, default=20_000,
+                   help="RRTConnect iterations per OMPL solve (ompl, plain, hybrid); default 20000, about 2 s "
+                        "here when nothing is found; 0: no cap")
     p.add_argument("--peer-iterations", type=int, default=1000,
                    help="pyroboplan RRT iterations; 1000 = 1.4-2.1 s here (default); 0: no cap")
     p.add_argument("--time-limit", type=float, default=30.0,

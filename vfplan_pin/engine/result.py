@@ -79,7 +79,8 @@ class PlanResult:
         step_times_s: Wall time of every iteration [s].
         final_error_m: Distance from the end-effector to the last target it
             was driving to [m].
-        clearance_m: Exact Coal clearance at every step [m] (negative: penetration).
+        clearance_m: Exact Coal clearance at every step [m] (negative: penetration), the smallest
+            distance over every checked pair: robot against scene and, self-collision, link against link.
         collision_step: First step whose exact clearance is negative, if any.
         attraction_n, repulsion_n: |F_att| and total |F_rep| per iteration [N].
         er: Er per iteration.
@@ -117,10 +118,20 @@ class PlanResult:
     #: the joint each force carrier acts on (ellipsoid for ``vf``, link for ``vf-exact``)
     carrier_joints: tuple[int, ...] = ()
     carrier_names: tuple[str, ...] = ()
+    #: smallest distance between two links of the robot at every step [m] (``inf``: no pair checked)
+    self_clearance_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: the self-collision pairs that were checked, (link, link)
+    self_pairs: tuple[tuple[str, str], ...] = ()
 
     @property
     def min_clearance_m(self) -> float:
+        """Smallest exact clearance over the path [m], self-collision included."""
         return float(np.min(self.clearance_m)) if len(self.clearance_m) else math.inf
+
+    @property
+    def min_self_clearance_m(self) -> float:
+        """Smallest distance between two links of the robot over the path [m] (``inf``: none checked)."""
+        return float(np.min(self.self_clearance_m)) if len(self.self_clearance_m) else math.inf
 
     @property
     def collision_free(self) -> bool:

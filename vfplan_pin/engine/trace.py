@@ -123,7 +123,7 @@ def result_from_trace(trace: Trace, checker: CollisionChecker, *, status: Status
         data = robot.model.createData()
         ee = np.vstack([ee, [robot.ee_position(q, data) for q in path[len(ee):]]])
     t0 = time.perf_counter()
-    clearance, per_body = checker.path_distances(path)
+    dist = checker.path_distances(path)
     check_time = time.perf_counter() - t0
     n = trace.steps
     nc = trace.n_carriers
@@ -137,7 +137,9 @@ def result_from_trace(trace: Trace, checker: CollisionChecker, *, status: Status
         compute_time_s=trace.compute_time_s if compute_time_s is None else compute_time_s,
         step_times_s=np.array(trace.step_times_s, dtype=float),
         final_error_m=float(final_error_m) if math.isfinite(final_error_m) else math.inf,
-        clearance_m=np.asarray(clearance, dtype=float),
+        clearance_m=np.asarray(dist.overall, dtype=float),
+        self_clearance_m=np.asarray(dist.self_distance, dtype=float),
+        self_pairs=tuple(checker.self_pair_names),
         collision_step=trace.collision_step,
         attraction_n=np.array(trace.attraction_n, dtype=float),
         repulsion_n=np.array(trace.repulsion_n, dtype=float),
@@ -148,7 +150,7 @@ def result_from_trace(trace: Trace, checker: CollisionChecker, *, status: Status
         method=method,
         message=message,
         check_time_s=check_time,
-        body_clearance_m=per_body,
+        body_clearance_m=dist.per_body,
         body_joints=checker.body_joints,
         body_names=tuple(joint_link_name(robot, j) for j in checker.body_joints),
         carrier_joints=tuple(carrier_joints),

@@ -172,6 +172,7 @@ def mbm_robot(name: str, data_dir: str | Path | None = None):
 def _mbm_robot_cached(name: str, data_dir: str):
     from vfplan_pin.model.covers import fit_covers
     from vfplan_pin.model.robot import Robot, hull_geometries
+    from vfplan_pin.model.self_collision import self_pairs
 
     spec = MBM_ROBOTS[name]
     root = Path(data_dir) / name
@@ -195,9 +196,12 @@ def _mbm_robot_cached(name: str, data_dir: str):
                                                         [model.getJointId(j) for j in lock], q_ref)
     if tuple(model.names[1:]) != spec.joints:
         raise InputError(urdf, "", f"the joints in the order {', '.join(spec.joints)}", list(model.names[1:]))
-    hull_geometries(cmodel)
+    meshes = hull_geometries(cmodel)
+    srdf = root / f"{name}.srdf"  # the data's own SRDF: its disabled self-collision pairs
+    pairs = self_pairs(model, cmodel, srdf if srdf.is_file() else None)
     kw = dict(name=f"mbm_{name}", model=model, collision_model=cmodel, visual_model=vmodel,
-              ee_frame=spec.ee_frame, vmax=spec.vmax, allowed_contacts=frozenset(), source=urdf)
+              ee_frame=spec.ee_frame, vmax=spec.vmax, allowed_contacts=frozenset(), source=urdf,
+              self_pairs=pairs, srdf=str(srdf) if srdf.is_file() else None, meshes=meshes)
     robot = Robot(ellipsoids=(), **kw)
     return Robot(ellipsoids=tuple(fit_covers(robot)), extra={"fitted_covers": True, "mbm": name}, **kw)
 
@@ -211,6 +215,7 @@ def robot_file_text(robot: str, data_dir: str | Path | None = None) -> str:
         "# Only collision meshes ship with it; they are the visual model too. No ellipsoids: vfplan fits them.",
         f"name: mbm_{robot}",
         f"urdf: {d / robot / spec.urdf}",
+        f"srdf: {d / robot / (robot + '.srdf')}",
         f"end_effector_frame: {spec.ee_frame}",
         f"vmax: {spec.vmax:g}",
     ]

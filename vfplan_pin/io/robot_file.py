@@ -26,6 +26,7 @@ from vfplan_pin.errors import RobotError
 from vfplan_pin.io.schema import Node, load_yaml
 from vfplan_pin.model.covers import fit_covers
 from vfplan_pin.model.robot import EllipsoidSpec, Robot, hull_geometries
+from vfplan_pin.model.self_collision import self_pairs
 
 __all__ = ["load_robot", "resolve_robot_file", "robot_names", "robots_dir", "erd_share_dir"]
 
@@ -96,29 +97,14 @@ def _load_robot_file(f: Path, explicit: bool = True) -> Robot:
     then may its ``urdf:`` be an absolute path outside its folder."""
     src = str(f)
     root = Node(load_yaml(f, RobotError), src, "", RobotError)
-    root.mapping({"name", "urdf", "end_effector_frame", "vmax", "ellipsoids", "locked_joints",
+    root.mapping({"name", "urdf", "srdf", "end_effector_frame", "vmax", "ellipsoids", "locked_joints",
                   "allowed_contacts", "acceleration_limits", "jerk_limits", "notes"})
     name = root["name"].string()
     urdf_node = root["urdf"]
-    urdf_s = urdf_node.string()
-    if urdf_s.startswith("example-robot-data:"):
-        share = erd_share_dir()
-        rel = urdf_s.split(":", 1)[1]
-        urdf = (share / "example-robot-data" / "robots" / rel).resolve()
-        if share.resolve() not in urdf.parents:
-            raise urdf_node.fail("a path inside example-robot-data's robots folder", urdf_s)
-        package_dirs = [str(share)]
-    elif Path(urdf_s).is_absolute() and explicit:
-        # an absolute path is the user's explicit choice (as for scenario mesh and point files)
-        urdf = Path(urdf_s).resolve()
-        package_dirs = [str(urdf.parent)]
-    else:
-        urdf = (f.parent / urdf_s).resolve()
-        if f.parent.resolve() not in urdf.parents:
-            raise urdf_node.fail("a URDF path inside the robot file's folder, or an absolute path", urdf_s)
-        package_dirs = [str(f.parent)]
-    if not urdf.is_file():
-        raise urdf_node.fail("a readable URDF file", str(urdf))
+    urdf, package_dirs = _model_file(urdf_node, f, explicit, "URDF")
+    srdf = None
+    if (srdf_node := root.get("srdf")) is not None:
+        srdf, _ = _model_file(srdf_node, f, explicit, "SRDF")
     try:
         model = pin.buildModelFromUrdf(str(urdf))
         cmodel = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION, package_dirs=package_dirs)
@@ -143,7 +129,7 @@ def _load_robot_file(f: Path, explicit: bool = True) -> Robot:
             q_ref[model.joints[jid].idx_q] = angle
             ids.append(jid)
         model, (cmodel, vmodel) = pin.buildReducedModel(model, [cmodel, vmodel], ids, q_ref)
-    hull_geometries(cmodel)
+    meshes = hull_geometries(cmodel)
 
     frames = [fr.name for fr in model.frames]
     ee_node = root["end_effector_frame"]
@@ -175,13 +161,41 @@ def _load_robot_file(f: Path, explicit: bool = True) -> Robot:
     for key in ("acceleration_limits", "jerk_limits"):
         if (n := root.get(key)) is not None:
             extra[key] = n.vector(model.nq, positive=True)
-    robot = Robot(name=name, model=model, collision_model=cmodel, visual_model=vmodel, ee_frame=ee,
-                  vmax=vmax, ellipsoids=tuple(ellipsoids), allowed_contacts=frozenset(allowed),
-                  source=src, extra=extra)
+    try:
+        pairs = self_pairs(model, cmodel, srdf)
+    except Exception as exc:  # pinocchio raises with long texts
+        raise root["srdf"].fail(f"an SRDF Pinocchio can parse ({str(exc).splitlines()[0][:120]})") from None
+    kw: dict[str, Any] = dict(name=name, model=model, collision_model=cmodel, visual_model=vmodel, ee_frame=ee,
+                              vmax=vmax, allowed_contacts=frozenset(allowed), source=src, extra=extra,
+                              self_pairs=pairs, srdf=None if srdf is None else str(srdf), meshes=meshes)
+    robot = Robot(ellipsoids=tuple(ellipsoids), **kw)
     if root.get("ellipsoids") is None:
         # no covers declared: fit one least-volume D_min per moving link (see model/covers.py)
         extra["fitted_covers"] = True
-        robot = Robot(name=name, model=model, collision_model=cmodel, visual_model=vmodel, ee_frame=ee,
-                      vmax=vmax, ellipsoids=tuple(fit_covers(robot)), allowed_contacts=frozenset(allowed),
-                      source=src, extra=extra)
+        robot = Robot(ellipsoids=tuple(fit_covers(robot)), **kw)
     return robot
+
+
+def _model_file(node: Node, robot_file: Path, explicit: bool, what: str) -> tuple[Path, list[str]]:
+    """A URDF or SRDF named by a robot file: ``example-robot-data:<path>``, a path inside the robot file's
+    folder, or (robot files named by path only) an absolute path.  Returns it and the mesh search folders."""
+    s = node.string()
+    if s.startswith("example-robot-data:"):
+        share = erd_share_dir()
+        path = (share / "example-robot-data" / "robots" / s.split(":", 1)[1]).resolve()
+        if share.resolve() not in path.parents:
+            raise node.fail("a path inside example-robot-data's robots folder", s)
+        dirs = [str(share)]
+    elif Path(s).is_absolute() and explicit:
+        # an absolute path is the user's explicit choice (as for scenario mesh and point files)
+        path = Path(s).resolve()
+        dirs = [str(path.parent)]
+    else:
+        path = (robot_file.parent / s).resolve()
+        if robot_file.parent.resolve() not in path.parents:
+            article = "an" if what == "SRDF" else "a"
+            raise node.fail(f"{article} {what} path inside the robot file's folder, or an absolute path", s)
+        dirs = [str(robot_file.parent)]
+    if not path.is_file():
+        raise node.fail(f"a readable {what} file", str(path))
+    return path, dirs

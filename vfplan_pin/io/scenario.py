@@ -22,6 +22,7 @@ from vfplan_pin.errors import ConfigError, ScenarioError
 from vfplan_pin.io.config_yaml import planner_config_from_node
 from vfplan_pin.io.robot_file import load_robot
 from vfplan_pin.io.schema import Node, load_yaml
+from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.model.obstacles import OBSTACLE_TYPES, Obstacle, ObstacleSpec, Pose, build_obstacle
 from vfplan_pin.model.robot import Robot, reach_bound
 
@@ -258,6 +259,8 @@ class Problem:
     obstacles: list[Obstacle]
     start: np.ndarray
     targets: tuple[Target, ...]
+    #: the exact collision checker of this robot and scene, built once and shared by the planners
+    checker: CollisionChecker | None = None
 
 
 def build_problem(scenario: Scenario) -> Problem:
@@ -306,11 +309,16 @@ def build_problem(scenario: Scenario) -> Problem:
             raise ScenarioError(src, f"targets[{i}].position",
                                 f"a point within the reach of {robot.name} ({reach:.3f} m from its first joint)",
                                 f"{d:.3f} m away")
-    from vfplan_pin.model.collision import CollisionChecker
-
     checker = CollisionChecker(robot, obstacles, scenario.allowed_contacts)
     c = checker.clearance(q)
     if c.distance <= 0.0:
-        raise ScenarioError(src, key, "a start configuration free of collision",
-                            f"{c.link} touches {c.obstacle}, depth {max(-c.distance, 0.0) * 1000:.1f} mm")
-    return Problem(scenario=scenario, robot=robot, obstacles=obstacles, start=q, targets=scenario.targets)
+        raise ScenarioError(src, key, "a start configuration free of collision (self-collision included)",
+                            c.describe())
+    for i, t in enumerate(scenario.targets):
+        if t.configuration is not None:
+            c = checker.clearance(np.asarray(t.configuration, float))
+            if c.distance <= 0.0:
+                raise ScenarioError(src, f"targets[{i}].configuration",
+                                    "a goal configuration free of collision (self-collision included)", c.describe())
+    return Problem(scenario=scenario, robot=robot, obstacles=obstacles, start=q, targets=scenario.targets,
+                   checker=checker)

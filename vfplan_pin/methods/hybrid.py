@@ -44,7 +44,7 @@ from vfplan_pin.methods.vf import VirtualForcePlanner
 from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.model.ik import solve_ik
 from vfplan_pin.model.obstacles import Obstacle
-from vfplan_pin.model.paths import densify
+from vfplan_pin.model.paths import certify_path, densify
 from vfplan_pin.model.robot import Robot
 
 __all__ = ["HybridPlanner", "OmplOnlyPlanner", "cut_waypoints"]
@@ -86,7 +86,7 @@ class HybridPlanner:
     method = "hybrid"
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], config: PlannerConfig | None = None,
-                 allowed_contacts: Sequence[tuple[str, str]] = ()):
+                 allowed_contacts: Sequence[tuple[str, str]] = (), *, checker: CollisionChecker | None = None):
         self.robot = robot
         self.obstacles = list(obstacles)
         self.config = config or PlannerConfig(method="hybrid")
@@ -98,8 +98,8 @@ class HybridPlanner:
             attraction=dataclasses.replace(self.config.attraction, k_att=h.k_att),
             dynamics=dataclasses.replace(self.config.dynamics, stiffness=tuple([h.stiffness] * n)),
         )
-        self.vf = VirtualForcePlanner(robot, self.obstacles, vf_config, allowed_contacts)
-        self.checker = CollisionChecker(robot, self.obstacles, allowed_contacts)
+        self.vf = VirtualForcePlanner(robot, self.obstacles, vf_config, allowed_contacts, checker=checker)
+        self.checker = self.vf.checker  # one collision checker for the VF layer, OMPL and the checks
         #: what the last plan did (for metrics)
         self.info: dict = {}
 
@@ -133,7 +133,7 @@ class HybridPlanner:
         h = self.config.hybrid
         gp = plan_global(self.robot, self.obstacles, q, goal_q, planner=h.global_planner, time_limit=h.time_limit_s,
                          seed=seed, allowed_contacts=self.allowed_contacts, margin=h.path_margin_m,
-                         iterations=h.ompl_iterations)
+                         iterations=h.ompl_iterations, checker=self.checker)
         info = self.info
         info["ompl_time_s"] += gp.planning_time_s + gp.simplify_time_s
         info["ompl_solves"] += 1
@@ -188,7 +188,7 @@ class HybridPlanner:
                         continue
                     # the VF layer is out of retries: follow a fresh global path as it is
                     gp = self._global(q, goal_q, seed + 7919 * (attempt + 1) + 104729 * ti)
-                    if gp.success and self._follow(gp.path, trace):
+                    if gp.success and self._follow(gp.path, trace, certified=True):
                         trace.target_steps.append(trace.steps)
                         q = goal_q.copy()
                         reached += 1
@@ -222,10 +222,14 @@ class HybridPlanner:
             return False
         return self._follow(np.array([q, goal_q]), trace)
 
-    def _follow(self, waypoints: np.ndarray, trace: Trace) -> bool:
-        """Append a joint path followed as it is (densified to 0.01 rad), if every state of it is collision-free."""
+    def _follow(self, waypoints: np.ndarray, trace: Trace, certified: bool = False) -> bool:
+        """Append a joint path followed as it is (densified to 0.01 rad), if every state of it is collision-free.
+
+        ``certified``: the path passed :func:`~vfplan_pin.model.paths.certify_path` already (a global plan):
+        it is not checked again.
+        """
         seg = densify(np.asarray(waypoints, float))
-        if any(self.checker.in_collision(x) for x in seg):
+        if not certified and certify_path(self.checker, seg):
             return False
         data = self.robot.model.createData()
         trace.follow(seg, np.array([self.robot.ee_position(x, data) for x in seg]))
@@ -260,9 +264,7 @@ class OmplOnlyPlanner(HybridPlanner):
             if not gp.success:
                 status, message = Status.NO_PATH, f"global planner found no path to target {ti + 1}: {gp.message}"
                 break
-            if not self._follow(gp.path, trace):  # dense-checked OMPL paths pass; never claim a colliding path
-                status, message = Status.COLLISION, f"the OMPL path to target {ti + 1} failed the dense re-check"
-                break
+            self._follow(gp.path, trace, certified=True)  # plan_global certified it (every 0.01 rad)
             trace.target_steps.append(trace.steps)
             q = gp.path[-1].copy()
             reached += 1

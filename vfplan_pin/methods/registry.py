@@ -53,4 +53,5 @@ def make_planner(problem: Problem, method: str | None = None, *, config: Planner
         raise ConfigError("make_planner.method", f"one of {', '.join(METHODS)}", name)
     if cfg.method != name:
         cfg = cfg.replace(method=name)
-    return cls(problem.robot, problem.obstacles, cfg, problem.scenario.allowed_contacts)
+    return cls(problem.robot, problem.obstacles, cfg, problem.scenario.allowed_contacts,
+               checker=getattr(problem, "checker", None))

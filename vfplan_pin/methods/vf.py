@@ -43,14 +43,15 @@ class VirtualForcePlanner:
         obstacles: The scene.
         config: Planner parameters (``None``: the paper preset).
         allowed_contacts: (link, obstacle) pairs allowed to touch, beyond the robot's own.
+        checker: The shared collision checker of this robot and scene (default: a new one).
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], config: PlannerConfig | None = None,
-                 allowed_contacts: Sequence[tuple[str, str]] = ()):
+                 allowed_contacts: Sequence[tuple[str, str]] = (), *, checker: CollisionChecker | None = None):
         self.robot = robot
         self.obstacles = list(obstacles)
         self.config = config or PlannerConfig()
-        self.checker = CollisionChecker(robot, self.obstacles, allowed_contacts)
+        self.checker = checker if checker is not None else CollisionChecker(robot, self.obstacles, allowed_contacts)
         self.engine = build_engine(robot, self.obstacles, self.config, allowed_contacts, self.checker)
         self.field = self.engine.assembly.field
         self.attraction = self.engine.assembly.attraction
@@ -80,8 +81,8 @@ class VirtualForcePlanner:
                                  f"{math.degrees(r.upper[i]):.1f}] deg", f"{math.degrees(q[i]):.1f} deg")
         c = self.checker.clearance(q)
         if c.distance <= 0.0:
-            raise InputError(source, key_path, "a start configuration free of collision",
-                             f"{c.link} penetrates {c.obstacle} by {-c.distance * 1000:.1f} mm")
+            raise InputError(source, key_path, "a start configuration free of collision (self-collision included)",
+                             c.describe())
 
     # ------------------------------------------------------------------
     def run(self, q: np.ndarray, targets: Sequence[Target], rests: Sequence[np.ndarray] | None = None,

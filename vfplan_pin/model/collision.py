@@ -1,10 +1,23 @@
-"""Exact robot-vs-scene distances with Coal, through Pinocchio's GeometryModel.
+"""The collision layer: exact robot-vs-scene and self-collision checks with Coal, through Pinocchio.
 
 The robot's collision geometry (URDF primitives, meshes as convex hulls) and
 every obstacle part are put in one :class:`pinocchio.GeometryModel`, with one
 collision pair per (robot geometry, obstacle part) except the pairs a robot or
-scenario file allows to touch (e.g. the base on the bench).  Pinocchio then
-loops over the pairs in C++.
+scenario file allows to touch (e.g. the base on the bench), plus the robot's
+self-collision pairs (:attr:`~vfplan_pin.model.robot.Robot.self_pairs`, from
+its SRDF; see :mod:`vfplan_pin.model.self_collision`).  Pinocchio then loops
+over the pairs in C++.
+
+The right query for each question:
+
+* "is this state / this motion free?" is boolean, through Pinocchio's broad
+  phase (:meth:`CollisionChecker.in_collision`,
+  :meth:`CollisionChecker.segment_in_collision`; the naive manager, which
+  measured fastest on our scenes of about 20 objects, see ``python -m
+  benchmarks collision``);
+* distances only where a distance is the answer: the reported clearance
+  (:meth:`CollisionChecker.path_distances`), the exact-distance field,
+  margins.
 
 Signed distances: negative values are penetration depths (Coal's EPA for
 convex shapes).  Point-cloud obstacles are Coal octrees of voxel size
@@ -17,7 +30,9 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -25,7 +40,7 @@ from vfplan_pin._jit import njit
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.robot import Robot
 
-__all__ = ["Clearance", "CollisionChecker"]
+__all__ = ["Clearance", "CollisionChecker", "PathDistances"]
 
 
 def _chain_length(model: pin.Model, ancestor: int, joint: int) -> float:
@@ -49,31 +64,59 @@ def _sweep_bound(radii, qa, qb):
 
 @dataclass(frozen=True)
 class Clearance:
-    """The closest (robot link, obstacle) pair at one configuration.
+    """The closest checked pair at one configuration.
 
     Attributes:
         distance: Signed distance [m]; negative when they penetrate.
         link: Robot link name.
-        obstacle: Obstacle name.
+        obstacle: Obstacle name, or for a self-collision pair the other link's name.
+        self_collision: The pair is two links of the robot.
     """
 
     distance: float
     link: str
     obstacle: str
+    self_collision: bool = False
+
+    def describe(self) -> str:
+        """``link touches obstacle`` / ``link touches link (self-collision)``, with the depth."""
+        what = f"{self.link} touches {self.obstacle}" + (" (self-collision)" if self.self_collision else "")
+        if self.distance < 0.0:
+            return f"{what}, depth {-self.distance * 1000:.1f} mm"
+        return what
+
+
+class PathDistances(NamedTuple):
+    """Exact distances along a path (:meth:`CollisionChecker.path_distances`).
+
+    Attributes:
+        overall: (N,) smallest signed distance over every checked pair, self-collision included [m].
+        per_body: (N, n_bodies) smallest distance of each moving body to the scene [m].
+        self_distance: (N,) smallest distance between two links of the robot [m] (``inf``: no pair).
+    """
+
+    overall: np.ndarray
+    per_body: np.ndarray
+    self_distance: np.ndarray
 
 
 class CollisionChecker:
     """Exact clearance between a robot and a fixed scene.
+
+    Build one per (robot, scene) and share it: it owns its Pinocchio and Coal
+    data and broad-phase managers (not thread-safe; OMPL's validity checker
+    locks around it).
 
     Args:
         robot: The robot (its model is shared; this checker owns its Data).
         obstacles: The scene.
         allowed_contacts: Extra (link, obstacle) pairs that may touch; the
             robot's own ``allowed_contacts`` are always included.
+        self_collision: Also check the robot's self-collision pairs (default).
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle],
-                 allowed_contacts: Iterable[tuple[str, str]] = ()):
+                 allowed_contacts: Iterable[tuple[str, str]] = (), self_collision: bool = True):
         self.robot = robot
         self.obstacles = list(obstacles)
         allowed = set(robot.allowed_contacts) | set(allowed_contacts)
@@ -103,9 +146,28 @@ class CollisionChecker:
                 self._pair_names.append((self._links[i], oname))
                 pair_joint.append(joints[i])
                 pair_obstacle.append(ob_index[j])
-        #: per collision pair: the robot joint whose body it is on, and the obstacle index
+        n_scene = len(self._pair_names)
+        if self_collision:
+            for i, j in robot.self_pairs:
+                gm.addCollisionPair(pin.CollisionPair(i, j))
+                self._pair_names.append((self._links[i], self._links[j]))
+                pair_joint.append(-1)
+                pair_obstacle.append(-1)
+        #: per collision pair: the robot joint whose body it is on, and the obstacle index (-1, -1: self pair)
         self.pair_joint = np.array(pair_joint, dtype=int)
         self.pair_obstacle = np.array(pair_obstacle, dtype=int)
+        #: per collision pair: is it a self-collision pair (two links of the robot)
+        self.is_self_pair = np.arange(len(self._pair_names)) >= n_scene
+        #: the self-collision pairs checked, as (link, link) names
+        self.self_pair_names = tuple(self._pair_names[n_scene:])
+        # self pairs whose hulls stand for meshes: decided by the meshes when the hulls touch
+        self._self_mesh: dict[int, tuple[object, object, int, int]] = {}
+        if self_collision:
+            geoms = robot.collision_model.geometryObjects
+            for k, (i, j) in enumerate(robot.self_pairs):
+                if i in robot.meshes or j in robot.meshes:
+                    self._self_mesh[n_scene + k] = (robot.meshes.get(i, geoms[i].geometry),
+                                                    robot.meshes.get(j, geoms[j].geometry), i, j)
         #: the moving bodies (joint ids) that have collision geometry, in order
         self.body_joints = tuple(sorted({j for j in joints if j > 0}))
         self.geometry_model = gm
@@ -128,8 +190,40 @@ class CollisionChecker:
             return Clearance(float("inf"), "", "")
         k = pin.computeDistances(self.robot.model, self.data, self.geometry_model, self.geometry_data,
                                  np.asarray(q, float))
+        d = float(self.geometry_data.distanceResults[k].min_distance)
+        if d <= 0.0 and k in self._self_mesh:  # hulls touch: the meshes decide
+            dist = self._refined(self._distance_array())
+            k = int(np.argmin(dist))
+            d = float(dist[k])
         link, ob = self._pair_names[k]
-        return Clearance(float(self.geometry_data.distanceResults[k].min_distance), link, ob)
+        return Clearance(d, link, ob, bool(self.is_self_pair[k]))
+
+    def _distance_array(self) -> np.ndarray:
+        return np.fromiter((r.min_distance for r in self.geometry_data.distanceResults), float,
+                           count=len(self._pair_names))
+
+    def _refined(self, d: np.ndarray) -> np.ndarray:
+        """``d`` with every mesh-backed self pair whose hulls touch replaced by the meshes' distance (0: touching)."""
+        for k in self._self_mesh:
+            if d[k] <= 0.0:
+                d[k] = self._mesh_distance(k)
+        return d
+
+    def _mesh_poses(self, k: int):
+        a, b, i, j = self._self_mesh[k]
+        oMg = self.geometry_data.oMg
+        Ma, Mb = oMg[i], oMg[j]
+        return a, coal.Transform3s(Ma.rotation, Ma.translation), b, coal.Transform3s(Mb.rotation, Mb.translation)
+
+    def _mesh_collides(self, k: int) -> bool:
+        a, ta, b, tb = self._mesh_poses(k)
+        return coal.collide(a, ta, b, tb, coal.CollisionRequest(), coal.CollisionResult()) > 0
+
+    def _mesh_distance(self, k: int) -> float:
+        if self._mesh_collides(k):
+            return 0.0  # touching or penetrating (mesh-mesh depth is not computed): not free
+        a, ta, b, tb = self._mesh_poses(k)
+        return float(coal.distance(a, ta, b, tb, coal.DistanceRequest(), coal.DistanceResult()))
 
     def pair_distances(self, q: np.ndarray) -> list[tuple[str, str, float]]:
         """Signed distance of every checked (link, obstacle) pair at ``q``."""
@@ -145,7 +239,16 @@ class CollisionChecker:
         if self._broadphase is None:
             self._broadphase = pin.BroadPhaseManager_NaiveCollisionManager(self.robot.model, self.geometry_model,
                                                                           self.geometry_data)
-        return bool(pin.computeCollisions(self.robot.model, self.data, self._broadphase, np.asarray(q, float), True))
+        hit = bool(pin.computeCollisions(self.robot.model, self.data, self._broadphase, np.asarray(q, float), True))
+        if not hit or not self._self_mesh:
+            return hit
+        # something touches: is it only hulls of a self pair whose meshes do not?
+        gd = self.geometry_data
+        pin.computeCollisions(self.geometry_model, gd, False)  # every pair, placements as just updated
+        for k, r in enumerate(gd.collisionResults):
+            if r.isCollision() and (k not in self._self_mesh or self._mesh_collides(k)):
+                return True
+        return False
 
     #: Security margin [m] of :meth:`segment_in_collision`'s one-call test.
     SWEEP_MARGIN = 0.02
@@ -214,27 +317,25 @@ class CollisionChecker:
         """Minimum signed distance [m] at every configuration of ``path`` (N, nq)."""
         return np.array([self.clearance(q).distance for q in np.asarray(path, float)])
 
-    def path_distances(self, path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Exact clearance along a path.
-
-        Returns:
-            ``(overall, per_body)``: the minimum signed distance [m] over all
-            pairs at every configuration, shape (N,), and per moving body
-            (:attr:`body_joints`), shape (N, n_bodies).
-        """
+    def path_distances(self, path: np.ndarray) -> PathDistances:
+        """Exact distances along a path, one ``computeDistances`` per configuration (see :class:`PathDistances`)."""
         path = np.asarray(path, float)
         nb = len(self.body_joints)
         overall = np.full(len(path), np.inf)
         per_body = np.full((len(path), nb), np.inf)
+        self_d = np.full(len(path), np.inf)
         if not self._pair_names:
-            return overall, per_body
+            return PathDistances(overall, per_body, self_d)
         masks = [self.pair_joint == j for j in self.body_joints]
+        is_self = self.is_self_pair
+        any_self = bool(is_self.any())
         for i, q in enumerate(path):
             pin.computeDistances(self.robot.model, self.data, self.geometry_model, self.geometry_data, q)
-            d = np.fromiter((r.min_distance for r in self.geometry_data.distanceResults), float,
-                            count=len(self._pair_names))
+            d = self._refined(self._distance_array()) if self._self_mesh else self._distance_array()
             overall[i] = d.min()
+            if any_self:
+                self_d[i] = d[is_self].min()
             for k, m in enumerate(masks):
                 if m.any():
                     per_body[i, k] = d[m].min()
-        return overall, per_body
+        return PathDistances(overall, per_body, self_d)

@@ -14,17 +14,20 @@ import numpy as np
 
 from vfplan_pin.model.collision import CollisionChecker
 
-__all__ = ["CHECK_RESOLUTION", "STRICT_RESOLUTION", "densify", "path_length", "smoothness", "PathCheck",
-           "check_path"]
+__all__ = ["CHECK_RESOLUTION", "STRICT_RESOLUTION", "MOVEIT_SEGMENT_FRACTION", "densify", "path_length",
+           "smoothness", "PathCheck", "check_path", "certify_path", "moveit_resolution"]
 
+#: Dense-check spacing [rad]: consecutive checked configurations are at most this far apart (the
+#: certification of every final path, :func:`certify_path`).
 CHECK_RESOLUTION = 0.01
-#: Spacing [rad] of :func:`plan_global`'s final check, 4x finer than the motion checks (OMPL's
-#: Benchmark calls this "strict").  Simplified paths are pulled against obstacles: we measured
-#: OMPL-simplified Task 1 paths that pass at 0.01 rad and penetrate the plate by 0.1 mm at 0.0025 rad.
+#: MoveIt's default motion-check spacing while planning: ``longest_valid_segment_fraction`` 0.005 of the
+#: joint space's extent (0.067 rad for the Panda).  Paths planned at it are then certified at
+#: :data:`CHECK_RESOLUTION`.
+MOVEIT_SEGMENT_FRACTION = 0.005
+#: A finer spacing [rad] (OMPL's Benchmark calls a 4x finer check "strict").  Simplified paths are
+#: pulled against obstacles: we measured OMPL-simplified Task 1 paths that pass at 0.01 rad and
+#: penetrate the plate by 0.1 mm at 0.0025 rad; certification is at 0.01 rad, as MoveIt users expect.
 STRICT_RESOLUTION = 0.0025
-
-#: Planners this adapter refuses.  Both need the motion validator's "last valid
-#: state" output, which a Python ``ob.MotionValidator`` subclass never fills in
 
 
 # ----------------------------------------------------------------------
@@ -120,3 +123,43 @@ def check_path(checker: CollisionChecker, path, resolution: float = CHECK_RESOLU
                      bad_segments=bad, resolution=resolution)
 
 
+
+
+def moveit_resolution(lower: np.ndarray, upper: np.ndarray) -> float:
+    """MoveIt's default planning resolution [rad]: :data:`MOVEIT_SEGMENT_FRACTION` of the joint space's extent."""
+    return MOVEIT_SEGMENT_FRACTION * float(np.linalg.norm(np.asarray(upper, float) - np.asarray(lower, float)))
+
+
+def certify_path(checker: CollisionChecker, path, resolution: float = CHECK_RESOLUTION,
+                 stop_at_first: bool = False) -> list[int]:
+    """The segments of ``path`` (N, nq) that fail a boolean check every ``resolution`` rad or less.
+
+    Boolean queries through the broad phase (:meth:`CollisionChecker.in_collision`), self-collision
+    included, and the joint limits.  Returns the failing segment indices (row i to row i+1); empty:
+    the path is certified.  A single configuration is segment 0.
+    """
+    p = np.asarray(path, float)
+    r = checker.robot
+    if len(p) == 0:
+        return [0]
+    if len(p) == 1:
+        return [] if r.within_limits(p[0]) and not checker.in_collision(p[0]) else [0]
+    bad = []
+    if not r.within_limits(p[0]) or checker.in_collision(p[0]):
+        bad.append(0)
+        if stop_at_first:
+            return bad
+    for i in range(len(p) - 1):
+        if bad and bad[-1] == i:
+            continue
+        a, b = p[i], p[i + 1]
+        d = b - a
+        n = max(1, math.ceil(float(np.sqrt(d @ d)) / resolution - 1e-9))
+        for k in range(1, n + 1):
+            q = b if k == n else a + (k / n) * d
+            if not r.within_limits(q) or checker.in_collision(q):
+                bad.append(i)
+                break
+        if bad and stop_at_first:
+            break
+    return bad

@@ -54,12 +54,17 @@ class Robot:
         velocity_limit: Joint speed limits [rad/s] (from the URDF).
         allowed_contacts: Pairs (robot link, obstacle name) allowed to touch.
         source: The robot file it was loaded from.
+        self_pairs: The self-collision pairs checked, as indices into ``collision_model``'s geometries
+            (see :mod:`vfplan_pin.model.self_collision`); empty: no self-collision check.
+        srdf: The SRDF they come from, if any.
+        meshes: The original meshes of hull-replaced geometries (:func:`hull_geometries`).
     """
 
     def __init__(self, *, name: str, model: pin.Model, collision_model: pin.GeometryModel,
                  visual_model: pin.GeometryModel, ee_frame: str, vmax: float,
                  ellipsoids: tuple[EllipsoidSpec, ...], allowed_contacts: frozenset[tuple[str, str]],
-                 source: str, extra: dict | None = None):
+                 source: str, extra: dict | None = None, self_pairs: tuple[tuple[int, int], ...] = (),
+                 srdf: str | None = None, meshes: dict[int, object] | None = None):
         self.name = name
         self.model = model
         self.collision_model = collision_model
@@ -70,6 +75,10 @@ class Robot:
         self.allowed_contacts = allowed_contacts
         self.source = source
         self.extra = extra or {}
+        self.self_pairs = tuple((int(a), int(b)) for a, b in self_pairs)
+        self.srdf = srdf
+        #: the original BVH mesh of each collision geometry replaced by its hull, by geometry index
+        self.meshes = dict(meshes or {})
         self.ee_frame_id = model.getFrameId(ee_frame)
         fr = model.frames[self.ee_frame_id]
         self.ee_joint = int(fr.parentJoint)
@@ -131,13 +140,22 @@ def _geometry_link(model: pin.Model, g: pin.GeometryObject) -> str:
     return model.names[int(g.parentJoint)]
 
 
-def hull_geometries(gm: pin.GeometryModel) -> None:
-    """Replace every BVH mesh by its convex hull (in place)."""
-    for g in gm.geometryObjects:
+def hull_geometries(gm: pin.GeometryModel) -> dict[int, object]:
+    """Replace every BVH mesh by its convex hull (in place); the original meshes, by geometry index.
+
+    The meshes are kept for self-collision: two hulls of neighbouring links can
+    overlap where their meshes do not (a curved forearm's hull covers the space
+    the wrist folds into), so a self pair whose hulls touch is decided by the
+    meshes (see :mod:`vfplan_pin.model.collision`).
+    """
+    meshes: dict[int, object] = {}
+    for i, g in enumerate(gm.geometryObjects):
         geom = g.geometry
         if hasattr(geom, "buildConvexHull") and hasattr(geom, "num_tris"):
             geom.buildConvexHull(True, "Qt")
+            meshes[i] = geom
             g.geometry = geom.convex
+    return meshes
 
 
 def reach_bound(robot: Robot) -> tuple[float, np.ndarray]:

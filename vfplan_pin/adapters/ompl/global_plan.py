@@ -12,12 +12,20 @@ import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 
-from vfplan_pin.adapters.ompl.space import array_to_state, ompl_planner, path_to_array, seed_ompl, space_information
+from vfplan_pin.adapters.ompl.space import (
+    CoalValidityChecker,
+    array_to_state,
+    ompl_planner,
+    path_to_array,
+    seed_ompl,
+    space_information,
+)
 from vfplan_pin.engine.result import Status
 from vfplan_pin.errors import ConfigError
 from vfplan_pin.io.ompl_names import global_planner_problem
+from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.model.obstacles import Obstacle
-from vfplan_pin.model.paths import CHECK_RESOLUTION, STRICT_RESOLUTION, check_path, path_length
+from vfplan_pin.model.paths import CHECK_RESOLUTION, certify_path, check_path, moveit_resolution, path_length
 from vfplan_pin.model.robot import Robot
 
 __all__ = ["GlobalPlan", "plan_global"]
@@ -43,7 +51,6 @@ class GlobalPlan:
         raw_path: The planner's path before simplification (N, nq) [rad].
         simplified: Whether ``path`` is the simplified one (it falls back to
             ``raw_path`` if the simplified path fails the dense check).
-        min_clearance_m: Smallest exact clearance along ``path`` (dense check) [m].
         length_rad: Joint-space length of ``path`` [rad].
         check_time_s: Time of the dense Coal checks [s].
         ompl_status: OMPL's status string.
@@ -52,6 +59,7 @@ class GlobalPlan:
             polls once per iteration), at most ``iterations`` when that budget was given.
         budget_exhausted: The solve stopped because the ``iterations`` budget ran out.
         time_cap_hit: The solve stopped because ``time_limit`` (wall clock) ran out.
+        repaired_segments: Segments that failed the certification and were planned again.
     """
 
     status: Status
@@ -62,7 +70,6 @@ class GlobalPlan:
     message: str = ""
     raw_path: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     simplified: bool = False
-    min_clearance_m: float = -math.inf
     length_rad: float = 0.0
     check_time_s: float = 0.0
     ompl_status: str = ""
@@ -71,6 +78,7 @@ class GlobalPlan:
     iterations_used: int = 0
     budget_exhausted: bool = False
     time_cap_hit: bool = False
+    repaired_segments: int = 0
 
     @property
     def success(self) -> bool:
@@ -78,7 +86,7 @@ class GlobalPlan:
         return self.status is Status.REACHED
 
 
-class _Budget:
+class IterationBudget:
     """The termination condition of one solve: an iteration budget, a wall-clock cap, a caller's condition."""
 
     def __init__(self, iterations: int | None, time_limit: float, ptc) -> None:
@@ -107,16 +115,26 @@ class _Budget:
 
 def plan_global(robot: Robot, obstacles: Sequence[Obstacle], start, goal_q, *, planner: str = "RRTConnect",
                 time_limit: float = 1.0, iterations: int | None = None, ptc=None, seed: int = 0,
-                simplify: bool = True, allowed_contacts=(), resolution: float = CHECK_RESOLUTION,
-                margin: float = 0.0, check_resolution: float = STRICT_RESOLUTION) -> GlobalPlan:
-    """Plan from ``start`` to ``goal_q`` (joint configurations [rad]) with an OMPL planner.
+                simplify: bool = True, allowed_contacts=(), resolution: float | None = None,
+                margin: float = 0.0, check_resolution: float = CHECK_RESOLUTION,
+                checker: CollisionChecker | None = None, repair_iterations: int = 2000) -> GlobalPlan:
+    """Plan from ``start`` to ``goal_q`` (joint configurations [rad]) with an OMPL planner, then certify.
 
-    The planner's path is simplified (``simplifyMax``; if that path fails the
-    dense check, ``reduceVertices`` + ``partialShortcutPath`` on the raw path), then
-    checked densely with Coal (and the joint limits) every ``check_resolution``
-    rad (default 0.0025, :data:`STRICT_RESOLUTION`).  A colliding
-    simplification falls back to the raw path, itself dense-checked; a path
-    that still collides is reported ``failed``.
+    1. **Plan and simplify** at MoveIt's motion resolution (``resolution``;
+       default :func:`~vfplan_pin.model.paths.moveit_resolution`, 0.005 of the
+       joint space's extent) with boolean broad-phase validity checks, self-collision
+       included.  Simplification is ``simplifyMax``.
+    2. **Certify once**: every configuration at most ``check_resolution`` rad
+       apart (default 0.01), boolean, self-collision and joint limits included
+       (:func:`~vfplan_pin.model.paths.certify_path`).
+    3. **Repair** a segment that fails: that segment alone is planned again
+       with motion checks at ``check_resolution`` (``repair_iterations``
+       RRTConnect iterations) and spliced in; the result is certified again.
+       If that fails, the unsimplified path goes through the same
+       certification and repair; a path that still fails is ``NO_PATH``.
+
+    No distance is computed (unless ``margin`` > 0); the reported clearance of
+    a plan is computed once, by whoever reports it.
 
     Args:
         robot, obstacles, allowed_contacts: The problem.
@@ -136,9 +154,11 @@ def plan_global(robot: Robot, obstacles: Sequence[Obstacle], start, goal_q, *, p
             anytime planner cut by the time limit depends on timing, one cut by
             ``iterations`` does not).
         simplify: Simplify the path.
-        resolution: Motion-check spacing [rad] (at most 0.01).
-        margin: Required clearance [m] of valid states (and of the final check).
-        check_resolution: Spacing of the final dense check [rad] (at most ``resolution``).
+        resolution: Motion-check spacing while planning [rad] (``None``: MoveIt's default).
+        margin: Required clearance [m] of valid states (and of the certification: distances then).
+        check_resolution: Spacing of the certification [rad] (at most 0.01).
+        checker: The shared collision checker of this robot and scene (default: a new one).
+        repair_iterations: RRTConnect iterations per repaired segment.
 
     Raises:
         ConfigError: unknown or refused planner name (the message lists the known
@@ -159,10 +179,11 @@ def plan_global(robot: Robot, obstacles: Sequence[Obstacle], start, goal_q, *, p
         raise ConfigError("plan_global.ptc", "an ompl PlannerTerminationCondition or a callable", ptc)
     if (why := global_planner_problem(planner)) is not None:
         raise ConfigError("plan_global.planner", why, planner)
-    resolution = min(float(resolution), CHECK_RESOLUTION)
-    check_resolution = min(float(check_resolution), resolution)
+    if resolution is None:
+        resolution = moveit_resolution(robot.lower, robot.upper)
+    check_resolution = min(float(check_resolution), CHECK_RESOLUTION)
     seed_ompl(seed)
-    si, checker = space_information(robot, obstacles, allowed_contacts, resolution, margin)
+    si, checker = space_information(robot, obstacles, allowed_contacts, float(resolution), margin, checker)
     pl = ompl_planner(planner, si)
     name = pl.getName()
     empty = np.zeros((0, n))
@@ -177,7 +198,7 @@ def plan_global(robot: Robot, obstacles: Sequence[Obstacle], start, goal_q, *, p
     ss = og.SimpleSetup(si)
     ss.setStartAndGoalStates(array_to_state(si, q0), array_to_state(si, qg))
     ss.setPlanner(pl)
-    budget = _Budget(iterations, time_limit, ptc)
+    budget = IterationBudget(iterations, time_limit, ptc)
     st = ss.solve(ob.PlannerTerminationCondition(budget))
     t_plan = ss.getLastPlanComputationTime()
     ompl_status = st.asString()
@@ -188,53 +209,84 @@ def plan_global(robot: Robot, obstacles: Sequence[Obstacle], start, goal_q, *, p
     exact = bool(ss.haveExactSolutionPath())
     sol = ss.getSolutionPath()
     raw = path_to_array(sol, n)
-    t_simp = t_chk = 0.0
-    chosen, used, check = None, "raw", None
-    attempts: list[tuple[str, Callable]] = []
+    t_simp = 0.0
+    candidates: list[tuple[str, np.ndarray]] = []
     if simplify and len(raw) > 2:
-        ps = og.PathSimplifier(si, ss.getGoal())
-
-        def _max(p):
-            ps.simplifyMax(p)
-
-        def _gentle(p):
-            ps.reduceVertices(p)
-            ps.partialShortcutPath(p)
-
-        attempts = [("simplifyMax", _max), ("reduceVertices+partialShortcutPath", _gentle)]
-    for label, fn in attempts + [("raw", None)]:
-        if fn is None:
-            cand = raw
-        else:
-            t1 = time.perf_counter()
-            pg = og.PathGeometric(sol)
-            fn(pg)
-            cand = path_to_array(pg, n)
-            t_simp += time.perf_counter() - t1
-            if not (np.allclose(cand[0], raw[0]) and np.allclose(cand[-1], raw[-1])):
-                continue  # a simplification must keep both ends
         t1 = time.perf_counter()
-        check = check_path(checker.collision, cand, check_resolution, margin)
-        t_chk += time.perf_counter() - t1
-        if check.valid:
-            chosen, used = cand, label
-            break
+        pg = og.PathGeometric(sol)
+        og.PathSimplifier(si, ss.getGoal()).simplifyMax(pg)
+        cand = path_to_array(pg, n)
+        t_simp += time.perf_counter() - t1
+        if np.allclose(cand[0], raw[0]) and np.allclose(cand[-1], raw[-1]):  # a simplification keeps both ends
+            candidates.append(("simplifyMax", cand))
+    candidates.append(("raw", raw))
+    t1 = time.perf_counter()
+    chosen, used, repaired = None, "raw", 0
+    repair_seed = seed
+    for label, cand in candidates:
+        bad = _failing(checker, cand, check_resolution, margin)
+        if bad:
+            repair_seed += 1
+            cand, n_fixed = _repair(robot, obstacles, allowed_contacts, checker.collision, cand, bad, margin,
+                                    check_resolution, repair_iterations, repair_seed)
+            if cand is None or _failing(checker, cand, check_resolution, margin):
+                continue
+            repaired = n_fixed
+        chosen, used = cand, label
+        break
+    t_chk = time.perf_counter() - t1
     if chosen is None:
         return GlobalPlan(Status.NO_PATH, raw, t_plan, t_simp, name,
-                          f"the planner's path collides under the dense Coal check "
-                          f"(min clearance {check.min_clearance_m * 1000:.2f} mm)", raw_path=raw,
-                          min_clearance_m=check.min_clearance_m, length_rad=path_length(raw),
-                          check_time_s=t_chk, ompl_status=ompl_status, seed=seed, **spent)
+                          "the planner's path fails the certification (every "
+                          f"{check_resolution:g} rad) and could not be repaired", raw_path=raw,
+                          length_rad=path_length(raw), check_time_s=t_chk, ompl_status=ompl_status, seed=seed,
+                          **spent)
     status = Status.REACHED if exact else Status.NO_PATH
     note = ""
-    if attempts and used != "simplifyMax":
-        note = (f" ({used}: simplifyMax's path collided under the dense check)" if used != "raw" else
-                " (unsimplified: the simplified paths collided under the dense check)")
+    if candidates[0][0] == "simplifyMax" and used == "raw":
+        note = " (unsimplified: the simplified path failed the certification)"
+    if repaired:
+        note += f" ({repaired} segment(s) repaired)"
     gap = float(np.linalg.norm(chosen[-1] - qg))
     msg = (f"{name}: {'exact' if exact else 'approximate'} path, {len(chosen)} waypoints, "
-           f"{path_length(chosen):.3f} rad, "
-           f"min clearance {check.min_clearance_m * 1000:.1f} mm{note}"
+           f"{path_length(chosen):.3f} rad, certified every {check_resolution:g} rad{note}"
            + ("" if exact else f", ends {gap:.3f} rad from the goal"))
     return GlobalPlan(status, chosen, t_plan, t_simp, name, msg, raw_path=raw, simplified=used != "raw",
-                      min_clearance_m=check.min_clearance_m, length_rad=path_length(chosen),
-                      check_time_s=t_chk, ompl_status=ompl_status, seed=seed, approximate=not exact, **spent)
+                      length_rad=path_length(chosen), check_time_s=t_chk, ompl_status=ompl_status, seed=seed,
+                      approximate=not exact, repaired_segments=repaired, **spent)
+
+
+def _failing(checker: CoalValidityChecker, path: np.ndarray, resolution: float, margin: float) -> list[int]:
+    """The failing segments of ``path``: boolean certification, or distances when a margin is asked for."""
+    if margin > 0.0:
+        return check_path(checker.collision, path, resolution, margin).bad_segments
+    with checker.lock:
+        return certify_path(checker.collision, path, resolution)
+
+
+def _repair(robot: Robot, obstacles: Sequence[Obstacle], allowed_contacts, collision: CollisionChecker,
+            path: np.ndarray, bad: list[int], margin: float, resolution: float, iterations: int,
+            seed: int) -> tuple[np.ndarray | None, int]:
+    """Plan each failing segment again with motion checks every ``resolution`` rad; the spliced path."""
+    si, _ = space_information(robot, obstacles, allowed_contacts, resolution, margin, collision)
+    pieces = [path[:1]]
+    fixed = 0
+    for i in range(len(path) - 1):
+        if i not in bad:
+            pieces.append(path[i + 1:i + 2])
+            continue
+        a, b = path[i], path[i + 1]
+        ss = og.SimpleSetup(si)
+        ss.setStartAndGoalStates(array_to_state(si, a), array_to_state(si, b))
+        ss.setPlanner(ompl_planner("RRTConnect", si))
+        seed_ompl(seed + 7 * i)
+        budget = IterationBudget(iterations, 30.0, None)
+        ss.solve(ob.PlannerTerminationCondition(budget))
+        if not ss.haveExactSolutionPath():
+            return None, fixed
+        pg = ss.getSolutionPath()
+        og.PathSimplifier(si).reduceVertices(pg)
+        seg = path_to_array(pg, robot.nq)
+        pieces.append(seg[1:])
+        fixed += 1
+    return np.vstack(pieces), fixed

@@ -122,8 +122,10 @@ def _as_array(path, nq: int) -> np.ndarray:
 class CoalValidityChecker:
     """OMPL state validity: exact Coal test of the robot against the scene.
 
-    A state is valid when no checked (link, obstacle) pair touches and, if
-    ``margin`` > 0, the exact clearance exceeds ``margin`` [m].  Callable on an
+    A state is valid when no checked pair touches (robot against scene and
+    self-collision: a boolean broad-phase query) and, if ``margin`` > 0, the
+    exact clearance exceeds ``margin`` [m].  ``collision`` shares an existing
+    :class:`~vfplan_pin.model.collision.CollisionChecker` (one per robot and scene).  Callable on an
     OMPL state (returns a Python ``bool``, as the bindings require) and on a
     numpy joint vector via :meth:`is_valid`.  Thread-safe (OMPL's Benchmark and
     PRM call it from worker threads).
@@ -135,17 +137,19 @@ class CoalValidityChecker:
         calls: Number of states checked.
     """
 
-    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], allowed_contacts=(), margin: float = 0.0):
+    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], allowed_contacts=(), margin: float = 0.0,
+                 collision: CollisionChecker | None = None):
         self.robot = robot
         self.nq = robot.nq
-        self.collision = CollisionChecker(robot, obstacles, allowed_contacts)
+        self.collision = collision if collision is not None else CollisionChecker(robot, obstacles, allowed_contacts)
         self.margin = float(margin)
         self.space = None
         self.calls = 0
-        self._lock = threading.Lock()
+        #: held around every use of :attr:`collision` (OMPL may call from several threads)
+        self.lock = threading.Lock()
 
     def is_valid(self, q) -> bool:
-        with self._lock:
+        with self.lock:
             self.calls += 1
             if self.collision.in_collision(q):
                 return False
@@ -158,8 +162,8 @@ class CoalValidityChecker:
 
 
 def space_information(robot: Robot, obstacles: Sequence[Obstacle], allowed_contacts=(),
-                      resolution: float = CHECK_RESOLUTION, margin: float = 0.0
-                      ) -> tuple[ob.SpaceInformation, CoalValidityChecker]:
+                      resolution: float = CHECK_RESOLUTION, margin: float = 0.0,
+                      collision: CollisionChecker | None = None) -> tuple[ob.SpaceInformation, CoalValidityChecker]:
     """OMPL ``SpaceInformation`` for ``robot`` among ``obstacles`` (set up).
 
     Args:
@@ -170,6 +174,7 @@ def space_information(robot: Robot, obstacles: Sequence[Obstacle], allowed_conta
             states OMPL's motion validator checks.  OMPL's setting is a fraction
             of the space's maximum extent, so we pass ``resolution / extent``.
         margin: Required clearance of a valid state [m].
+        collision: The shared collision checker of this robot and scene (default: a new one).
 
     Returns:
         ``(si, checker)``; keep ``checker`` (it holds the space too).
@@ -185,7 +190,7 @@ def space_information(robot: Robot, obstacles: Sequence[Obstacle], allowed_conta
     space.setBounds(bounds)
     for i, name in enumerate(robot.joint_names):
         space.setDimensionName(i, name)
-    checker = CoalValidityChecker(robot, obstacles, allowed_contacts, margin)
+    checker = CoalValidityChecker(robot, obstacles, allowed_contacts, margin, collision)
     checker.space = space
     si = ob.SpaceInformation(space)
     si.setStateValidityChecker(checker)
