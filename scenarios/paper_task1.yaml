@@ -4,12 +4,19 @@ name: paper_task1
 description: >
   Approach a target 0.1 m behind the upper hole of a partition plate.
 robot: denso_vs6556
-# The paper does not give its start pose.  We start on the near side of the
-# plate with the arm swung round to J1 = 120 deg (the DENSO home pose
-# (0, 0, 90, 0, 90, 0) otherwise): from the home pose itself, facing the plate,
-# the wrist is 55 mm from the plate above the hole and the method (with any
-# beta we tried) runs the wrist into the plate or stalls there.
-start_deg: [120, 0, 90, 0, 90, 0]
+# The paper does not give its start pose.  We start from the DENSO home pose
+# (0, 0, 90, 0, 90, 0) deg, its most likely start: facing the plate, the
+# flange at (0.37, 0, 0.615) m, the arm 55 mm from the plate.  From there the
+# paper's method (`vf`, `paper` dynamics) reaches the target without a
+# collision: 161 iterations, 419 mm, 9.2 mm minimum exact clearance.  This file
+# used to start with the arm swung round to J1 = 120 deg because from home the
+# method ran the wrist into the plate; that no longer holds for `vf`.  It still
+# holds for two variants, measured: `--method vf-exact` runs the wrist (link5)
+# into the plate at iteration 12 and `rigid_body` dynamics at iteration 22
+# (both reach from J1 = 120 deg, where the tests run them).  The paper's
+# 1525 mm of travel suggests that its start was farther from the target than
+# the home pose is (231 mm in a straight line).
+start_deg: [0, 0, 90, 0, 90, 0]
 obstacles:
   - {name: bench, type: box, size: [1.2, 1.2, 0.05], position: [0.2, 0, -0.025]}
   - name: partition

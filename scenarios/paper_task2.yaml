@@ -5,7 +5,12 @@ description: >
   Reach behind the lower hole, withdraw through a hand-placed intermediate goal
   in front of the plate, then reach behind the upper hole.
 robot: denso_vs6556
-start_deg: [120, 0, 90, 0, 90, 0]   # as Task 1 (see paper_task1.yaml)
+# Not the home pose Task 1 starts from, but the arm swung round to J1 = 120
+# deg, Task 1's earlier start (see paper_task1.yaml).  From the home pose this
+# task reaches every target too (measured: 343 iterations, 1163 mm, 5.7 mm);
+# we keep J1 = 120 deg because the README's other Task 2 figures (hybrid and
+# OMPL, timing) were measured from it.
+start_deg: [120, 0, 90, 0, 90, 0]
 obstacles:
   - {name: bench, type: box, size: [1.2, 1.2, 0.05], position: [0.2, 0, -0.025]}
   - name: partition
@@ -16,11 +21,20 @@ obstacles:
       - {center: [0, 0.10], size: [0.22, 0.22]}    # upper hole, z = 0.39..0.61
       - {center: [0, -0.20], size: [0.22, 0.22]}   # lower hole, z = 0.09..0.31
 targets:
-  # Behind the lower hole.  We first tried 0.1 m behind the plate (x = 0.57),
-  # as in Task 1: the J2 axis is 0.335 m high, so to reach down to z = 0.2 the
-  # forearm hangs nearly vertical and its D_min meets the plate face above the
-  # hole; from every start we tried the arm stalled with the flange at
-  # behind the plate's back face (x = 0.47), the least change that is reached.
+  # Behind the lower hole, but 20 mm behind the plate's back face (x = 0.47),
+  # not the paper's 0.1 m (x = 0.57, as in Task 1).  Aimed at x = 0.57 the
+  # method stalls: the J2 axis is 0.335 m high, so to reach down to z = 0.2
+  # the forearm slopes steeply down to the hole and its D_min meets the plate
+  # face above it; the arm stops with the flange at (0.50, 0, 0.22), 75 mm
+  # short.  The target is not out of reach: IK finds collision-free poses
+  # with the flange at (0.57, 0, 0.20), up to 32 mm from everything, so the
+  # stall is a local minimum of the method.  Every such pose we found has J2
+  # near its 135 deg limit, far from where the method takes the arm, and
+  # `hybrid` finds no path to one either (paper_task2_paper_depth.yaml keeps
+  # the paper's depth and says what each method does there).
+  # We use the shallower target here because at the paper's depth the arm
+  # never gets past the first target, so the rest of the task (the
+  # intermediate goal, the upper hole) would never be run.
   - {position: [0.49, 0, 0.20], tolerance: 0.005}
   # The hand-placed intermediate goal, in front of the bar between the holes.
   - {position: [0.35, 0, 0.40], tolerance: 0.02}

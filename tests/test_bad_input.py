@@ -84,8 +84,8 @@ def _aux_npy_pickled_1d(tmp: Path) -> None:
 
 
 # Box enclosing the Denso's wrist and flange at the Task 1 start pose
-# (J1 = 120 deg: the end-effector is at about (-0.185, 0.320, 0.615)).
-CAGE_CENTRE = (-0.185, 0.32, 0.615)
+# (the home pose: the end-effector is at about (0.370, 0, 0.615)).
+CAGE_CENTRE = (0.37, 0.0, 0.615)
 CAGE_SIZE = (0.2, 0.2, 0.2)
 
 # (id, scenario data or YAML text, auxiliary-file writer or None,
@@ -143,7 +143,7 @@ CASES = [
      r"finite"),
     ("minus-inf-size", _task1_text("[0.01, 0.9, 0.8]", "[0.01, -.inf, 0.8]"), None, "obstacles[1].size",
      r"finite"),
-    ("nan-start", _task1_text("[120, 0, 90, 0, 90, 0]", "[120, .nan, 90, 0, 90, 0]"), None, "start_deg",
+    ("nan-start", _task1_text("[0, 0, 90, 0, 90, 0]", "[0, .nan, 90, 0, 90, 0]"), None, "start_deg",
      r"finite"),
     # -- consistency
     ("duplicate-obstacle-name", _mut(_ob(1, name="bench")), None, "obstacles[1].name", r"unique"),

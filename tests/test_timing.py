@@ -184,7 +184,9 @@ def test_corner_trajectory_stays_on_the_path(cases, name):
 
 
 def test_through_is_faster_but_leaves_the_path(cases):
-    _, path, lim, _ = cases["paper_task1"]
+    # Task 2's path.  Not Task 1's from the home pose: there "through" is the slower (measured
+    # 4.11 s against 3.14 s for "corners"); from the earlier J1 = 120 deg start it was faster.
+    _, path, lim, _ = cases["paper_task2"]
     tc = time_path(path, lim, method="corners")
     th = time_path(path, lim, method="through")
     assert th.duration_s < tc.duration_s

@@ -134,9 +134,11 @@ def certify_path(checker: CollisionChecker, path, resolution: float = CHECK_RESO
                  stop_at_first: bool = False) -> list[int]:
     """The segments of ``path`` (N, nq) that fail a boolean check every ``resolution`` rad or less.
 
-    Boolean queries through the broad phase (:meth:`CollisionChecker.in_collision`), self-collision
-    included, and the joint limits.  Returns the failing segment indices (row i to row i+1); empty:
-    the path is certified.  A single configuration is segment 0.
+    Every configuration of the path densified to at most ``resolution`` rad
+    (Euclidean) is tested through the broad phase, self-collision included
+    (:meth:`CollisionChecker.in_collision`), and against the joint limits.
+    Returns the failing segment indices (row i to row i+1); empty: the path is
+    certified.  A single configuration is segment 0.
     """
     p = np.asarray(path, float)
     r = checker.robot
@@ -144,22 +146,20 @@ def certify_path(checker: CollisionChecker, path, resolution: float = CHECK_RESO
         return [0]
     if len(p) == 1:
         return [] if r.within_limits(p[0]) and not checker.in_collision(p[0]) else [0]
-    bad = []
-    if not r.within_limits(p[0]) or checker.in_collision(p[0]):
-        bad.append(0)
-        if stop_at_first:
-            return bad
-    for i in range(len(p) - 1):
-        if bad and bad[-1] == i:
-            continue
-        a, b = p[i], p[i + 1]
-        d = b - a
-        n = max(1, math.ceil(float(np.sqrt(d @ d)) / resolution - 1e-9))
-        for k in range(1, n + 1):
-            q = b if k == n else a + (k / n) * d
-            if not r.within_limits(q) or checker.in_collision(q):
-                bad.append(i)
+    rows, seg_of = [p[:1]], [0]
+    for i, (a, b) in enumerate(zip(p[:-1], p[1:], strict=True)):
+        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / resolution - 1e-9))
+        rows.append(a + (np.arange(1, n + 1, dtype=float)[:, None] / n) * (b - a))
+        seg_of.extend([i] * n)
+    dense = np.vstack(rows)
+    ok = np.all((dense >= r.lower - 1e-9) & (dense <= r.upper + 1e-9), axis=1)
+    bad: list[int] = []
+    for k, q in enumerate(dense):
+        s = seg_of[k]
+        if bad and bad[-1] == s:
+            continue  # this segment already failed
+        if not ok[k] or checker.in_collision(q):
+            bad.append(s)
+            if stop_at_first:
                 break
-        if bad and stop_at_first:
-            break
     return bad
