@@ -31,6 +31,10 @@ def adjacent_bodies(model: pin.Model) -> set[tuple[int, int]]:
     return {(int(model.parents[j]), j) for j in range(1, model.njoints)}
 
 
+def _sorted_pair(a: str, b: str) -> tuple[str, str]:
+    return (a, b) if a <= b else (b, a)
+
+
 def _body_pair(a: int, b: int) -> tuple[int, int]:
     return (a, b) if a <= b else (b, a)
 
@@ -97,11 +101,11 @@ def sampled_disabled_pairs(model: pin.Model, collision_model: pin.GeometryModel,
     gd = pin.GeometryData(gm)
     data = model.createData()
     pairs = [(int(p.first), int(p.second)) for p in gm.collisionPairs]
-    key = [tuple(sorted((links[i], links[j]))) for i, j in pairs]
+    key = [_sorted_pair(links[i], links[j]) for i, j in pairs]
     out: dict[tuple[str, str], str] = {}
     for a, b in adjacent_bodies(model):
         if a in body_link and b in body_link and body_link[a] != body_link[b]:
-            out[tuple(sorted((body_link[a], body_link[b])))] = "Adjacent"  # type: ignore[index]
+            out[_sorted_pair(body_link[a], body_link[b])] = "Adjacent"
     same = {k for k in key if k[0] == k[1]}
 
     def touching(q: np.ndarray) -> set[tuple[str, str]]:
