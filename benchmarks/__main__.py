@@ -7,6 +7,7 @@
     .venv/bin/python -m benchmarks points [...]      # clearance to point clouds (points_distance.py)
     .venv/bin/python -m benchmarks timing [...]      # Ruckig timing against TOPP-RA (timing.py)
     .venv/bin/python -m benchmarks ompl [...]        # OMPL alone against hybrid (ompl_vs_hybrid.py)
+    .venv/bin/python -m benchmarks collision [...]   # validity check cost against the broad phase (collision.py)
 
 Run from the repository root.  Everything after the benchmark's name goes to
 that benchmark (``python -m benchmarks mbm --help``).
@@ -37,6 +38,7 @@ SCRIPTS = {
     "points": ("points_distance", "clearance to point clouds: Coal octrees against a KD-tree"),
     "timing": ("timing", "Ruckig timing of the planned paths against TOPP-RA"),
     "ompl": ("ompl_vs_hybrid", "OMPL alone against the hybrid method"),
+    "collision": ("collision", "one validity check: ours against the fastest broad-phase query"),
 }
 
 
@@ -178,6 +180,7 @@ COMMANDS = {
     "points": SCRIPTS["points"][1],
     "timing": SCRIPTS["timing"][1],
     "ompl": SCRIPTS["ompl"][1],
+    "collision": SCRIPTS["collision"][1],
     "soak": "random problems, every robot and method, independent dense checks",
 }
 

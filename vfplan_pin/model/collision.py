@@ -239,16 +239,30 @@ class CollisionChecker:
         if self._broadphase is None:
             self._broadphase = pin.BroadPhaseManager_NaiveCollisionManager(self.robot.model, self.geometry_model,
                                                                           self.geometry_data)
-        hit = bool(pin.computeCollisions(self.robot.model, self.data, self._broadphase, np.asarray(q, float), True))
-        if not hit or not self._self_mesh:
-            return hit
-        # something touches: is it only hulls of a self pair whose meshes do not?
+            self._callback = pin.CollisionCallBackDefault(self.geometry_model, self.geometry_data, True)
+        if not self._self_mesh:
+            return bool(pin.computeCollisions(self.robot.model, self.data, self._broadphase, np.asarray(q, float),
+                                              True))
+        # the first colliding pair; while it is a self pair whose hulls touch but whose meshes do not,
+        # set it aside and ask the broad phase again (the placements stay as updated)
+        cb = self._callback
+        hit = pin.computeCollisions(self.robot.model, self.data, self._broadphase, cb, np.asarray(q, float))
+        if not hit:
+            return False
         gd = self.geometry_data
-        pin.computeCollisions(self.geometry_model, gd, False)  # every pair, placements as just updated
-        for k, r in enumerate(gd.collisionResults):
-            if r.isCollision() and (k not in self._self_mesh or self._mesh_collides(k)):
-                return True
-        return False
+        aside = []
+        try:
+            while hit:
+                k = int(cb.collisionPairIndex)
+                if k not in self._self_mesh or self._mesh_collides(k):
+                    return True
+                gd.deactivateCollisionPair(k)
+                aside.append(k)
+                hit = pin.computeCollisions(self._broadphase, cb)
+            return False
+        finally:
+            for k in aside:
+                gd.activateCollisionPair(k)
 
     #: Security margin [m] of :meth:`segment_in_collision`'s one-call test.
     SWEEP_MARGIN = 0.02

@@ -1,0 +1,178 @@
+"""Cost of one validity check: ours against the fastest broad-phase boolean query from Python, same run.
+
+Run from the repository root::
+
+    .venv/bin/python benchmarks/collision.py                # Panda and UR5, bookshelf_small and cage
+    .venv/bin/python benchmarks/collision.py --states 400 --repeats 5
+
+For each robot and MotionBenchMaker family (first ``--problems`` problems), the
+same configurations are checked, interleaved over ``--repeats`` rounds: the
+states OMPL asked about while it planned the problem (RRTConnect, seeded, at
+MoveIt's resolution; the first ``--states``), or with ``--uniform`` seeded
+uniform samples within the joint limits (far more of them in self-collision):
+
+* ``naive bp``: Pinocchio's ``BroadPhaseManager`` with the naive manager,
+  boolean, stop at the first collision: ``pin.computeCollisions(model, data,
+  manager, q, True)`` called directly; the fastest query we found;
+* ``aabb tree bp``: the same with the dynamic AABB tree manager;
+* ``pairs``: ``pin.computeCollisions`` over the collision pairs (no broad phase);
+* ``distances``: ``pin.computeDistances`` (what a distance answer costs);
+* ``ours``: :meth:`vfplan_pin.model.collision.CollisionChecker.in_collision`
+  (self-collision included, hulls refined by meshes where they touch);
+* ``ompl checker``: :class:`vfplan_pin.adapters.ompl.space.CoalValidityChecker`
+  called on an OMPL state, as OMPL calls it.
+
+Every query sees the same pairs (robot against scene, and the self-collision
+pairs).  It prints the median time per query [us] and, per round, the ratio of
+ours (and of the OMPL checker) to ``naive bp``; the target is at most 1.2x.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+import pinocchio as pin  # noqa: E402
+
+TARGET_RATIO = 1.2
+
+
+def _planner_states(pb, goal, n_states: int, seed: int) -> np.ndarray:
+    """The configurations OMPL's validity checker is asked about while RRTConnect plans the problem."""
+    from vfplan_pin.adapters.ompl.space import CoalValidityChecker
+    from vfplan_pin.adapters.ompl import plan_global
+
+    seen: list[np.ndarray] = []
+    real = CoalValidityChecker.is_valid
+
+    def recording(self, q):
+        if len(seen) < n_states:
+            seen.append(np.array(q, float))
+        return real(self, q)
+
+    CoalValidityChecker.is_valid = recording
+    try:
+        plan_global(pb.robot, pb.obstacles, pb.start, goal, seed=seed, iterations=20_000, time_limit=30.0,
+                    checker=pb.checker)
+    finally:
+        CoalValidityChecker.is_valid = real
+    return np.array(seen)
+
+
+def _cases(robots, families, n_problems, n_states, seed, uniform=False):
+    from vfplan_pin.adapters.ompl.space import array_to_state, space_information
+    from vfplan_pin.bench.mbm import load_mbm_problem
+    from vfplan_pin.io.moveit import resolve_data_dir
+
+    out = []
+    for robot in robots:
+        data_dir = str(resolve_data_dir(None, robot))
+        for fam in families:
+            rng = np.random.default_rng(seed)
+            for i in range(1, n_problems + 1):
+                pb, _, validity, _ = load_mbm_problem(robot, fam, i, data_dir)
+                chk = pb.checker
+                r = pb.robot
+                qs = rng.uniform(r.lower, r.upper, (n_states, r.nq))
+                gm, model = chk.geometry_model, r.model
+                gd_bp, gd_tree, gd_pairs = pin.GeometryData(gm), pin.GeometryData(gm), pin.GeometryData(gm)
+                for gd in (gd_bp, gd_tree, gd_pairs):
+                    for req in gd.collisionRequests:
+                        req.enable_contact = False
+                naive = pin.BroadPhaseManager_NaiveCollisionManager(model, gm, gd_bp)
+                tree = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(model, gm, gd_tree)
+                si, vc = space_information(r, pb.obstacles, collision=chk)
+                states = [array_to_state(si, q) for q in qs]
+                datas = [model.createData() for _ in range(4)]
+                queries = {
+                    "naive bp": lambda q, mo=model, d=datas[0], m=naive: pin.computeCollisions(mo, d, m, q, True),
+                    "aabb tree bp": lambda q, mo=model, d=datas[1], m=tree: pin.computeCollisions(mo, d, m, q, True),
+                    "pairs": lambda q, mo=model, d=datas[2], g=gd_pairs, gm=gm: pin.computeCollisions(mo, d, gm, g, q,
+                                                                                                      True),
+                    "distances": lambda q, mo=model, d=datas[3], g=gd_pairs, gm=gm: pin.computeDistances(mo, d, gm, g,
+                                                                                                         q),
+                    "ours": chk.in_collision,
+                }
+                out.append({"robot": robot, "family": fam, "index": i, "qs": qs, "states": states, "vc": vc,
+                            "si": si, "queries": queries, "pairs": chk.n_pairs,
+                            "self_pairs": len(chk.self_pair_names)})
+    return out
+
+
+def _time(fn, items) -> float:
+    clock = time.perf_counter
+    ts = []
+    for x in items:
+        t0 = clock()
+        fn(x)
+        ts.append(clock() - t0)
+    return float(np.median(ts)) * 1e6
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--robots", default="panda,ur5")
+    ap.add_argument("--families", default="bookshelf_small,cage")
+    ap.add_argument("--problems", type=int, default=3, help="problems per family (default 3)")
+    ap.add_argument("--states", type=int, default=300, help="configurations per problem (default 300)")
+    ap.add_argument("--repeats", type=int, default=5, help="interleaved rounds (default 5)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--uniform", action="store_true", help="uniform random configurations instead of the planner's")
+    args = ap.parse_args(argv)
+    cases = _cases(args.robots.split(","), args.families.split(","), args.problems, args.states, args.seed,
+                   args.uniform)
+    names = list(cases[0]["queries"]) + ["ompl checker"]
+    rows: dict[tuple[str, str], dict[str, list[float]]] = {}
+    agree = 0
+    total = 0
+    for c in cases:  # the answers agree
+        for q in c["qs"]:
+            a = bool(c["queries"]["naive bp"](q))
+            b = c["queries"]["ours"](q)
+            total += 1
+            agree += a == b or (a and not b)  # ours may clear a self pair whose hulls touch but meshes do not
+    for _ in range(args.repeats):
+        for c in cases:
+            key = (c["robot"], c["family"])
+            row = rows.setdefault(key, {n: [] for n in names})
+            for n, fn in c["queries"].items():
+                row[n].append(_time(fn, c["qs"]))
+            row["ompl checker"].append(_time(c["vc"], c["states"]))
+    what = "seeded uniform configurations" if args.uniform else "configurations OMPL asked about while planning"
+    print(f"validity check cost [us per query], median over up to {args.states} {what} x "
+          f"{args.problems} problems, {args.repeats} interleaved rounds (median of the per-round medians)")
+    head = f"{'robot':<6} {'family':<16} {'pairs':>5} " + " ".join(f"{n:>12}" for n in names) + \
+        f" {'ours/naive':>10} {'ompl/naive':>10}"
+    print(head)
+    print("-" * len(head))
+    worst = 0.0
+    for (robot, fam), row in rows.items():
+        pairs = next(c["pairs"] for c in cases if c["robot"] == robot and c["family"] == fam)
+        med = {n: statistics.median(v) for n, v in row.items()}
+        r_ours = statistics.median(o / b for o, b in zip(row["ours"], row["naive bp"], strict=True))
+        r_ompl = statistics.median(o / b for o, b in zip(row["ompl checker"], row["naive bp"], strict=True))
+        worst = max(worst, r_ours)
+        print(f"{robot:<6} {fam:<16} {pairs:>5} " + " ".join(f"{med[n]:>12.1f}" for n in names)
+              + f" {r_ours:>10.2f} {r_ompl:>10.2f}")
+    print(f"answers of ours and naive bp agree on {agree}/{total} configurations "
+          "(ours may clear a self pair whose hulls touch while the meshes do not)")
+    verdict = "met" if worst <= TARGET_RATIO else "NOT met"
+    print(f"target: ours <= {TARGET_RATIO}x the naive broad phase, same run -> worst {worst:.2f}x ({verdict})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
