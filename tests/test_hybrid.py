@@ -1,4 +1,4 @@
-"""The hybrid method (OMPL intermediate goals + the VF layer) and the ompl baseline."""
+"""The hybrid method (OMPL's certified path + the VF layer's elastic band) and the ompl baseline."""
 
 from __future__ import annotations
 
@@ -12,8 +12,9 @@ import pytest
 from vfplan_pin import CollisionChecker, Status, build_problem, load_scenario, make_planner, parse_scenario, plan
 from vfplan_pin.adapters.ompl import densify
 from vfplan_pin.cli.main import main
-from vfplan_pin.engine.loop import RunOutcome
-from vfplan_pin.methods.hybrid import HybridPlanner, cut_waypoints
+from vfplan_pin.engine.band import refine_band
+from vfplan_pin.methods.hybrid import HybridPlanner
+from vfplan_pin.model.paths import certify_path, path_length, smoothness
 
 REPO = Path(__file__).resolve().parent.parent
 SCENARIOS = REPO / "scenarios"
@@ -46,7 +47,7 @@ def test_hybrid_solves_task2_unseeded(unseeded):
     res = pl.plan(pb.start, pb.targets)
     assert res.status is Status.REACHED and res.success and res.targets_reached == 2
     assert _dense_clear(pb, res.path) > 0.0  # independent dense re-check between steps
-    assert pl.info["intermediate_goals"] > 0 and pl.info["ompl_time_s"] > 0
+    assert pl.info["ompl_time_s"] > 0 and pl.info["ompl_solves"] >= 2
     assert res.method == "hybrid"
     # target_steps are the real targets only, in order, each reached there
     assert len(res.target_steps) == 2 and res.target_steps == sorted(res.target_steps)
@@ -79,31 +80,65 @@ def test_a_wall_that_defeats_vf_is_solved_by_hybrid():
     assert res.success and _dense_clear(pb, res.path) > 0.0
 
 
-def test_stall_then_replan(monkeypatch):
-    """When the VF layer stalls, OMPL plans again from where it stopped, and the run goes on."""
+def test_a_failed_global_plan_is_tried_again(monkeypatch):
+    """When the first global plan finds nothing, hybrid plans again with a new seed (ompl does not)."""
+    from vfplan_pin.adapters import ompl as vo
+
     sc = load_scenario(SCENARIOS / "ur5_box.yaml")
     pb = build_problem(_method(sc, "hybrid"))
     pl: HybridPlanner = make_planner(pb)
-    real = pl.vf.run
-    calls = []
+    real = vo.plan_global
+    seeds = []
 
-    def stall_first(q, targets, rests=None, trace=None, keep_colliding_step=True):
-        before = 0 if trace is None else trace.steps
-        out, ref, trace = real(q, targets, rests, trace, keep_colliding_step)
-        calls.append(np.array(q))
-        if len(calls) == 1:  # pretend the first drive got stuck half-way
-            trace.truncate(before + max(1, out.steps // 2))
-            stuck = RunOutcome(status=Status.STALLED, q=trace.path[-1].copy(), v=np.zeros_like(q),
-                               steps=trace.steps - before)
-            return stuck, ref, trace
-        return out, ref, trace
+    def fail_first(*a, **k):
+        seeds.append(k["seed"])
+        gp = real(*a, **k)
+        return dataclasses.replace(gp, status=Status.NO_PATH) if len(seeds) == 1 else gp
 
-    monkeypatch.setattr(pl.vf, "run", stall_first)
+    monkeypatch.setattr(vo, "plan_global", fail_first)
     res = pl.plan(pb.start, pb.targets)
-    assert res.success
-    assert pl.info["replans"] == 1 and len(calls) == 2
-    assert not np.allclose(calls[1], calls[0])  # the replan started where the first drive stopped
-    assert any(np.allclose(calls[1], q) for q in res.path)  # ... which is on the returned path
+    assert res.success and pl.info["replans"] == 1 and len(set(seeds)) == 2
+    seeds.clear()
+    om = make_planner(pb, "ompl")
+    assert not om.plan(pb.start, pb.targets).success and len(seeds) == 1
+
+
+@pytest.mark.parametrize("name", ["paper_task1", "ur5_box", "panda_box"])
+def test_hybrid_never_loses_to_its_seed(name):
+    """Same seed and budget: hybrid solves what ompl solves, and its path is certified, no longer than 1.1x,
+    no less smooth, and at least as clear."""
+    sc = load_scenario(SCENARIOS / f"{name}.yaml")
+    om = plan(_method(sc, "ompl"))
+    pb = build_problem(_method(sc, "hybrid"))
+    pl = make_planner(pb)
+    hy = pl.plan(pb.start, pb.targets)
+    assert om.success and hy.success
+    assert not certify_path(pb.checker, hy.path)
+    assert path_length(hy.path) <= 1.1 * path_length(om.path) + 1e-9
+    assert smoothness(hy.path) <= smoothness(om.path) * (1 + 1e-9) + 1e-12
+    assert hy.min_clearance_m >= om.min_clearance_m - 1e-6
+    assert 0.0 <= pl.info["vf_refined_fraction"] <= 1.0
+    assert pl.info["vf_refined_fraction"] + pl.info["vf_kept_fraction"] == pytest.approx(1.0)
+
+
+def test_the_band_keeps_the_input_unless_it_proves_more_clearance():
+    """refine_band: a refined path passes a margin the input fails; with no room to prove it, the input stays."""
+    sc = load_scenario(SCENARIOS / "paper_task1.yaml")
+    pb = build_problem(_method(sc, "ompl"))
+    om = make_planner(pb).plan(pb.start, pb.targets)
+    pl = make_planner(pb, "hybrid")
+    waypoints = om.path[:: max(1, len(om.path) // 6)]
+    waypoints = np.vstack([waypoints, om.path[-1:]])
+    out, rep = refine_band(pl.vf.engine, waypoints)
+    assert not certify_path(pb.checker, out)
+    if rep.refined_pieces:
+        m = rep.margin_after_m[0]
+        assert not certify_path(pb.checker, out, margin=m) and certify_path(pb.checker, waypoints, margin=m)
+    else:
+        np.testing.assert_array_equal(out, waypoints)
+    out0, rep0 = refine_band(pl.vf.engine, waypoints, margins=())
+    np.testing.assert_array_equal(out0, waypoints)
+    assert rep0.refined_pieces == 0
 
 
 def test_ompl_method_is_the_global_path_alone():
@@ -117,18 +152,11 @@ def test_ompl_method_is_the_global_path_alone():
     assert res.final_error_m <= 0.005
 
 
-def test_cut_waypoints_by_hand():
-    path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])  # length 2
-    w = cut_waypoints(path, 0.5)
-    np.testing.assert_allclose(w, [[0.5, 0], [1, 0], [1, 0.5], [1, 1]])
-    np.testing.assert_allclose(cut_waypoints(path, 5.0), [[1, 1]])
-
-
 def test_cli_hybrid_metrics_and_compare(tmp_path, capsys):
     out = tmp_path / "h"
     assert main(["plan", str(SCENARIOS / "ur5_box.yaml"), "--method", "hybrid", "--out", str(out), "--quiet"]) == 0
     m = json.loads((out / "metrics.json").read_text())
-    for k in ("global_planner", "ompl_time_s", "replans", "intermediate_goals"):
+    for k in ("global_planner", "ompl_time_s", "replans", "vf_refined_fraction", "vf_kept_fraction"):
         assert k in m
     assert m["global_planner"] == "RRTConnect" and m["method"] == "hybrid"
     rc = main(["compare", str(SCENARIOS / "ur5_box.yaml"), "--methods", "vf,hybrid,ompl", "--out", str(tmp_path / "c")])

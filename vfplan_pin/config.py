@@ -39,7 +39,6 @@ __all__ = [
     "DynamicsParams",
     "TerminationParams",
     "HybridParams",
-    "WAYPOINT_SPACING_RAD",
     "PlannerConfig",
     "METHOD_NAMES",
     "PAPER_DAMPING_TIME",
@@ -195,13 +194,14 @@ class TerminationParams:
             _check_positive(self, ("max_time_s",))
 
 
-#: Joint-space path length between the hybrid method's intermediate goals [rad].
-WAYPOINT_SPACING_RAD = 0.5
-
-
 @dataclass(frozen=True, kw_only=True)
 class HybridParams:
-    """The hybrid and ompl methods (:mod:`vfplan_pin.hybrid`).
+    """The hybrid and ompl methods (:mod:`vfplan_pin.methods.hybrid`).
+
+    The global plan is OMPL's (certified); the hybrid's VF layer then bends it
+    away from obstacles with the 3D-F2 field, as an elastic band
+    (:mod:`vfplan_pin.engine.band`, whose module docstring gives the model and
+    the rule that keeps a band only where it is provably no worse).
 
     Attributes:
         global_planner: An OMPL geometric planner by name (RRTConnect, RRT, PRM, ...).
@@ -212,55 +212,45 @@ class HybridParams:
             so for a given seed the outcome does not depend on the machine's speed);
             ``None``: no iteration budget, ``time_limit_s`` alone
             (:func:`vfplan_pin.adapters.ompl.plan_global`'s ``iterations``).
-        waypoint_spacing_rad: Path length between intermediate goals [rad].
-        waypoint_tolerance_m: How close the end-effector must come to an
-            intermediate goal before the next one [m].
-        max_replans: Global replans allowed per target when the VF layer stalls.
+        max_replans: ``hybrid``: global plans tried again, with a new seed, when one finds no path.
         ik_restarts, ik_solutions: IK random restarts, and solutions to collect
             (the one nearest the current configuration is used).
         goal_margin_m: Clearance an IK goal configuration must have [m].
-        path_margin_m: Clearance every state of the global path must have [m]
-            (room for the VF layer to deviate from it).
-        k_att: The VF layer's attraction limit Katt [N] (replaces the paper's 200).
-        stiffness: The joint springs' stiffness k_sp [N m/rad], every joint;
-            their rest position is the current intermediate goal.
-        connect_rad: Within this joint distance [rad] of a target's goal
-            configuration, a stalled VF layer finishes along the straight,
-            densely checked joint-space segment.
-
-    Measured on Tasks 1, 2 and 2 unseeded (RRTConnect, seed 0): with the
-    paper's Katt = 200 N and k_sp = 0.5 the VF layer ran the wrist into the
-    plate on all three (the pull to the next goal beats Kf = 100 N); Katt =
-    20 N stalled Task 1 (the field wins near the hole); Katt = 50 N with
-    k_sp = 20 N m/rad reached all three without a collision.  Goal spacing,
-    measured with seeds 0-2 on Tasks 1, 2, 2 unseeded and the UR5 and Panda
-    box scenes (15 runs each): 0.1 rad reached 13 (2 IK failures at 50
-    restarts), 0.25 rad 11 (2 stalls), 0.5 rad 13 (the same 2 IK failures,
-    now fixed with 200 restarts) with the fewest iterations (Task 1: 484 vs
-    1114 at 0.1 rad).  So :data:`WAYPOINT_SPACING_RAD` is 0.5 rad.
+        path_margin_m: Clearance every state of the global path must have [m].
+        band_iterations: Elastic-band iterations of the VF layer (0: the global path as it is).
+        band_spacing_rad: Joint spacing of the band's configurations [rad].
+        band_contraction: The band's internal springs' step gain, in (0, 0.5].
+        band_step_rad: Largest step of a fully pushed band configuration per iteration [rad].
+        band_er: The band's speed ratio Er of eq (10) [-] (a band has no speed; Er = 0 would make the
+            field a step at D_min).
     """
 
     global_planner: str = "RRTConnect"
     time_limit_s: float = 2.0
     ompl_iterations: int | None = None
-    waypoint_spacing_rad: float = WAYPOINT_SPACING_RAD
-    waypoint_tolerance_m: float = 0.01
     max_replans: int = 3
     ik_restarts: int = 200
     ik_solutions: int = 4
     goal_margin_m: float = 0.005
     path_margin_m: float = 0.0
-    k_att: float = 50.0
-    stiffness: float = 20.0
-    connect_rad: float = 0.3
+    band_iterations: int = 20
+    band_spacing_rad: float = 0.1
+    band_contraction: float = 0.25
+    band_step_rad: float = 0.02
+    band_er: float = 0.5
 
     def __post_init__(self) -> None:
-        _check_positive(self, ("time_limit_s", "waypoint_spacing_rad", "waypoint_tolerance_m", "goal_margin_m",
-                               "k_att", "stiffness", "connect_rad"))
+        _check_positive(self, ("time_limit_s", "goal_margin_m", "band_spacing_rad", "band_step_rad", "band_er"))
         if not (0.0 <= self.path_margin_m < 1.0):
             raise ConfigError("HybridParams.path_margin_m", "a clearance in [0, 1) m", self.path_margin_m)
         if not (_is_int(self.max_replans) and 0 <= self.max_replans <= 100):
             raise ConfigError("HybridParams.max_replans", "an integer in [0, 100]", self.max_replans)
+        if not (_is_int(self.band_iterations) and 0 <= self.band_iterations <= 10_000):
+            raise ConfigError("HybridParams.band_iterations", "an integer in [0, 10000]", self.band_iterations)
+        if not (0.0 < self.band_contraction <= 0.5):
+            raise ConfigError("HybridParams.band_contraction", "a gain in (0, 0.5]", self.band_contraction)
+        if not self.band_er <= 1.0:
+            raise ConfigError("HybridParams.band_er", "a speed ratio in (0, 1]", self.band_er)
         for name in ("ik_restarts", "ik_solutions"):
             v = getattr(self, name)
             if not (_is_int(v) and 1 <= v <= 10_000):

@@ -98,6 +98,8 @@ def _hybrid_from_node(node: Node | None) -> HybridParams:
             kwargs[key] = child.integer(min_value=1, max_value=1_000_000_000)
         elif key in ("max_replans",):
             kwargs[key] = child.integer(min_value=0, max_value=100)
+        elif key == "band_iterations":
+            kwargs[key] = child.integer(min_value=0, max_value=10_000)
         elif key in ("ik_restarts", "ik_solutions"):
             kwargs[key] = child.integer(min_value=1, max_value=10_000)
         else:

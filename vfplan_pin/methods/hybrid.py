@@ -1,43 +1,44 @@
-"""The hybrid method (``--method hybrid``): OMPL finds intermediate goals, the VF layer drives.
+"""The hybrid method (``--method hybrid``): OMPL plans globally, the VF layer refines the path.
 
 The paper: "the virtual force based approach is a local method and will suffer
 from the existence of local minima ... In task 2, the manipulator still needs a
-pre-planned intermediate goal."  Here that goal comes from a global planner:
+pre-planned intermediate goal."  Here the whole pre-planned path comes from a
+global planner, and the paper's field refines it:
 
 1. **Goal configurations.**  Each Cartesian target becomes a collision-free
    joint configuration by damped least-squares IK with seeded restarts
-   (:func:`vfplan_pin.ik.solve_ik`), the one nearest the current configuration.
+   (:func:`vfplan_pin.model.ik.solve_ik`), the one nearest the current
+   configuration; a joint-space goal is used as it is.
 2. **The global path.**  OMPL (RRTConnect by default, any geometric planner by
-   name) in joint space with Coal validity checking, simplified with OMPL's
-   PathSimplifier and checked densely with Coal (:func:`vfplan_pin.ompl.plan_global`).
-3. **Intermediate goals.**  The simplified path is cut into sparse
-   intermediate goals, one every :attr:`HybridParams.waypoint_spacing_rad` of
-   joint-space path length (measured choice: see :data:`WAYPOINT_SPACING_RAD`).
-   The VF layer drives from one to the next, pulling the end-effector to each
-   goal's position, with the joint springs' rest position moved to that goal's
-   configuration.
-4. **Recovery.**  When the VF layer stalls (a local minimum) or its next state
-   would collide (that state is dropped), OMPL plans again from the current
-   state; at most :attr:`HybridParams.max_replans` times.  Within
-   :attr:`HybridParams.connect_rad` of the goal configuration a stalled layer
-   finishes along the straight, densely checked segment; when the retries are
-   spent, a fresh global path is followed as it is.  The metrics count each
-   (``replans``, ``connections``, ``ompl_segments``).
+   name) at MoveIt's motion resolution, simplified, then certified every
+   0.01 rad, self-collision included (:func:`vfplan_pin.adapters.ompl.plan_global`).
+   With the same seed and budget it is exactly ``ompl``'s path; when it finds
+   none, it is tried again with a new seed (:attr:`HybridParams.max_replans`).
+3. **The VF layer.**  The certified path is bent away from the obstacles by
+   the 3D-F2 field of eqs (10)-(14), through eqs (17)-(21), as an elastic band
+   (:func:`vfplan_pin.engine.band.refine_band`).  The band replaces the path
+   only where it is certified and provably no worse: no longer than 1.1x, not
+   less smooth, clear by a margin the global path is not.  A certified global
+   path, once in hand, is never discarded: the result is the band or the
+   global path.
 
-The ``ompl`` method is the global planner alone (RRTConnect plus
-simplification, no VF), for comparison.
+So ``hybrid`` solves every problem ``ompl`` solves with the same seed and
+budget, and more where a new seed finds a path.  ``info`` reports what the
+layer did (``vf_refined_fraction``, ``vf_kept_fraction``,
+``vf_refined_clearance_at_least_m``, ``vf_global_clearance_below_m``, lengths).
+
+The ``ompl`` method is the global path alone, for comparison.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import math
 import time
 from collections.abc import Sequence
 
 import numpy as np
 
 from vfplan_pin.config import PlannerConfig
+from vfplan_pin.engine.band import refine_band
 from vfplan_pin.engine.result import PlanResult, Status, Target
 from vfplan_pin.engine.trace import Trace, result_from_trace
 from vfplan_pin.methods.vf import VirtualForcePlanner
@@ -47,43 +48,21 @@ from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.paths import certify_path, densify
 from vfplan_pin.model.robot import Robot
 
-__all__ = ["HybridPlanner", "OmplOnlyPlanner", "cut_waypoints"]
-
-
-def cut_waypoints(path: np.ndarray, spacing: float) -> np.ndarray:
-    """Sparse intermediate goals along a joint path: one per ``spacing`` [rad] of length.
-
-    The goals are evenly spaced by arc length along the path's straight
-    joint-space segments (which the global planner checked densely), so each
-    lies on the checked path; the start is dropped and the final configuration
-    kept.
-    """
-    path = np.asarray(path, float)
-    if len(path) < 2:
-        return path[-1:].copy()
-    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    total = float(s[-1])
-    n = max(1, int(math.ceil(total / spacing - 1e-9)))
-    out = []
-    for k in range(1, n + 1):
-        sk = total * k / n
-        i = min(int(np.searchsorted(s, sk, side="right")) - 1, len(seg) - 1)
-        t = 0.0 if seg[i] <= 0 else (sk - s[i]) / seg[i]
-        out.append(path[i] + min(max(t, 0.0), 1.0) * (path[i + 1] - path[i]))
-    out[-1] = path[-1].copy()
-    return np.array(out)
+__all__ = ["HybridPlanner", "OmplOnlyPlanner"]
 
 
 class HybridPlanner:
-    """OMPL intermediate goals + the VF layer, with replanning when VF stalls.
+    """OMPL's certified global path, refined by the VF layer (an elastic band in the 3D-F2 field).
 
     Args:
         robot, obstacles, allowed_contacts: The problem.
-        config: Planner parameters; ``config.hybrid`` holds this method's own.
+        config: Planner parameters; ``config.hybrid`` holds this method's own, ``config.field`` the field's.
+        checker: The shared collision checker of this robot and scene (default: a new one).
     """
 
     method = "hybrid"
+    #: the VF layer refines the global path and a failed global plan is tried again (``ompl``: neither)
+    refines = True
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], config: PlannerConfig | None = None,
                  allowed_contacts: Sequence[tuple[str, str]] = (), *, checker: CollisionChecker | None = None):
@@ -91,14 +70,9 @@ class HybridPlanner:
         self.obstacles = list(obstacles)
         self.config = config or PlannerConfig(method="hybrid")
         self.allowed_contacts = tuple(allowed_contacts)
-        h = self.config.hybrid
-        n = robot.nq
-        vf_config = self.config.replace(
-            method="vf",
-            attraction=dataclasses.replace(self.config.attraction, k_att=h.k_att),
-            dynamics=dataclasses.replace(self.config.dynamics, stiffness=tuple([h.stiffness] * n)),
-        )
-        self.vf = VirtualForcePlanner(robot, self.obstacles, vf_config, allowed_contacts, checker=checker)
+        # the VF layer's field and kinematics (the paper's, ellipsoids): the engine of a vf planner
+        self.vf = VirtualForcePlanner(robot, self.obstacles, self.config.replace(method="vf"), allowed_contacts,
+                                      checker=checker)
         self.checker = self.vf.checker  # one collision checker for the VF layer, OMPL and the checks
         #: what the last plan did (for metrics)
         self.info: dict = {}
@@ -108,11 +82,11 @@ class HybridPlanner:
 
     def _new_info(self) -> dict:
         h = self.config.hybrid
-        return {"global_planner": h.global_planner, "ompl_time_s": 0.0, "replans": 0, "intermediate_goals": 0,
-                "ik_time_s": 0.0, "connections": 0, "ompl_segments": 0, "ompl_solves": 0, "ompl_iterations": 0,
-                "ompl_budget_exhausted": 0, "ompl_time_cap_hits": 0,
-                # the VF layer's own constants (HybridParams.k_att, .stiffness), reported as used
-                "vf_layer_k_att_n": float(h.k_att), "vf_layer_stiffness_nm_per_rad": float(h.stiffness)}
+        return {"global_planner": h.global_planner, "ompl_time_s": 0.0, "replans": 0, "ik_time_s": 0.0,
+                "ompl_solves": 0, "ompl_iterations": 0, "ompl_budget_exhausted": 0, "ompl_time_cap_hits": 0,
+                "vf_time_s": 0.0, "vf_refined_fraction": 0.0, "vf_kept_fraction": 1.0,
+                "vf_refined_clearance_at_least_m": None, "vf_global_clearance_below_m": None,
+                "global_length_rad": 0.0, "refined_length_rad": 0.0}
 
     def _goal(self, target: Target, q_near: np.ndarray, seed: int) -> np.ndarray | None:
         """The goal configuration: the target's own (joint-space goal), else a collision-free IK solution."""
@@ -127,7 +101,7 @@ class HybridPlanner:
         return res.q
 
     def _global(self, q: np.ndarray, goal_q: np.ndarray, seed: int):
-        """One dense-checked global plan q -> goal_q; its OMPL time is added to ``info``."""
+        """One certified global plan q -> goal_q; what OMPL spent is added to ``info``."""
         from vfplan_pin.adapters.ompl import plan_global
 
         h = self.config.hybrid
@@ -142,6 +116,24 @@ class HybridPlanner:
         info["ompl_time_cap_hits"] += int(gp.time_cap_hit)
         return gp
 
+    def _refine(self, path: np.ndarray) -> np.ndarray:
+        """The VF layer: the band where it is provably no worse, the global path elsewhere."""
+        h = self.config.hybrid
+        t0 = time.perf_counter()
+        out, rep = refine_band(self.vf.engine, path, iterations=h.band_iterations, spacing=h.band_spacing_rad,
+                               contraction=h.band_contraction, step_rad=h.band_step_rad, er=h.band_er)
+        info = self.info
+        info["vf_time_s"] += time.perf_counter() - t0
+        info["global_length_rad"] += rep.length_before_rad
+        info["refined_length_rad"] += rep.length_after_rad
+        self._refined_len += rep.refined_length_fraction * rep.length_before_rad
+        if rep.margin_after_m:
+            m = min(rep.margin_after_m)
+            prev = info["vf_refined_clearance_at_least_m"]
+            info["vf_refined_clearance_at_least_m"] = m if prev is None else min(prev, m)
+            info["vf_global_clearance_below_m"] = info["vf_refined_clearance_at_least_m"]
+        return out
+
     def plan(self, start: np.ndarray, targets: Sequence[Target]) -> PlanResult:
         h = self.config.hybrid
         seed = self.config.seed
@@ -149,60 +141,37 @@ class HybridPlanner:
         q = np.array(start, float)
         self.vf.check_start(q)
         self.info = self._new_info()
+        self._refined_len = 0.0
         trace = self.vf.engine.new_trace()
         trace.start(q)
-        reached = 0
-        status, message = Status.REACHED, ""
+        reached, status, message = 0, Status.REACHED, ""
         for ti, target in enumerate(targets):
             goal_q = self._goal(target, q, seed + 1000 * ti)
             if goal_q is None:
                 status, message = Status.UNREACHABLE, f"no collision-free IK configuration for target {ti + 1}"
                 break
+            gp = self._global(q, goal_q, seed + 104729 * ti)  # ompl's seed: the same path
             attempt = 0
-            while True:
+            while not gp.success and self.refines and attempt < h.max_replans:
+                attempt += 1
+                self.info["replans"] += 1
                 gp = self._global(q, goal_q, seed + 7919 * attempt + 104729 * ti)
-                if not gp.success:
-                    status, message = Status.NO_PATH, f"global planner found no path to target {ti + 1}: {gp.message}"
-                    break
-                goals = cut_waypoints(gp.path, h.waypoint_spacing_rad)
-                self.info["intermediate_goals"] += len(goals) - 1
-                subs = [Target(position=tuple(self.robot.ee_position(w)), tolerance=h.waypoint_tolerance_m)
-                        for w in goals[:-1]] + [target]
-                # a colliding step is dropped: OMPL replans from the last free state
-                out, _, trace = self.vf.run(q, subs, rests=list(goals), trace=trace, keep_colliding_step=False)
-                q = out.q.copy()
-                if out.status is Status.REACHED:
-                    reached += 1
-                    trace.target_steps.append(trace.steps)
-                    break
-                if out.status in (Status.STALLED, Status.COLLISION, Status.MAX_ITERATIONS):
-                    if self._connect(q, goal_q, trace):
-                        trace.target_steps.append(trace.steps)
-                        q = goal_q.copy()
-                        reached += 1
-                        self.info["connections"] += 1
-                        break
-                    if attempt < h.max_replans:
-                        attempt += 1
-                        self.info["replans"] += 1
-                        continue
-                    # the VF layer is out of retries: follow a fresh global path as it is
-                    gp = self._global(q, goal_q, seed + 7919 * (attempt + 1) + 104729 * ti)
-                    if gp.success and self._follow(gp.path, trace, certified=True):
-                        trace.target_steps.append(trace.steps)
-                        q = goal_q.copy()
-                        reached += 1
-                        self.info["ompl_segments"] += 1
-                        break
-                status, message = out.status, f"target {ti + 1}: {out.status} (after {attempt} replans)"
+            if not gp.success:
+                status, message = Status.NO_PATH, f"global planner found no path to target {ti + 1}: {gp.message}"
                 break
-            if status is not Status.REACHED:
-                break
-        if status is Status.REACHED:
-            message = (f"reached {reached} target(s) in {trace.steps} iterations, "
-                       f"{self.info['intermediate_goals']} intermediate goals, {self.info['replans']} replans, "
-                       f"{self.info['connections']} final connections, "
-                       f"{self.info['ompl_segments']} followed OMPL paths")
+            path = self._refine(gp.path) if self.refines and h.band_iterations > 0 else gp.path
+            self._follow(path, trace, certified=True)  # certified: plan_global's, or the band's
+            trace.target_steps.append(trace.steps)
+            q = gp.path[-1].copy()
+            reached += 1
+        g = self.info["global_length_rad"]
+        self.info["vf_refined_fraction"] = self._refined_len / g if g > 0 else 0.0
+        self.info["vf_kept_fraction"] = 1.0 - self.info["vf_refined_fraction"]
+        if status is Status.REACHED and self.refines:
+            message = (f"reached {reached} target(s): {self.info['vf_refined_fraction'] * 100:.0f} % of the global "
+                       f"path refined by the VF layer ({g:.2f} -> {self.info['refined_length_rad']:.2f} rad)")
+        elif status is Status.REACHED:
+            message = f"reached {reached} target(s): {len(trace.path)} configurations at <= 0.01 rad"
         return self._result(trace, status, message, targets, reached, time.perf_counter() - t_start)
 
     def _result(self, trace: Trace, status: Status, message: str, targets: Sequence[Target], reached: int,
@@ -215,12 +184,6 @@ class HybridPlanner:
                                  final_error_m=float(np.linalg.norm(np.asarray(last.position) - ee)),
                                  message=message, carrier_joints=tuple(field.carrier_joints),
                                  carrier_names=tuple(field.carrier_names), compute_time_s=compute_time_s)
-
-    def _connect(self, q: np.ndarray, goal_q: np.ndarray, trace: Trace) -> bool:
-        """Append the straight joint segment to a goal configuration, if short and collision-free."""
-        if float(np.linalg.norm(goal_q - q)) > self.config.hybrid.connect_rad:
-            return False
-        return self._follow(np.array([q, goal_q]), trace)
 
     def _follow(self, waypoints: np.ndarray, trace: Trace, certified: bool = False) -> bool:
         """Append a joint path followed as it is (densified to 0.01 rad), if every state of it is collision-free.
@@ -237,37 +200,12 @@ class HybridPlanner:
 
 
 class OmplOnlyPlanner(HybridPlanner):
-    """The global planner alone (``--method ompl``): IK goals, RRTConnect, simplification, no VF.
+    """The global planner alone (``--method ompl``): IK goals, RRTConnect, simplification, certification, no VF.
 
-    The path is the simplified OMPL path, densified to at most 0.01 rad between
-    configurations (the resolution it was checked at); "iterations" are those
-    configurations.
+    The path is the certified OMPL path, densified to at most 0.01 rad between
+    configurations (the resolution it was certified at); "iterations" are those
+    configurations.  No retry with a new seed: one global plan per target.
     """
 
     method = "ompl"
-
-    def plan(self, start: np.ndarray, targets: Sequence[Target]) -> PlanResult:
-        seed = self.config.seed
-        t_start = time.perf_counter()
-        q = np.array(start, float)
-        self.vf.check_start(q)
-        self.info = self._new_info()
-        trace = self.vf.engine.new_trace()
-        trace.start(q)
-        reached, status, message = 0, Status.REACHED, ""
-        for ti, target in enumerate(targets):
-            goal_q = self._goal(target, q, seed + 1000 * ti)
-            if goal_q is None:
-                status, message = Status.UNREACHABLE, f"no collision-free IK configuration for target {ti + 1}"
-                break
-            gp = self._global(q, goal_q, seed + 104729 * ti)
-            if not gp.success:
-                status, message = Status.NO_PATH, f"global planner found no path to target {ti + 1}: {gp.message}"
-                break
-            self._follow(gp.path, trace, certified=True)  # plan_global certified it (every 0.01 rad)
-            trace.target_steps.append(trace.steps)
-            q = gp.path[-1].copy()
-            reached += 1
-        if status is Status.REACHED:
-            message = f"reached {reached} target(s): {len(trace.path)} configurations at <= 0.01 rad"
-        return self._result(trace, status, message, targets, reached, time.perf_counter() - t_start)
+    refines = False

@@ -172,7 +172,8 @@ class CollisionChecker:
         self.body_joints = tuple(sorted({j for j in joints if j > 0}))
         self.geometry_model = gm
         self._sweep: tuple[np.ndarray, object] | None = None
-        self._broadphase = None
+        #: per security margin: (geometry data, broad phase, callback) of the boolean queries
+        self._margin_tools: dict[float, tuple[pin.GeometryData, object, object]] = {}
         self.data = robot.model.createData()
         self.geometry_data = pin.GeometryData(gm)
         for req in self.geometry_data.distanceRequests:
@@ -209,15 +210,17 @@ class CollisionChecker:
                 d[k] = self._mesh_distance(k)
         return d
 
-    def _mesh_poses(self, k: int):
+    def _mesh_poses(self, k: int, gd: pin.GeometryData | None = None):
         a, b, i, j = self._self_mesh[k]
-        oMg = self.geometry_data.oMg
+        oMg = (gd or self.geometry_data).oMg
         Ma, Mb = oMg[i], oMg[j]
         return a, coal.Transform3s(Ma.rotation, Ma.translation), b, coal.Transform3s(Mb.rotation, Mb.translation)
 
-    def _mesh_collides(self, k: int) -> bool:
-        a, ta, b, tb = self._mesh_poses(k)
-        return coal.collide(a, ta, b, tb, coal.CollisionRequest(), coal.CollisionResult()) > 0
+    def _mesh_collides(self, k: int, gd: pin.GeometryData | None = None, margin: float = 0.0) -> bool:
+        a, ta, b, tb = self._mesh_poses(k, gd)
+        req = coal.CollisionRequest()
+        req.security_margin = margin
+        return coal.collide(a, ta, b, tb, req, coal.CollisionResult()) > 0
 
     def _mesh_distance(self, k: int) -> float:
         if self._mesh_collides(k):
@@ -232,33 +235,44 @@ class CollisionChecker:
         return [(a, b, float(r.min_distance))
                 for (a, b), r in zip(self._pair_names, self.geometry_data.distanceResults)]
 
-    def in_collision(self, q: np.ndarray) -> bool:
-        """True when any checked pair touches or penetrates at ``q`` (boolean, through the broad phase)."""
+    def in_collision(self, q: np.ndarray, margin: float = 0.0) -> bool:
+        """True when any checked pair touches or penetrates at ``q`` (boolean, through the broad phase).
+
+        With ``margin`` [m] > 0: when any pair is closer than ``margin`` (Coal's security margin; a
+        query as cheap as the plain one), i.e. ``False`` proves a clearance of at least ``margin``.
+        """
         if not self._pair_names:
             return False
-        if self._broadphase is None:
-            self._broadphase = pin.BroadPhaseManager_NaiveCollisionManager(self.robot.model, self.geometry_model,
-                                                                          self.geometry_data)
-            self._callback = pin.CollisionCallBackDefault(self.geometry_model, self.geometry_data, True)
+        tool = self._margin_tools.get(margin)
+        if tool is None:
+            gd = self.geometry_data
+            if margin != 0.0:
+                gd = pin.GeometryData(self.geometry_model)
+                for req in gd.collisionRequests:
+                    req.security_margin = float(margin)
+                    req.enable_contact = False
+            # the broad phase inflates each object's box by its pairs' security margin
+            tool = self._margin_tools[margin] = (
+                gd, pin.BroadPhaseManager_NaiveCollisionManager(self.robot.model, self.geometry_model, gd),
+                pin.CollisionCallBackDefault(self.geometry_model, gd, True))
+        gd, bp, cb = tool
+        q = np.asarray(q, float)
         if not self._self_mesh:
-            return bool(pin.computeCollisions(self.robot.model, self.data, self._broadphase, np.asarray(q, float),
-                                              True))
+            return bool(pin.computeCollisions(self.robot.model, self.data, bp, q, True))
         # the first colliding pair; while it is a self pair whose hulls touch but whose meshes do not,
         # set it aside and ask the broad phase again (the placements stay as updated)
-        cb = self._callback
-        hit = pin.computeCollisions(self.robot.model, self.data, self._broadphase, cb, np.asarray(q, float))
+        hit = pin.computeCollisions(self.robot.model, self.data, bp, cb, q)
         if not hit:
             return False
-        gd = self.geometry_data
         aside = []
         try:
             while hit:
                 k = int(cb.collisionPairIndex)
-                if k not in self._self_mesh or self._mesh_collides(k):
+                if k not in self._self_mesh or self._mesh_collides(k, gd, margin):
                     return True
                 gd.deactivateCollisionPair(k)
                 aside.append(k)
-                hit = pin.computeCollisions(self._broadphase, cb)
+                hit = pin.computeCollisions(bp, cb)
             return False
         finally:
             for k in aside:

@@ -131,12 +131,14 @@ def moveit_resolution(lower: np.ndarray, upper: np.ndarray) -> float:
 
 
 def certify_path(checker: CollisionChecker, path, resolution: float = CHECK_RESOLUTION,
-                 stop_at_first: bool = False) -> list[int]:
+                 stop_at_first: bool = False, margin: float = 0.0) -> list[int]:
     """The segments of ``path`` (N, nq) that fail a boolean check every ``resolution`` rad or less.
 
     Every configuration of the path densified to at most ``resolution`` rad
     (Euclidean) is tested through the broad phase, self-collision included
-    (:meth:`CollisionChecker.in_collision`), and against the joint limits.
+    (:meth:`CollisionChecker.in_collision`, with ``margin`` [m]: a pass proves
+    at least that clearance at every tested configuration), and against the
+    joint limits.
     Returns the failing segment indices (row i to row i+1); empty: the path is
     certified.  A single configuration is segment 0.
     """
@@ -145,7 +147,7 @@ def certify_path(checker: CollisionChecker, path, resolution: float = CHECK_RESO
     if len(p) == 0:
         return [0]
     if len(p) == 1:
-        return [] if r.within_limits(p[0]) and not checker.in_collision(p[0]) else [0]
+        return [] if r.within_limits(p[0]) and not checker.in_collision(p[0], margin) else [0]
     rows, seg_of = [p[:1]], [0]
     for i, (a, b) in enumerate(zip(p[:-1], p[1:], strict=True)):
         n = max(1, math.ceil(float(np.linalg.norm(b - a)) / resolution - 1e-9))
@@ -158,7 +160,7 @@ def certify_path(checker: CollisionChecker, path, resolution: float = CHECK_RESO
         s = seg_of[k]
         if bad and bad[-1] == s:
             continue  # this segment already failed
-        if not ok[k] or checker.in_collision(q):
+        if not ok[k] or checker.in_collision(q, margin):
             bad.append(s)
             if stop_at_first:
                 break

@@ -1,0 +1,176 @@
+"""Refining a certified joint path with the 3D-F2 field: an elastic band (Quinlan and Khatib, 1993).
+
+The VF layer of the hybrid method and :func:`vfplan_pin.adapters.ompl.refine_path`.
+A global path from OMPL is short but grazes obstacles (simplified paths pass
+0.0-0.4 mm from them), while the paper's field balances the pull about 50 mm
+out: a VF layer that chases such a path stalls.  So the layer does not chase
+it: it bends it.
+
+**The force model is the paper's.**  The path is resampled into a band of
+configurations ``q_i`` (about :data:`BAND_SPACING_RAD` apart).  On each, the
+3D-F2 field of eqs (10)-(14) (the robot's ellipsoids, Coal's obstacle points,
+eq (13)'s direction) acts on the links, and eqs (17)-(21) turn it into joint
+torques ``tau_i = sum J^T F_rep``, exactly as in the planner's loop
+(:class:`~vfplan_pin.forces.assemble.ForceAssembly`, no attraction).  The
+band's speed ratio Er of eq (10) is a constant, :data:`BAND_ER` (a band has no
+speed; Er = 0 would make the field a step at D_min).  The band moves by the
+overdamped limit of eq (15) (inertia neglected, damping ``beta``):
+
+    beta dq_i/dt = tau_i + k (q_{i-1} - 2 q_i + q_{i+1})
+
+the second term being the band's internal contraction (springs between
+neighbours: it keeps the band short and smooth).  One explicit step per
+iteration, the repulsion scaled so that a fully pushed link moves at most
+:data:`BAND_STEP_RAD`.  The ends stay fixed.
+
+**Never worse.**  The band replaces the input only if it is certified
+(boolean, every 0.01 rad, self-collision included), at most 1.1x the input's
+length, not less smooth (:func:`~vfplan_pin.model.paths.smoothness`), and
+clear of everything by a margin the input is not: the largest of
+:data:`MARGINS_M` the band passes while the input fails it (boolean queries
+with Coal's security margin, no distance computed).  Otherwise the input is
+kept as it is.  So the result is valid, never longer than 1.1x, never less
+smooth, and never closer to the obstacles than the input.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vfplan_pin.engine.loop import Engine
+from vfplan_pin.model.paths import CHECK_RESOLUTION, certify_path, path_length, smoothness
+
+__all__ = ["BandReport", "refine_band", "BAND_SPACING_RAD", "BAND_ER", "BAND_STEP_RAD", "NEAR_M", "MARGINS_M"]
+
+#: Joint-space spacing of the band's configurations [rad].
+BAND_SPACING_RAD = 0.1
+#: The band's speed ratio Er (eq (10)) [-]: D_max = D_min + Er |L| on every link.
+BAND_ER = 0.5
+#: The largest step a fully pushed band configuration makes per iteration [rad].
+BAND_STEP_RAD = 0.02
+#: The field acts on a band configuration only when something is within this distance of the robot [m]
+#: (one boolean broad-phase query with this security margin); beyond, the internal springs alone move it.
+NEAR_M = 0.05
+#: The clearances [m] a refined piece may prove that its input piece does not, largest first.
+MARGINS_M = (0.03, 0.02, 0.01, 0.005, 0.002, 0.001, 0.0005)
+
+
+@dataclass
+class BandReport:
+    """What the band did.
+
+    Attributes:
+        pieces: Pieces considered (the whole path: 1).
+        refined_pieces: Pieces replaced by the band.
+        refined_length_fraction: Fraction of the input's length that was replaced [-].
+        margin_after_m: Per refined piece, the margin [m] the input failed and the band passed (the
+            clearance before was below it, after at least it).
+        length_before_rad, length_after_rad: Joint-space lengths [rad].
+        smoothness_before, smoothness_after: :func:`~vfplan_pin.model.paths.smoothness` [rad^2].
+        iterations: Band iterations.
+    """
+
+    pieces: int = 0
+    refined_pieces: int = 0
+    refined_length_fraction: float = 0.0
+    margin_after_m: list[float] = field(default_factory=list)
+    length_before_rad: float = 0.0
+    length_after_rad: float = 0.0
+    smoothness_before: float = 0.0
+    smoothness_after: float = 0.0
+    iterations: int = 0
+
+
+def _resample_piece(a: np.ndarray, b: np.ndarray, spacing: float) -> np.ndarray:
+    n = max(1, int(np.ceil(float(np.linalg.norm(b - a)) / spacing - 1e-9)))
+    return a + (np.arange(n + 1, dtype=float)[:, None] / n) * (b - a)
+
+
+def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 20, spacing: float = BAND_SPACING_RAD,
+                contraction: float = 0.25, step_rad: float = BAND_STEP_RAD, er: float = BAND_ER,
+                near: float | None = None,
+                margins: tuple[float, ...] = MARGINS_M,
+                resolution: float = CHECK_RESOLUTION) -> tuple[np.ndarray, BandReport]:
+    """Bend a certified joint path away from obstacles with the 3D-F2 field (see the module docstring).
+
+    Args:
+        engine: The engine whose robot, field and collision checker are used (no attraction).
+        path: (N, nq) certified waypoints [rad].
+        iterations: Band iterations.
+        spacing: Joint spacing of the band's configurations [rad].
+        contraction: The internal springs' step gain, in (0, 0.5] (0.5: each configuration moves to its
+            neighbours' midpoint).
+        step_rad: Largest step of a fully pushed configuration per iteration [rad].
+        er: The band's Er of eq (10).
+        margins: The clearances a refined piece may prove [m], largest first.
+        resolution: Certification spacing [rad].
+
+    Returns:
+        ``(path, report)``: the refined path (waypoints; the input's own where it was kept).
+    """
+    near = NEAR_M if near is None else float(near)
+    p = np.asarray(path, float)
+    rep = BandReport(length_before_rad=path_length(p), smoothness_before=smoothness(p))
+    if len(p) < 2:
+        rep.length_after_rad, rep.smoothness_after = rep.length_before_rad, rep.smoothness_before
+        return p.copy(), rep
+    robot, checker = engine.robot, engine.checker
+    kin, assembly = engine.kinematics, engine.assembly
+    data = robot.model.createData()
+    # the band: every input segment resampled; waypoint indices kept (pieces join there)
+    rows, joints = [p[:1]], [0]
+    for a, b in zip(p[:-1], p[1:], strict=True):
+        seg = _resample_piece(a, b, spacing)[1:]
+        rows.append(seg)
+        joints.append(joints[-1] + len(seg))
+    band = np.vstack(rows)
+    fixed = np.zeros(len(band), dtype=bool)
+    fixed[[0, len(band) - 1]] = True
+    zero = np.zeros(robot.nq)
+    kf = float(assembly.field.params.k_f)
+    # torque of a fully pushed link at 1 m: Kf N m; scale so that it moves step_rad
+    gain = step_rad / kf
+    lo, hi = robot.lower, robot.upper
+    done = 0
+    for _ in range(iterations):
+        done += 1
+        tau = np.zeros_like(band)
+        for i in range(1, len(band) - 1):
+            # the field only where something is within NEAR_M (one boolean query); beyond, the springs alone
+            if checker.in_collision(band[i], near):
+                state = kin.state(data, band[i], zero)
+                state.er = er
+                tau[i] = assembly.step(state, None).tau
+        lap = np.zeros_like(band)
+        lap[1:-1] = band[:-2] - 2.0 * band[1:-1] + band[2:]
+        move = contraction * lap + gain * tau
+        np.clip(move, -step_rad, step_rad, out=move)
+        move[fixed] = 0.0
+        new = np.clip(band + move, lo, hi)
+        for i in range(1, len(band) - 1):  # a configuration never moves into a collision
+            if checker.in_collision(new[i]):
+                new[i] = band[i]
+        largest = float(np.max(np.abs(new - band)))
+        band = new
+        if largest < 1e-4:
+            break
+    rep.iterations = done
+    band[0], band[-1] = p[0], p[-1]
+    if path_length(band) > 1.1 * rep.length_before_rad + 1e-12 or smoothness(band) > rep.smoothness_before + 1e-12 \
+            or certify_path(checker, band, resolution, stop_at_first=True):
+        rep.length_after_rad, rep.smoothness_after = rep.length_before_rad, rep.smoothness_before
+        return p.copy(), rep
+    for m in margins:  # the largest clearance the band proves and the input does not
+        if not certify_path(checker, band, resolution, stop_at_first=True, margin=m):
+            if certify_path(checker, p, resolution, stop_at_first=True, margin=m):
+                rep.refined_pieces = rep.pieces = 1
+                rep.refined_length_fraction = 1.0
+                rep.margin_after_m.append(m)
+                rep.length_after_rad, rep.smoothness_after = path_length(band), smoothness(band)
+                return band, rep
+            break  # the input is as clear as the band at this margin: nothing proven, keep it
+    rep.pieces = 1
+    rep.length_after_rad, rep.smoothness_after = rep.length_before_rad, rep.smoothness_before
+    return p.copy(), rep
