@@ -52,8 +52,8 @@ TARGET_RATIO = 1.2
 
 def _planner_states(pb, goal, n_states: int, seed: int) -> np.ndarray:
     """The configurations OMPL's validity checker is asked about while RRTConnect plans the problem."""
-    from vfplan_pin.adapters.ompl.space import CoalValidityChecker
     from vfplan_pin.adapters.ompl import plan_global
+    from vfplan_pin.adapters.ompl.space import CoalValidityChecker
 
     seen: list[np.ndarray] = []
     real = CoalValidityChecker.is_valid

@@ -27,6 +27,7 @@ from typing import Protocol
 import numpy as np
 import pinocchio as pin
 
+from vfplan_pin.config import FieldParams
 from vfplan_pin.forces import kernels
 from vfplan_pin.model.robot import Robot
 
@@ -218,6 +219,7 @@ class Field(Force, Protocol):
     carrier_joints: tuple[int, ...]
     carrier_names: tuple[str, ...]
     carrier_kp: np.ndarray
+    params: FieldParams
 
     def repulsion(self, state: RobotState) -> tuple[PointForces, FieldActivity]: ...
 

@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import coal
 import numpy as np
@@ -173,7 +173,7 @@ class CollisionChecker:
         self.geometry_model = gm
         self._sweep: tuple[np.ndarray, object] | None = None
         #: per security margin: (geometry data, broad phase, callback) of the boolean queries
-        self._margin_tools: dict[float, tuple[pin.GeometryData, object, object]] = {}
+        self._margin_tools: dict[float, tuple[pin.GeometryData, Any, Any]] = {}
         self.data = robot.model.createData()
         self.geometry_data = pin.GeometryData(gm)
         for req in self.geometry_data.distanceRequests:
