@@ -240,11 +240,20 @@ def _recheck(robot, checker, path: np.ndarray, goal: np.ndarray) -> dict:
     path = np.asarray(path, float)
     if path.ndim != 2 or len(path) == 0 or path.shape[1] != robot.nq or not np.all(np.isfinite(path)):
         return {"collision_free": False, "within_limits": False, "at_goal": False, "goal_error_rad": None,
-                "min_clearance_m": None, "joint_length_rad": None, "cartesian_length_m": None, "checked": 0}
+                "min_clearance_m": None, "jerk": None, "duration_s": None, "joint_length_rad": None,
+                "cartesian_length_m": None, "checked": 0}
     dense = densify(path, RESOLUTION)
     inside = bool(np.all((dense >= robot.lower - 1e-9) & (dense <= robot.upper + 1e-9)))
     free = not certify_path(checker, dense, RESOLUTION, stop_at_first=True)
     clr = float(np.min(checker.path_distances(dense).overall)) if free else None
+    jerk = duration = None
+    if free:  # for the report only: smoothness and the timed duration of a path that passes
+        from vfplan_pin.adapters.timing import TimingLimits, time_path
+        from vfplan_pin.model.paths import smoothness
+
+        jerk = smoothness(path)
+        if len(path) > 1 and float(np.max(np.ptp(path, axis=0))) > 0.0:
+            duration = float(time_path(path, TimingLimits.for_robot(robot)).duration_s)
     data = robot.model.createData()
     ee = np.array([robot.ee_position(q, data) for q in dense])
     err = float(np.max(np.abs(path[-1] - goal)))
@@ -254,6 +263,8 @@ def _recheck(robot, checker, path: np.ndarray, goal: np.ndarray) -> dict:
         "at_goal": err <= GOAL_TOLERANCE + 1e-12,
         "goal_error_rad": err,
         "min_clearance_m": _f(clr),
+        "jerk": _f(jerk),
+        "duration_s": _f(duration),
         "joint_length_rad": path_length(path),
         "cartesian_length_m": float(np.sum(np.linalg.norm(np.diff(ee, axis=0), axis=1))) if len(ee) > 1 else 0.0,
         "checked": int(len(dense)),
@@ -503,6 +514,8 @@ def _stats(runs: list[dict]) -> dict:
         "median_cartesian_length_m": med("cartesian_length_m"),
         "median_min_clearance_m": float(np.median(clr)) if clr else None,
         "min_clearance_m": float(np.min(clr)) if clr else None,
+        "median_jerk": med("jerk"),
+        "median_duration_s": med("duration_s"),
         "median_iterations": med("iterations"),
         "total_replans": int(sum(reps)) if reps else None,
         "claimed_but_rejected": sum(1 for r in runs if r["reported_success"] and not r["success"]),
@@ -517,6 +530,42 @@ def _self_pair_names(settings: BenchSettings) -> tuple[tuple[str, str], ...]:
     from vfplan_pin.model.collision import CollisionChecker
 
     return CollisionChecker(mbm_robot(settings.robot, settings.data_dir), []).self_pair_names
+
+
+def _paired_time_ratio(valid: list[dict], a: str, b: str, family: str | None) -> float | None:
+    """Geometric mean of time(a) / time(b) over the problems both solved (one family, or all)."""
+    logs = []
+    for rec in valid:
+        if family is not None and rec["family"] != family:
+            continue
+        ra, rb = rec["runs"].get(a), rec["runs"].get(b)
+        if ra and rb and ra["success"] and rb["success"] and ra.get("time_s") and rb.get("time_s"):
+            logs.append(math.log(ra["time_s"] / rb["time_s"]))
+    return math.exp(sum(logs) / len(logs)) if logs else None
+
+
+def _ratios(methods: dict, valid: list[dict], families: list[str]) -> dict:
+    """Per method and family, its medians over ``ompl``'s (``plain``: paired time ratios, ompl over plain)."""
+    if "ompl" not in methods:
+        return {}
+    keys = {"time": "median_time_s", "min_clearance": "median_min_clearance_m", "joint_length":
+            "median_joint_length_rad", "jerk": "median_jerk", "duration": "median_duration_s"}
+    out: dict = {}
+    for m, e in methods.items():
+        if m == "ompl":
+            continue
+        per = {}
+        for f in families:
+            me, oe = e["families"][f], methods["ompl"]["families"][f]
+            r: dict = {"solved": me["solved"], "ompl_solved": oe["solved"]}
+            for k, key in keys.items():
+                a, b = me.get(key), oe.get(key)
+                r[k] = (a / b) if a is not None and b else None
+            if m == "plain":  # the floor: how much slower ompl is, paired
+                r["time"] = r["ompl_over_plain_paired_time"] = _paired_time_ratio(valid, "ompl", "plain", f)
+            per[f] = r
+        out[m] = per
+    return out
 
 
 def summarize(records: list[dict], settings: BenchSettings, families: list[str], skipped: dict[str, str],
@@ -550,6 +599,7 @@ def summarize(records: list[dict], settings: BenchSettings, families: list[str],
         "time_rule": "wall-clock seconds of the planner's plan() call without its reported-clearance pass; "
                      "medians and p95 over successful runs",
         "methods": methods,
+        "ratios": _ratios(methods, valid, families),
         "skipped_methods": skipped,
         "settings": settings.as_dict(),
         "wall_time_s": wall_time_s,
@@ -617,6 +667,19 @@ def markdown_table(summary: dict) -> str:
                 cells.append(f"{fe['solved']}/{fe['runs']}, {_fmt_time(fe['median_time_s'])}")
             lines.append(f"| {f} | {s['families'][f]['valid']}/{s['families'][f]['problems']} | "
                          + " | ".join(cells) + " |")
+    ratios = s.get("ratios", {})
+    if ratios:
+        lines += ["", "Against `ompl` in the same run, per family: each method's median over `ompl`'s (over their "
+                  "successful runs).  The `plain` row's time is the other way round, `ompl` over `plain`, the "
+                  "geometric mean of the per-problem ratios on the problems both solved (the target is <= 1.2x).", "",
+                  "| method | family | success | time | min clearance | joint length | jerk | timed duration |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+        for m, per in ratios.items():
+            for f, r in per.items():
+                def x(k, r=r):
+                    return "-" if r.get(k) is None else f"{r[k]:.2f}x"
+                lines.append(f"| {m} | {f} | {r['solved']} vs {r['ompl_solved']} | {x('time')} | {x('min_clearance')} "
+                             f"| {x('joint_length')} | {x('jerk')} | {x('duration')} |")
     fails = {m: e["failures"] for m, e in s["methods"].items() if e["failures"]}
     if fails:
         lines += ["", "Failures by status: " + "; ".join(
