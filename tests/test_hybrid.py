@@ -14,7 +14,7 @@ from vfplan_pin.adapters.ompl import densify
 from vfplan_pin.cli.main import main
 from vfplan_pin.engine.band import refine_band
 from vfplan_pin.methods.hybrid import HybridPlanner
-from vfplan_pin.model.paths import certify_path, path_length, smoothness
+from vfplan_pin.model.paths import certify_path, path_length, summed_squared_jerk
 
 REPO = Path(__file__).resolve().parent.parent
 SCENARIOS = REPO / "scenarios"
@@ -115,7 +115,7 @@ def test_hybrid_never_loses_to_its_seed(name):
     assert om.success and hy.success
     assert not certify_path(pb.checker, hy.path)
     assert path_length(hy.path) <= 1.1 * path_length(om.path) + 1e-9
-    assert smoothness(hy.path) <= smoothness(om.path) * (1 + 1e-9) + 1e-12
+    assert summed_squared_jerk(hy.path) <= summed_squared_jerk(om.path) * (1 + 1e-9) + 1e-12
     assert hy.min_clearance_m >= om.min_clearance_m - 1e-6
     assert 0.0 <= pl.info["vf_refined_fraction"] <= 1.0
     assert pl.info["vf_refined_fraction"] + pl.info["vf_kept_fraction"] == pytest.approx(1.0)

@@ -223,6 +223,10 @@ class HybridParams:
         band_step_rad: Largest step of a fully pushed band configuration per iteration [rad].
         band_er: The band's speed ratio Er of eq (10) [-] (a band has no speed; Er = 0 would make the
             field a step at D_min).
+
+    The band's defaults were chosen on 20 MotionBenchMaker paths (Panda and UR5, 5 families x 2): 20
+    iterations at 0.1 rad proved a larger clearance on 9 of 20 for 3.5x ompl's time, 10 at 0.15 rad on 9
+    for 2.0x, 6 at 0.2 rad on 7 for 1.6x (measured here, same run).
     """
 
     global_planner: str = "RRTConnect"
@@ -233,8 +237,8 @@ class HybridParams:
     ik_solutions: int = 4
     goal_margin_m: float = 0.005
     path_margin_m: float = 0.0
-    band_iterations: int = 20
-    band_spacing_rad: float = 0.1
+    band_iterations: int = 10
+    band_spacing_rad: float = 0.15
     band_contraction: float = 0.25
     band_step_rad: float = 0.02
     band_er: float = 0.5

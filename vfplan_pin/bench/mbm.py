@@ -249,9 +249,9 @@ def _recheck(robot, checker, path: np.ndarray, goal: np.ndarray) -> dict:
     jerk = duration = None
     if free:  # for the report only: smoothness and the timed duration of a path that passes
         from vfplan_pin.adapters.timing import TimingLimits, time_path
-        from vfplan_pin.model.paths import smoothness
+        from vfplan_pin.model.paths import summed_squared_jerk
 
-        jerk = smoothness(path)
+        jerk = summed_squared_jerk(path)
         if len(path) > 1 and float(np.max(np.ptp(path, axis=0))) > 0.0:
             duration = float(time_path(path, TimingLimits.for_robot(robot)).duration_s)
     data = robot.model.createData()

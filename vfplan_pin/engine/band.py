@@ -25,7 +25,8 @@ iteration, the repulsion scaled so that a fully pushed link moves at most
 
 **Never worse.**  The band replaces the input only if it is certified
 (boolean, every 0.01 rad, self-collision included), at most 1.1x the input's
-length, not less smooth (:func:`~vfplan_pin.model.paths.smoothness`), and
+length, not less smooth (:func:`~vfplan_pin.model.paths.summed_squared_jerk`, the summed squared
+jerk of the path's geometry), and
 clear of everything by a margin the input is not: the largest of
 :data:`MARGINS_M` the band passes while the input fails it (boolean queries
 with Coal's security margin, no distance computed).  Otherwise the input is
@@ -40,16 +41,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vfplan_pin.engine.loop import Engine
-from vfplan_pin.model.paths import CHECK_RESOLUTION, certify_path, path_length, smoothness
+from vfplan_pin.model.paths import CHECK_RESOLUTION, certify_path, path_length, summed_squared_jerk
 
 __all__ = ["BandReport", "refine_band", "BAND_SPACING_RAD", "BAND_ER", "BAND_STEP_RAD", "NEAR_M", "MARGINS_M"]
 
 #: Joint-space spacing of the band's configurations [rad].
-BAND_SPACING_RAD = 0.1
+BAND_SPACING_RAD = 0.15
 #: The band's speed ratio Er (eq (10)) [-]: D_max = D_min + Er |L| on every link.
 BAND_ER = 0.5
 #: The largest step a fully pushed band configuration makes per iteration [rad].
 BAND_STEP_RAD = 0.02
+#: The lever arm [m] at which a full push Kf moves a joint by ``step_rad`` per iteration (measured: 0.2 m,
+#: a stronger push, proved a clearance on fewer MotionBenchMaker paths, 7 of 20 against 9 of 20).
+LEVER_M = 1.0
 #: The field acts on a band configuration only when something is within this distance of the robot [m]
 #: (one boolean broad-phase query with this security margin); beyond, the internal springs alone move it.
 NEAR_M = 0.05
@@ -68,7 +72,7 @@ class BandReport:
         margin_after_m: Per refined piece, the margin [m] the input failed and the band passed (the
             clearance before was below it, after at least it).
         length_before_rad, length_after_rad: Joint-space lengths [rad].
-        smoothness_before, smoothness_after: :func:`~vfplan_pin.model.paths.smoothness` [rad^2].
+        smoothness_before, smoothness_after: :func:`~vfplan_pin.model.paths.summed_squared_jerk` [rad^-3].
         iterations: Band iterations.
     """
 
@@ -88,7 +92,7 @@ def _resample_piece(a: np.ndarray, b: np.ndarray, spacing: float) -> np.ndarray:
     return a + (np.arange(n + 1, dtype=float)[:, None] / n) * (b - a)
 
 
-def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 20, spacing: float = BAND_SPACING_RAD,
+def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 10, spacing: float = BAND_SPACING_RAD,
                 contraction: float = 0.25, step_rad: float = BAND_STEP_RAD, er: float = BAND_ER,
                 near: float | None = None,
                 margins: tuple[float, ...] = MARGINS_M,
@@ -112,7 +116,7 @@ def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 20, spaci
     """
     near = NEAR_M if near is None else float(near)
     p = np.asarray(path, float)
-    rep = BandReport(length_before_rad=path_length(p), smoothness_before=smoothness(p))
+    rep = BandReport(length_before_rad=path_length(p), smoothness_before=summed_squared_jerk(p))
     if len(p) < 2:
         rep.length_after_rad, rep.smoothness_after = rep.length_before_rad, rep.smoothness_before
         return p.copy(), rep
@@ -130,8 +134,8 @@ def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 20, spaci
     fixed[[0, len(band) - 1]] = True
     zero = np.zeros(robot.nq)
     kf = float(assembly.field.params.k_f)
-    # torque of a fully pushed link at 1 m: Kf N m; scale so that it moves step_rad
-    gain = step_rad / kf
+    # a link pushed with Kf at LEVER_M from a joint moves that joint by step_rad per iteration
+    gain = step_rad / (kf * LEVER_M)
     lo, hi = robot.lower, robot.upper
     done = 0
     for _ in range(iterations):
@@ -158,7 +162,8 @@ def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 20, spaci
             break
     rep.iterations = done
     band[0], band[-1] = p[0], p[-1]
-    if path_length(band) > 1.1 * rep.length_before_rad + 1e-12 or smoothness(band) > rep.smoothness_before + 1e-12 \
+    too_long = path_length(band) > 1.1 * rep.length_before_rad + 1e-12
+    if too_long or summed_squared_jerk(band) > rep.smoothness_before * (1 + 1e-12) + 1e-12 \
             or certify_path(checker, band, resolution, stop_at_first=True):
         rep.length_after_rad, rep.smoothness_after = rep.length_before_rad, rep.smoothness_before
         return p.copy(), rep
@@ -168,7 +173,7 @@ def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 20, spaci
                 rep.refined_pieces = rep.pieces = 1
                 rep.refined_length_fraction = 1.0
                 rep.margin_after_m.append(m)
-                rep.length_after_rad, rep.smoothness_after = path_length(band), smoothness(band)
+                rep.length_after_rad, rep.smoothness_after = path_length(band), summed_squared_jerk(band)
                 return band, rep
             break  # the input is as clear as the band at this margin: nothing proven, keep it
     rep.pieces = 1

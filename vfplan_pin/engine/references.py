@@ -1,13 +1,12 @@
 """What the engine drives towards: a :class:`Reference` says, each step, where to pull and where the springs rest.
 
-Three references cover every method:
+Two references cover every method that drives the dynamics:
 
 * :class:`TargetSequence`: end-effector targets in order (the paper's method;
   a joint-space goal captures the springs near it), optionally with a spring
   rest per target (the hybrid's intermediate goals);
 * :class:`GoalConfiguration`: a joint configuration (springs at it, the
-  end-effector pulled to its forward kinematics);
-* :class:`Carrot`: a point moving along a joint path (path refinement).
+  end-effector pulled to its forward kinematics; the OMPL planner's goal phase).
 
 Each returns a :class:`Command` per step, or ``None`` when it is reached, and
 a progress value (lower is better) that the engine's stall rule watches.
@@ -16,7 +15,7 @@ a progress value (lower is better) that the engine's stall rule watches.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -24,9 +23,8 @@ import numpy as np
 
 from vfplan_pin.engine.result import Target
 from vfplan_pin.forces.base import RobotState
-from vfplan_pin.model.paths import densify
 
-__all__ = ["Command", "Reference", "TargetSequence", "GoalConfiguration", "Carrot", "CAPTURE_RADIUS_M"]
+__all__ = ["Command", "Reference", "TargetSequence", "GoalConfiguration", "CAPTURE_RADIUS_M"]
 
 #: For a joint-space goal: within this end-effector distance [m] the springs take the arm to the goal posture.
 CAPTURE_RADIUS_M = 0.05
@@ -160,66 +158,4 @@ class GoalConfiguration:
         return Command(target=self.target, progress=err, rest=rest)
 
     def on_stall(self, step: int) -> bool:
-        return False
-
-
-class Carrot:
-    """A reference configuration (the carrot) moving along a joint path, with the springs resting on it.
-
-    The carrot moves at most ``rate`` [rad] of joint-space arc length per step
-    and at most a lead ahead of the arm's progress along the path.  The lead
-    is ``lead`` [rad] in free space and shrinks linearly to ``min_lead`` as the
-    arm's exact clearance (``clearance(q)`` [m]) drops below
-    ``free_distance`` [m]: the arm cuts corners far from obstacles and hugs the
-    path near them.  The end-effector is pulled to the carrot's forward
-    kinematics.  When the carrot reaches the last waypoint the pull is
-    switched off (a saturating pull dithers around a point it has reached) and
-    the springs settle the arm within ``tol`` [rad]; when that stalls, the
-    field is switched off too (the waypoint itself may lie inside the field),
-    and the springs alone finish.
-
-    Args:
-        waypoints: (N, nq) path [rad].
-        lead, min_lead, rate, free_distance, tol: See above.
-        clearance: Exact clearance at a configuration [m] (only used when ``min_lead < lead``).
-        forward: End-effector position of a configuration [m].
-    """
-
-    def __init__(self, waypoints: np.ndarray, *, lead: float, min_lead: float, rate: float, free_distance: float,
-                 tol: float, clearance: Callable[[np.ndarray], float], forward: Callable[[np.ndarray], np.ndarray]):
-        self.lead, self.min_lead, self.rate = float(lead), float(min_lead), float(rate)
-        self.free_distance, self.tol = float(free_distance), float(tol)
-        self.clearance, self.forward = clearance, forward
-        self.ref = densify(waypoints, min(0.02, self.min_lead / 4))
-        self.s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(self.ref, axis=0), axis=1))])
-        self.total = float(self.s[-1])
-        self.i = 0
-        self.sc = 0.0
-        self.field_on = True
-        self.settling = False
-
-    def command(self, step: int, q: np.ndarray, state: RobotState) -> Command | None:
-        ref, s = self.ref, self.s
-        win = ref[self.i:self.i + 64]
-        self.i += int(np.argmin(np.sum((win - q) ** 2, axis=1)))  # the arm's progress along the path (monotone)
-        ld = self.lead
-        if self.min_lead < self.lead:
-            clr = self.clearance(q)
-            ld = self.min_lead + (self.lead - self.min_lead) * min(max(clr / self.free_distance, 0.0), 1.0)
-        self.sc = min(self.sc + self.rate, max(self.sc, float(s[self.i]) + ld), self.total)
-        if self.sc >= self.total - 1e-12:
-            err = float(np.linalg.norm(q - ref[-1]))
-            if err <= self.tol:
-                return None
-            self.settling = True
-            return Command(target=None, progress=self.total + err, rest=ref[-1], field_on=self.field_on)
-        j = int(np.searchsorted(s, self.sc))
-        a = (self.sc - s[j - 1]) / (s[j] - s[j - 1]) if j > 0 and s[j] > s[j - 1] else 1.0
-        qr = ref[j - 1] + a * (ref[j] - ref[j - 1]) if j > 0 else ref[0]
-        return Command(target=self.forward(qr), progress=2.0 * self.total - float(s[self.i]), rest=qr)
-
-    def on_stall(self, step: int) -> bool:
-        if self.settling and self.field_on:
-            self.field_on = False
-            return True
         return False

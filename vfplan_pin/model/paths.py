@@ -15,7 +15,7 @@ import numpy as np
 from vfplan_pin.model.collision import CollisionChecker
 
 __all__ = ["CHECK_RESOLUTION", "STRICT_RESOLUTION", "MOVEIT_SEGMENT_FRACTION", "densify", "path_length",
-           "smoothness", "PathCheck", "check_path", "certify_path", "moveit_resolution"]
+           "smoothness", "summed_squared_jerk", "PathCheck", "check_path", "certify_path", "moveit_resolution"]
 
 #: Dense-check spacing [rad]: consecutive checked configurations are at most this far apart (the
 #: certification of every final path, :func:`certify_path`).
@@ -77,6 +77,25 @@ def smoothness(path, h: float = CHECK_RESOLUTION) -> float:
         return 0.0
     d2 = r[2:] - 2.0 * r[1:-1] + r[:-2]
     return float(np.sum(d2 * d2))
+
+
+def summed_squared_jerk(path, h: float = CHECK_RESOLUTION) -> float:
+    """Summed squared joint "jerk" of a path: third differences of the path resampled every ``h`` rad of
+    joint-space arc length, over h^3, squared, summed, times h [rad^-3] (lower is smoother).
+
+    A geometric measure (no timing): a straight line scores 0, a corner of angle theta about
+    ``2 (2 sin(theta/2))^2 / h^3``, so rounding a corner over a longer stretch lowers it.
+    """
+    p = densify(np.asarray(path, float), h)
+    if len(p) < 2:
+        return 0.0
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    if s[-1] < 4 * h:
+        return 0.0
+    grid = np.arange(0.0, s[-1], h)
+    r = np.column_stack([np.interp(grid, s, p[:, j]) for j in range(p.shape[1])])
+    d3 = np.diff(r, n=3, axis=0) / h**3
+    return float(np.sum(d3 * d3) * h)
 
 
 @dataclass
