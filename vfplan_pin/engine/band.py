@@ -58,7 +58,7 @@ LEVER_M = 1.0
 #: (one boolean broad-phase query with this security margin); beyond, the internal springs alone move it.
 NEAR_M = 0.05
 #: The clearances [m] a refined piece may prove that its input piece does not, largest first.
-MARGINS_M = (0.03, 0.02, 0.01, 0.005, 0.002, 0.001, 0.0005)
+MARGINS_M = (0.03, 0.02, 0.01, 0.005, 0.002, 0.001, 0.0005, 0.00025, 0.0001)
 
 
 @dataclass
@@ -141,9 +141,11 @@ def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 10, spaci
     for _ in range(iterations):
         done += 1
         tau = np.zeros_like(band)
+        close = np.zeros(len(band), dtype=bool)
         for i in range(1, len(band) - 1):
             # the field only where something is within NEAR_M (one boolean query); beyond, the springs alone
             if checker.in_collision(band[i], near):
+                close[i] = True
                 state = kin.state(data, band[i], zero)
                 state.er = er
                 tau[i] = assembly.step(state, None).tau
@@ -154,7 +156,8 @@ def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 10, spaci
         move[fixed] = 0.0
         new = np.clip(band + move, lo, hi)
         for i in range(1, len(band) - 1):  # a configuration never moves into a collision
-            if checker.in_collision(new[i]):
+            # (one that had NEAR_M of clearance and moves less than that cannot: no check)
+            if (close[i] or checker.sweep_bound(band[i], new[i]) >= near) and checker.in_collision(new[i]):
                 new[i] = band[i]
         largest = float(np.max(np.abs(new - band)))
         band = new

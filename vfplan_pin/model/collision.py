@@ -316,6 +316,12 @@ class CollisionChecker:
                 return True
         return False
 
+    def sweep_bound(self, qa: np.ndarray, qb: np.ndarray) -> float:
+        """An upper bound [m] on how far any point of the robot moves along the straight motion qa -> qb."""
+        if self._sweep is None:
+            self._sweep = self._build_sweep()
+        return float(_sweep_bound(self._sweep[0], np.asarray(qa, float), np.asarray(qb, float)))
+
     def _build_sweep(self) -> tuple[np.ndarray, object]:
         model = self.robot.model
         data = model.createData()
