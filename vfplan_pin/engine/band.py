@@ -54,8 +54,9 @@ BAND_STEP_RAD = 0.02
 #: The lever arm [m] at which a full push Kf moves a joint by ``step_rad`` per iteration (measured: 0.2 m,
 #: a stronger push, proved a clearance on fewer MotionBenchMaker paths, 7 of 20 against 9 of 20).
 LEVER_M = 1.0
-#: The field acts on a band configuration only when something is within this distance of the robot [m]
-#: (one boolean broad-phase query with this security margin); beyond, the internal springs alone move it.
+#: The field acts on a band configuration only when an obstacle is within this distance of the robot [m]
+#: (one boolean broad-phase query with this security margin, robot against scene); beyond, the internal
+#: springs alone move it.
 NEAR_M = 0.05
 #: The clearances [m] a refined piece may prove that its input piece does not, largest first.
 MARGINS_M = (0.03, 0.02, 0.01, 0.005, 0.002, 0.001, 0.0005, 0.00025, 0.0001)
@@ -144,7 +145,7 @@ def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 10, spaci
         close = np.zeros(len(band), dtype=bool)
         for i in range(1, len(band) - 1):
             # the field only where something is within NEAR_M (one boolean query); beyond, the springs alone
-            if checker.in_collision(band[i], near):
+            if checker.in_collision(band[i], near, scene_only=True):
                 close[i] = True
                 state = kin.state(data, band[i], zero)
                 state.er = er
@@ -166,8 +167,8 @@ def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 10, spaci
     rep.iterations = done
     band[0], band[-1] = p[0], p[-1]
     too_long = path_length(band) > 1.1 * rep.length_before_rad + 1e-12
-    if too_long or summed_squared_jerk(band) > rep.smoothness_before * (1 + 1e-12) + 1e-12 \
-            or certify_path(checker, band, resolution, stop_at_first=True):
+    # (passing a margin m > 0 certifies the band as well: no separate check at 0)
+    if too_long or summed_squared_jerk(band) > rep.smoothness_before * (1 + 1e-12) + 1e-12:
         rep.length_after_rad, rep.smoothness_after = rep.length_before_rad, rep.smoothness_before
         return p.copy(), rep
     for m in margins:  # the largest clearance the band proves and the input does not

@@ -173,7 +173,7 @@ class CollisionChecker:
         self.geometry_model = gm
         self._sweep: tuple[np.ndarray, object] | None = None
         #: per security margin: (geometry data, broad phase, callback) of the boolean queries
-        self._margin_tools: dict[float, tuple[pin.GeometryData, Any, Any]] = {}
+        self._margin_tools: dict[tuple[float, bool], tuple[pin.GeometryData, Any, Any]] = {}
         self.data = robot.model.createData()
         self.geometry_data = pin.GeometryData(gm)
         for req in self.geometry_data.distanceRequests:
@@ -235,29 +235,34 @@ class CollisionChecker:
         return [(a, b, float(r.min_distance))
                 for (a, b), r in zip(self._pair_names, self.geometry_data.distanceResults)]
 
-    def in_collision(self, q: np.ndarray, margin: float = 0.0) -> bool:
+    def in_collision(self, q: np.ndarray, margin: float = 0.0, scene_only: bool = False) -> bool:
         """True when any checked pair touches or penetrates at ``q`` (boolean, through the broad phase).
 
         With ``margin`` [m] > 0: when any pair is closer than ``margin`` (Coal's security margin; a
         query as cheap as the plain one), i.e. ``False`` proves a clearance of at least ``margin``.
+        ``scene_only``: the robot against the scene alone, no self-collision pair.
         """
         if not self._pair_names:
             return False
-        tool = self._margin_tools.get(margin)
+        key = (margin, scene_only)
+        tool = self._margin_tools.get(key)
         if tool is None:
             gd = self.geometry_data
-            if margin != 0.0:
+            if margin != 0.0 or scene_only:
                 gd = pin.GeometryData(self.geometry_model)
                 for req in gd.collisionRequests:
                     req.security_margin = float(margin)
                     req.enable_contact = False
+                if scene_only:
+                    for k in np.flatnonzero(self.is_self_pair):
+                        gd.deactivateCollisionPair(int(k))
             # the broad phase inflates each object's box by its pairs' security margin
-            tool = self._margin_tools[margin] = (
+            tool = self._margin_tools[key] = (
                 gd, pin.BroadPhaseManager_NaiveCollisionManager(self.robot.model, self.geometry_model, gd),
                 pin.CollisionCallBackDefault(self.geometry_model, gd, True))
         gd, bp, cb = tool
         q = np.asarray(q, float)
-        if not self._self_mesh:
+        if not self._self_mesh or scene_only:
             return bool(pin.computeCollisions(self.robot.model, self.data, bp, q, True))
         # the first colliding pair; while it is a self pair whose hulls touch but whose meshes do not,
         # set it aside and ask the broad phase again (the placements stay as updated)
