@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vfplan_pin.engine.loop import Engine
-from vfplan_pin.model.paths import CHECK_RESOLUTION, certify_path, path_length, summed_squared_jerk
+from vfplan_pin.model.paths import CHECK_RESOLUTION, certify_path, corner_waypoints, path_length, summed_squared_jerk
 
 __all__ = ["BandReport", "refine_band", "BAND_SPACING_RAD", "BAND_ER", "BAND_STEP_RAD", "NEAR_M", "MARGINS_M"]
 
@@ -88,11 +88,6 @@ class BandReport:
     iterations: int = 0
 
 
-def _resample_piece(a: np.ndarray, b: np.ndarray, spacing: float) -> np.ndarray:
-    n = max(1, int(np.ceil(float(np.linalg.norm(b - a)) / spacing - 1e-9)))
-    return a + (np.arange(n + 1, dtype=float)[:, None] / n) * (b - a)
-
-
 def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 10, spacing: float = BAND_SPACING_RAD,
                 contraction: float = 0.25, step_rad: float = BAND_STEP_RAD, er: float = BAND_ER,
                 near: float | None = None,
@@ -124,12 +119,13 @@ def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 10, spaci
     robot, checker = engine.robot, engine.checker
     kin, assembly = engine.kinematics, engine.assembly
     data = robot.model.createData()
-    # the band: every input segment resampled; waypoint indices kept (pieces join there)
-    rows, joints = [p[:1]], [0]
-    for a, b in zip(p[:-1], p[1:], strict=True):
-        seg = _resample_piece(a, b, spacing)[1:]
-        rows.append(seg)
-        joints.append(joints[-1] + len(seg))
+    # the band: the path's corners (a densified input comes back as its waypoints), every segment
+    # resampled at most ``spacing`` apart
+    corners = corner_waypoints(p)
+    rows = [p[:1]]
+    for a, b in zip(corners[:-1], corners[1:], strict=True):
+        n = max(1, int(np.ceil(float(np.linalg.norm(b - a)) / spacing - 1e-9)))
+        rows.append(a + (np.arange(1, n + 1, dtype=float)[:, None] / n) * (b - a))
     band = np.vstack(rows)
     fixed = np.zeros(len(band), dtype=bool)
     fixed[[0, len(band) - 1]] = True

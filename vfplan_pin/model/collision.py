@@ -254,8 +254,8 @@ class CollisionChecker:
                     req.security_margin = float(margin)
                     req.enable_contact = False
                 if scene_only:
-                    for k in np.flatnonzero(self.is_self_pair):
-                        gd.deactivateCollisionPair(int(k))
+                    for pair in np.flatnonzero(self.is_self_pair).tolist():
+                        gd.deactivateCollisionPair(pair)
             # the broad phase inflates each object's box by its pairs' security margin
             tool = self._margin_tools[key] = (
                 gd, pin.BroadPhaseManager_NaiveCollisionManager(self.robot.model, self.geometry_model, gd),

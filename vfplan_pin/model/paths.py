@@ -15,7 +15,8 @@ import numpy as np
 from vfplan_pin.model.collision import CollisionChecker
 
 __all__ = ["CHECK_RESOLUTION", "STRICT_RESOLUTION", "MOVEIT_SEGMENT_FRACTION", "densify", "path_length",
-           "smoothness", "summed_squared_jerk", "PathCheck", "check_path", "certify_path", "moveit_resolution"]
+           "smoothness", "summed_squared_jerk", "corner_waypoints", "PathCheck", "check_path", "certify_path",
+           "moveit_resolution"]
 
 #: Dense-check spacing [rad]: consecutive checked configurations are at most this far apart (the
 #: certification of every final path, :func:`certify_path`).
@@ -77,6 +78,37 @@ def smoothness(path, h: float = CHECK_RESOLUTION) -> float:
         return 0.0
     d2 = r[2:] - 2.0 * r[1:-1] + r[:-2]
     return float(np.sum(d2 * d2))
+
+
+def corner_waypoints(path, tol: float = 1e-4) -> np.ndarray:
+    """The waypoints of a polyline that matter: Ramer-Douglas-Peucker with tolerance ``tol`` [rad].
+
+    Every removed row lies within ``tol`` (Euclidean) of the straight segment that replaces it; both
+    ends are kept.  A densified path comes back as its corners.
+    """
+    p = np.asarray(path, float)
+    if len(p) < 3:
+        return p.copy()
+    keep = np.zeros(len(p), dtype=bool)
+    keep[[0, -1]] = True
+    stack = [(0, len(p) - 1)]
+    while stack:
+        a, b = stack.pop()
+        if b - a < 2:
+            continue
+        d = p[b] - p[a]
+        dd = float(d @ d)
+        rel = p[a + 1:b] - p[a]
+        if dd > 0.0:
+            t_ = np.clip(rel @ d / dd, 0.0, 1.0)
+            dist = np.linalg.norm(rel - t_[:, None] * d, axis=1)
+        else:
+            dist = np.linalg.norm(rel, axis=1)
+        k = int(np.argmax(dist))
+        if dist[k] > tol:
+            keep[a + 1 + k] = True
+            stack.extend([(a, a + 1 + k), (a + 1 + k, b)])
+    return p[keep]
 
 
 def summed_squared_jerk(path, h: float = CHECK_RESOLUTION) -> float:
