@@ -86,7 +86,10 @@ class HybridPlanner:
                 "ompl_solves": 0, "ompl_iterations": 0, "ompl_budget_exhausted": 0, "ompl_time_cap_hits": 0,
                 "vf_time_s": 0.0, "vf_refined_fraction": 0.0, "vf_kept_fraction": 1.0,
                 "vf_refined_clearance_at_least_m": None, "vf_global_clearance_below_m": None,
-                "global_length_rad": 0.0, "refined_length_rad": 0.0}
+                "global_length_rad": 0.0, "refined_length_rad": 0.0,
+                # the VF layer's own parameters (HybridParams.band_*), reported as used
+                "vf_band": {"iterations": h.band_iterations, "spacing_rad": h.band_spacing_rad,
+                            "contraction": h.band_contraction, "step_rad": h.band_step_rad, "er": h.band_er}}
 
     def _goal(self, target: Target, q_near: np.ndarray, seed: int) -> np.ndarray | None:
         """The goal configuration: the target's own (joint-space goal), else a collision-free IK solution."""

@@ -192,7 +192,7 @@ class CollisionChecker:
         k = pin.computeDistances(self.robot.model, self.data, self.geometry_model, self.geometry_data,
                                  np.asarray(q, float))
         d = float(self.geometry_data.distanceResults[k].min_distance)
-        if d <= 0.0 and k in self._self_mesh:  # hulls touch: the meshes decide
+        if d < self.MESH_REFINE_BELOW_M and k in self._self_mesh:  # hulls close: the meshes decide
             dist = self._refined(self._distance_array())
             k = int(np.argmin(dist))
             d = float(dist[k])
@@ -203,10 +203,14 @@ class CollisionChecker:
         return np.fromiter((r.min_distance for r in self.geometry_data.distanceResults), float,
                            count=len(self._pair_names))
 
+    #: A mesh-backed self pair whose hulls are closer than this [m] is measured on its meshes, so that a
+    #: reported clearance and a boolean check with a security margin up to this agree.
+    MESH_REFINE_BELOW_M = 0.03
+
     def _refined(self, d: np.ndarray) -> np.ndarray:
-        """``d`` with every mesh-backed self pair whose hulls touch replaced by the meshes' distance (0: touching)."""
+        """``d`` with every mesh-backed self pair whose hulls are close replaced by the meshes' distance (0: touching)."""
         for k in self._self_mesh:
-            if d[k] <= 0.0:
+            if d[k] < self.MESH_REFINE_BELOW_M:
                 d[k] = self._mesh_distance(k)
         return d
 
