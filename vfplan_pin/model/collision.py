@@ -208,7 +208,7 @@ class CollisionChecker:
     MESH_REFINE_BELOW_M = 0.03
 
     def _refined(self, d: np.ndarray) -> np.ndarray:
-        """``d`` with every mesh-backed self pair whose hulls are close replaced by the meshes' distance (0: touching)."""
+        """``d`` with every mesh-backed self pair whose hulls are close replaced by the meshes' distance (0: touch)."""
         for k in self._self_mesh:
             if d[k] < self.MESH_REFINE_BELOW_M:
                 d[k] = self._mesh_distance(k)
