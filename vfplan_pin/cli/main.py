@@ -154,7 +154,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
             _row("travel", f"{result.travel_distance_m * 1e3:.0f} mm", ref.get("travel_distance_mm"), "{:.0f} mm"),
             f"final err  {result.final_error_m * 1e3:.2f} mm",
             f"clearance  {_fmt(metrics['min_clearance_m'], ' mm', 1e3)} minimum over every step (exact, Coal;"
-            f" {result.check_time_s * 1e3:.0f} ms)",
+            f" {result.check_time_s * 1e3:.0f} ms), self-collision included: {len(result.self_pairs)} link pairs"
+            f" checked, closest {_fmt(metrics.get('min_self_clearance_m'), ' mm', 1e3)}",
             f"timed      {_fmt(metrics.get('duration_s'), ' s', 1.0, 2)} jerk-limited (Ruckig, "
             f"{timing.rate_hz:g} Hz), path deviation {_fmt(metrics.get('path_deviation_rad'), ' rad', 1.0, 3)}",
             f"written    {out}/metrics.json, trajectory.csv" + (", timed_trajectory.csv" if timed else "")

@@ -158,8 +158,8 @@ class CollisionChecker:
         self.pair_obstacle = np.array(pair_obstacle, dtype=int)
         #: per collision pair: is it a self-collision pair (two links of the robot)
         self.is_self_pair = np.arange(len(self._pair_names)) >= n_scene
-        #: the self-collision pairs checked, as (link, link) names
-        self.self_pair_names = tuple(self._pair_names[n_scene:])
+        #: the self-collision pairs checked, as distinct (link, link) names
+        self.self_pair_names = tuple(dict.fromkeys(self._pair_names[n_scene:]))
         # self pairs whose hulls stand for meshes: decided by the meshes when the hulls touch
         self._self_mesh: dict[int, tuple[object, object, int, int]] = {}
         if self_collision:
