@@ -157,11 +157,8 @@ class Engine:
             if cmd.progress < best - stop.stall_tolerance:
                 best, last = cmd.progress, it
             elif it - last >= stop.stall_window:
-                if reference.on_stall(base + it):
-                    best, last = math.inf, it
-                else:
-                    status = Status.STALLED
-                    break
+                status = Status.STALLED
+                break
             if it >= stop.max_iterations:
                 status = Status.MAX_ITERATIONS
                 break

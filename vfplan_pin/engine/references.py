@@ -58,10 +58,6 @@ class Reference(Protocol):
         """This step's command at ``q``, or ``None``: reached."""
         ...
 
-    def on_stall(self, step: int) -> bool:
-        """The stall rule fired; return ``True`` if the reference changed and the run goes on."""
-        ...
-
 
 class TargetSequence:
     """End-effector targets visited in order (the paper's method).
@@ -133,9 +129,6 @@ class TargetSequence:
         return Command(target=self.goals[self.index], progress=err + 0.1 * jerr, rest=rest, stiffness=stiffness,
                        reset_progress=switched)
 
-    def on_stall(self, step: int) -> bool:
-        return False
-
 
 class GoalConfiguration:
     """A joint configuration: the springs rest at it, the end-effector is pulled to its FK.
@@ -156,6 +149,3 @@ class GoalConfiguration:
         rest = self.q_goal if self._first else None
         self._first = False
         return Command(target=self.target, progress=err, rest=rest)
-
-    def on_stall(self, step: int) -> bool:
-        return False

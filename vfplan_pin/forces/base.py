@@ -127,12 +127,8 @@ class Kinematics:
         The state's ``foci`` and ellipsoid placements are buffers of this object, overwritten by the
         next call (the engine uses one state per step); ``ee`` and ``ee_velocity`` are its own.
         """
-        pin.computeJointJacobians(self.model, data, q)
+        J = self.floor(data, q)
         P = self._placements
-        oMi = data.oMi
-        for i, j in enumerate(self.read_joints):
-            P[i] = oMi[j].homogeneous
-        J = data.J
         foci, R, c = self._foci, self._R, self._c  # reused: a state is valid until the next one
         ee6 = np.empty(6)
         er = kernels.kinematics(P, J, v, self.foci_local, self.foci_slot, self.ell_R_local, self.ell_c_local,
@@ -140,14 +136,15 @@ class Kinematics:
         return RobotState(q=q, v=v, data=data, J=J, ee=ee6[:3], ee_velocity=ee6[3:], er=er, foci=foci,
                           ellipsoid_rotation=R, ellipsoid_centre=c)
 
-    def floor(self, data: pin.Data, q: np.ndarray) -> None:
-        """The Pinocchio work alone: ``computeJointJacobians`` and reading ``data.J`` and the placements."""
+    def floor(self, data: pin.Data, q: np.ndarray) -> np.ndarray:
+        """The Pinocchio work alone: ``computeJointJacobians``, reading the placements the forces need
+        (into a buffer of this object) and ``data.J``, which it returns."""
         pin.computeJointJacobians(self.model, data, q)
         P = self._placements
         oMi = data.oMi
         for i, j in enumerate(self.read_joints):
             P[i] = oMi[j].homogeneous
-        _ = data.J
+        return data.J
 
 
 @dataclass

@@ -277,13 +277,18 @@ def paper_step(q, v, tau, inertia, damping, stiffness, q_rest, lhs, dt, lower, u
     """Eq (15) with a diagonal I, one implicit step (see :mod:`vfplan_pin.engine.eq15_dynamics`)."""
     for i in range(q.shape[0]):
         vn = (inertia[i] * v[i] + dt * (tau[i] - stiffness[i] * (q[i] - q_rest[i]))) / lhs[i]
-        qn = q[i] + dt * vn
-        if qn < lower[i]:
-            qn, vn = lower[i], 0.0
-        elif qn > upper[i]:
-            qn, vn = upper[i], 0.0
-        q_out[i] = qn
-        v_out[i] = vn
+        _store_clamped(i, q[i] + dt * vn, vn, lower, upper, q_out, v_out)
+
+
+@njit
+def _store_clamped(i, qn, vn, lower, upper, q_out, v_out):
+    """Joint limits (not in the paper): a joint past its limit stops there, with zero velocity."""
+    if qn < lower[i]:
+        qn, vn = lower[i], 0.0
+    elif qn > upper[i]:
+        qn, vn = upper[i], 0.0
+    q_out[i] = qn
+    v_out[i] = vn
 
 
 @njit
@@ -378,11 +383,4 @@ def rigid_step(M, scale, extra_diag, q, v, tau, stiffness, q_rest, dt, lower, up
             s -= A[k, i] * b[k]
         b[i] = s / A[i, i]
     for i in range(n):
-        vn = b[i]
-        qn = q[i] + dt * vn
-        if qn < lower[i]:
-            qn, vn = lower[i], 0.0
-        elif qn > upper[i]:
-            qn, vn = upper[i], 0.0
-        q_out[i] = qn
-        v_out[i] = vn
+        _store_clamped(i, q[i] + dt * b[i], b[i], lower, upper, q_out, v_out)
