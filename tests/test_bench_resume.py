@@ -18,7 +18,7 @@ from vfplan_pin.cli.main import main
 REPO = Path(__file__).resolve().parent.parent
 DATA = Path(os.environ.get("VFPLAN_MBM_DATA", REPO.parent / "shared" / "data" / "motionbenchmaker"))
 pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason=f"MotionBenchMaker data not found at {DATA}")
-ARGS = ["bench", "mbm", "--robot", "panda", "--families", "box", "--limit", "4", "--methods", "vf",
+ARGS = ["bench", "mbm", "--robot", "panda", "--families", "box", "--limit", "12", "--methods", "vf",
         "--data", str(DATA), "--quiet"]
 
 
