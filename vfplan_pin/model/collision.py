@@ -192,7 +192,7 @@ class CollisionChecker:
         k = pin.computeDistances(self.robot.model, self.data, self.geometry_model, self.geometry_data,
                                  np.asarray(q, float))
         d = float(self.geometry_data.distanceResults[k].min_distance)
-        if d < self.MESH_REFINE_BELOW_M and k in self._self_mesh:  # hulls close: the meshes decide
+        if d <= 0.0 and k in self._self_mesh:  # hulls touch: the meshes decide
             dist = self._refined(self._distance_array())
             k = int(np.argmin(dist))
             d = float(dist[k])
@@ -203,16 +203,24 @@ class CollisionChecker:
         return np.fromiter((r.min_distance for r in self.geometry_data.distanceResults), float,
                            count=len(self._pair_names))
 
-    #: A mesh-backed self pair whose hulls are closer than this [m] is measured on its meshes, so that a
-    #: reported clearance and a boolean check with a security margin up to this agree.
-    MESH_REFINE_BELOW_M = 0.03
-
     def _refined(self, d: np.ndarray) -> np.ndarray:
-        """``d`` with every mesh-backed self pair whose hulls are close replaced by the meshes' distance (0: touch)."""
+        """``d`` with every mesh-backed self pair whose hulls touch replaced by the meshes' distance (0: touching).
+
+        A self pair's distance is thus its hulls' while they are apart (a lower bound of the meshes') and
+        its meshes' once the hulls touch; :meth:`in_collision` with a margin uses the same rule.
+        """
         for k in self._self_mesh:
-            if d[k] < self.MESH_REFINE_BELOW_M:
+            if d[k] <= 0.0:
                 d[k] = self._mesh_distance(k)
         return d
+
+    def _self_pair_hit(self, k: int, gd: pin.GeometryData, margin: float) -> bool:
+        """Does self pair ``k``, reported by the broad phase, touch (or come within ``margin``), by the rule above?"""
+        if margin <= 0.0:
+            return self._mesh_collides(k, gd)
+        if float(pin.computeDistance(self.geometry_model, gd, k).min_distance) > 0.0:
+            return True  # the hulls are apart but within the margin: so is the pair's distance
+        return self._mesh_distance(k, gd) < margin
 
     def _mesh_poses(self, k: int, gd: pin.GeometryData | None = None):
         a, b, i, j = self._self_mesh[k]
@@ -220,16 +228,14 @@ class CollisionChecker:
         Ma, Mb = oMg[i], oMg[j]
         return a, coal.Transform3s(Ma.rotation, Ma.translation), b, coal.Transform3s(Mb.rotation, Mb.translation)
 
-    def _mesh_collides(self, k: int, gd: pin.GeometryData | None = None, margin: float = 0.0) -> bool:
+    def _mesh_collides(self, k: int, gd: pin.GeometryData | None = None) -> bool:
         a, ta, b, tb = self._mesh_poses(k, gd)
-        req = coal.CollisionRequest()
-        req.security_margin = margin
-        return coal.collide(a, ta, b, tb, req, coal.CollisionResult()) > 0
+        return coal.collide(a, ta, b, tb, coal.CollisionRequest(), coal.CollisionResult()) > 0
 
-    def _mesh_distance(self, k: int) -> float:
-        if self._mesh_collides(k):
+    def _mesh_distance(self, k: int, gd: pin.GeometryData | None = None) -> float:
+        if self._mesh_collides(k, gd):
             return 0.0  # touching or penetrating (mesh-mesh depth is not computed): not free
-        a, ta, b, tb = self._mesh_poses(k)
+        a, ta, b, tb = self._mesh_poses(k, gd)
         return float(coal.distance(a, ta, b, tb, coal.DistanceRequest(), coal.DistanceResult()))
 
     def pair_distances(self, q: np.ndarray) -> list[tuple[str, str, float]]:
@@ -277,7 +283,7 @@ class CollisionChecker:
         try:
             while hit:
                 k = int(cb.collisionPairIndex)
-                if k not in self._self_mesh or self._mesh_collides(k, gd, margin):
+                if k not in self._self_mesh or self._self_pair_hit(k, gd, margin):
                     return True
                 gd.deactivateCollisionPair(k)
                 aside.append(k)
