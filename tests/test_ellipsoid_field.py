@@ -351,15 +351,16 @@ def test_direction_properties_random():
         np.testing.assert_allclose(d, (foot - p_ob) / np.linalg.norm(foot - p_ob), atol=1e-9)
 
 
-@pytest.mark.parametrize(
-    "p1, p2",
-    [
-        ([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]),  # along x
-        ([0.0, 0.0, 0.0], [0.0, 0.0, 2.0]),  # along z
-        ([0.1, -0.2, 0.3], [0.5, 0.4, -0.3]),  # oblique
-        ([0.0, 1.0, 0.0], [0.0, -1.0, 0.0]),  # along -y
-    ],
-)
+#: link segments (p1, p2) along each axis and one oblique, for the direction tests on the axis
+_AXIS_SEGMENTS = [
+    ([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]),  # along x
+    ([0.0, 0.0, 0.0], [0.0, 0.0, 2.0]),  # along z
+    ([0.1, -0.2, 0.3], [0.5, 0.4, -0.3]),  # oblique
+    ([0.0, 1.0, 0.0], [0.0, -1.0, 0.0]),  # along -y
+]
+
+
+@pytest.mark.parametrize("p1, p2", _AXIS_SEGMENTS)
 @pytest.mark.parametrize("t", [-0.5, 2.0])
 def test_direction_on_the_line_beyond_the_segment(p1, p2, t):
     """On the axis beyond an end: along the axis, towards the link (no fallback needed any more)."""
@@ -371,15 +372,7 @@ def test_direction_on_the_line_beyond_the_segment(p1, p2, t):
     np.testing.assert_allclose(d, u if t < 0 else -u, atol=1e-12)
 
 
-@pytest.mark.parametrize(
-    "p1, p2",
-    [
-        ([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]),  # along x
-        ([0.0, 0.0, 0.0], [0.0, 0.0, 2.0]),  # along z
-        ([0.1, -0.2, 0.3], [0.5, 0.4, -0.3]),  # oblique
-        ([0.0, 1.0, 0.0], [0.0, -1.0, 0.0]),  # along -y
-    ],
-)
+@pytest.mark.parametrize("p1, p2", _AXIS_SEGMENTS)
 @pytest.mark.parametrize("t", [0.0, 0.3, 1.0])
 def test_direction_fallback_on_the_segment(p1, p2, t):
     # (was test_direction_fallback_on_the_line, with t = -0.5 and 2.0 too: those are now regular points)

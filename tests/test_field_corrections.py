@@ -46,6 +46,14 @@ def angle(a: np.ndarray, b: np.ndarray) -> float:
     return math.acos(max(-1.0, min(1.0, float(a @ b) / (np.linalg.norm(a) * np.linalg.norm(b)))))
 
 
+def random_links(rng: np.random.Generator, n: int):
+    """``n`` draws of a link (P1, P2) in the unit cube, those shorter than 1 cm left out."""
+    for _ in range(n):
+        p1, p2 = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
+        if np.linalg.norm(p2 - p1) >= 1e-2:
+            yield p1, p2
+
+
 def clamped_foot(p_ob, p1, p2):
     d = p2 - p1
     t = min(max(float((p_ob - p1) @ d) / float(d @ d), 0.0), 1.0)
@@ -99,11 +107,8 @@ def test_head_on_direction_opposes_the_approach():
 
 def test_direction_in_the_end_caps_points_to_the_nearest_end():
     rng = np.random.default_rng(11)
-    for _ in range(200):
-        p1, p2 = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
+    for p1, p2 in random_links(rng, 200):
         L = p2 - p1
-        if np.linalg.norm(L) < 1e-2:
-            continue
         p_ob = p1 + rng.uniform(-1.0, 2.0) * L + rng.normal(size=3) * 0.3
         d = repulsion_direction(p_ob, p1, p2)
         foot = clamped_foot(p_ob, p1, p2)
@@ -116,11 +121,8 @@ def test_direction_in_the_end_caps_points_to_the_nearest_end():
 def test_direction_equals_eq13_abeam_the_segment():
     """Inside the segment's slab (foot between P1 and P2) it is the paper's eq (13)."""
     rng = np.random.default_rng(12)
-    for _ in range(300):
-        p1, p2 = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
+    for p1, p2 in random_links(rng, 300):
         L = p2 - p1
-        if np.linalg.norm(L) < 1e-2:
-            continue
         w = rng.normal(size=3)
         w -= (w @ L) / (L @ L) * L
         p_ob = p1 + rng.uniform(0.0, 1.0) * L + rng.uniform(1e-3, 2.0) * w / np.linalg.norm(w)
