@@ -123,3 +123,29 @@ def test_self_collision_is_part_of_every_check():
     c = chk.clearance(folded)
     assert c.self_collision and c.distance <= 0.0
     assert not CollisionChecker(robot, [], self_collision=False).in_collision(folded)
+
+
+def test_a_margin_check_is_proven_on_the_meshes():
+    """``in_collision(q, margin)`` is False exactly when every self pair's meshes are >= margin apart.
+
+    The UR5 alone: its hulls come within the margin in states where its meshes do not, and there a
+    hull-only rule would call the margin broken.
+    """
+    robot = load_robot("ur5")
+    chk = CollisionChecker(robot, [])
+    rng = np.random.default_rng(3)
+    margin = 0.03
+    checked = hull_only_wrong = disagreements = 0
+    for _ in range(400):
+        q = rng.uniform(robot.lower, robot.upper)
+        hulls = [d for _, _, d in chk.pair_distances(q)]
+        meshes = list(hulls)
+        for k in chk._self_mesh:
+            meshes[k] = chk._mesh_distance(k)
+        if min(meshes) <= 0.0:
+            continue  # in collision: no margin to prove
+        checked += 1
+        hull_only_wrong += min(meshes) >= margin and 0.0 < min(hulls) < margin
+        disagreements += chk.in_collision(q, margin=margin) != (min(meshes) < margin)
+    assert checked >= 100 and hull_only_wrong >= 1  # the sample holds states that tell the rules apart
+    assert disagreements == 0

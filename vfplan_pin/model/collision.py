@@ -207,7 +207,8 @@ class CollisionChecker:
         """``d`` with every mesh-backed self pair whose hulls touch replaced by the meshes' distance (0: touching).
 
         A self pair's distance is thus its hulls' while they are apart (a lower bound of the meshes') and
-        its meshes' once the hulls touch; :meth:`in_collision` with a margin uses the same rule.
+        its meshes' once the hulls touch. :meth:`in_collision` with a margin asks the meshes of every self
+        pair whose hulls come within the margin.
         """
         for k in self._self_mesh:
             if d[k] <= 0.0:
@@ -215,11 +216,11 @@ class CollisionChecker:
         return d
 
     def _self_pair_hit(self, k: int, gd: pin.GeometryData, margin: float) -> bool:
-        """Does self pair ``k``, reported by the broad phase, touch (or come within ``margin``), by the rule above?"""
+        """Do the meshes of self pair ``k``, reported by the broad phase, touch (or come within ``margin``)?"""
         if margin <= 0.0:
             return self._mesh_collides(k, gd)
-        if float(pin.computeDistance(self.geometry_model, gd, k).min_distance) > 0.0:
-            return True  # the hulls are apart but within the margin: so is the pair's distance
+        # the hulls are within the margin (apart or not): the meshes decide, so that ``False`` proves the
+        # margin on the true shapes (the hull distance of a reported clearance is only a lower bound)
         return self._mesh_distance(k, gd) < margin
 
     def _mesh_poses(self, k: int, gd: pin.GeometryData | None = None):
