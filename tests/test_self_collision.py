@@ -125,23 +125,29 @@ def test_self_collision_is_part_of_every_check():
     assert not CollisionChecker(robot, [], self_collision=False).in_collision(folded)
 
 
+def _ur5_alone_states(n: int = 400):
+    """Seeded UR5 states, the robot alone: (checker, q, hull distances, distances with self pairs on meshes)."""
+    robot = load_robot("ur5")
+    chk = CollisionChecker(robot, [])
+    rng = np.random.default_rng(3)
+    for _ in range(n):
+        q = rng.uniform(robot.lower, robot.upper)
+        hulls = [d for _, _, d in chk.pair_distances(q)]
+        meshes = list(hulls)
+        for k in chk._self_mesh:
+            meshes[k] = chk._mesh_distance(k)
+        yield chk, q, hulls, meshes
+
+
 def test_a_margin_check_is_proven_on_the_meshes():
     """``in_collision(q, margin)`` is False exactly when every self pair's meshes are >= margin apart.
 
     The UR5 alone: its hulls come within the margin in states where its meshes do not, and there a
     hull-only rule would call the margin broken.
     """
-    robot = load_robot("ur5")
-    chk = CollisionChecker(robot, [])
-    rng = np.random.default_rng(3)
     margin = 0.03
     checked = hull_only_wrong = disagreements = 0
-    for _ in range(400):
-        q = rng.uniform(robot.lower, robot.upper)
-        hulls = [d for _, _, d in chk.pair_distances(q)]
-        meshes = list(hulls)
-        for k in chk._self_mesh:
-            meshes[k] = chk._mesh_distance(k)
+    for chk, q, hulls, meshes in _ur5_alone_states():
         if min(meshes) <= 0.0:
             continue  # in collision: no margin to prove
         checked += 1
@@ -149,3 +155,16 @@ def test_a_margin_check_is_proven_on_the_meshes():
         disagreements += chk.in_collision(q, margin=margin) != (min(meshes) < margin)
     assert checked >= 100 and hull_only_wrong >= 1  # the sample holds states that tell the rules apart
     assert disagreements == 0
+
+
+def test_reported_clearance_is_the_meshes_minimum():
+    """``clearance`` and ``path_distances`` give the least distance with every self pair on its meshes."""
+    states = list(_ur5_alone_states(150))
+    chk = states[0][0]
+    hull_differs = 0
+    for _, q, hulls, meshes in states:
+        assert chk.clearance(q).distance == pytest.approx(min(meshes), abs=1e-9)
+        hull_differs += abs(min(hulls) - min(meshes)) > 1e-4
+    assert hull_differs >= 10  # where the hulls alone would report a different minimum
+    pd = chk.path_distances(np.array([q for _, q, _, _ in states]))
+    np.testing.assert_allclose(pd.self_distance, [min(m) for _, _, _, m in states], atol=1e-9)

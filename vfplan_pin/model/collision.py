@@ -168,6 +168,10 @@ class CollisionChecker:
                 if i in robot.meshes or j in robot.meshes:
                     self._self_mesh[n_scene + k] = (robot.meshes.get(i, geoms[i].geometry),
                                                     robot.meshes.get(j, geoms[j].geometry), i, j)
+        self._self_mesh_index = np.array(sorted(self._self_mesh), dtype=int)
+        self._is_mesh_pair = np.isin(np.arange(len(self._pair_names)), self._self_mesh_index)
+        # the pairs whose distance is exact as Coal gives it: all but the mesh-backed self pairs
+        self._exact_pairs = ~self._is_mesh_pair
         #: the moving bodies (joint ids) that have collision geometry, in order
         self.body_joints = tuple(sorted({j for j in joints if j > 0}))
         self.geometry_model = gm
@@ -192,8 +196,8 @@ class CollisionChecker:
         k = pin.computeDistances(self.robot.model, self.data, self.geometry_model, self.geometry_data,
                                  np.asarray(q, float))
         d = float(self.geometry_data.distanceResults[k].min_distance)
-        if d <= 0.0 and k in self._self_mesh:  # hulls touch: the meshes decide
-            dist = self._refined(self._distance_array())
+        if k in self._self_mesh:  # the closest hulls stand for meshes: the meshes decide
+            dist = self._refined(self._distance_array(), self._exact_pairs)
             k = int(np.argmin(dist))
             d = float(dist[k])
         link, ob = self._pair_names[k]
@@ -203,16 +207,21 @@ class CollisionChecker:
         return np.fromiter((r.min_distance for r in self.geometry_data.distanceResults), float,
                            count=len(self._pair_names))
 
-    def _refined(self, d: np.ndarray) -> np.ndarray:
-        """``d`` with every mesh-backed self pair whose hulls touch replaced by the meshes' distance (0: touching).
+    def _refined(self, d: np.ndarray, exact: np.ndarray) -> np.ndarray:
+        """``d`` with its minimum made exact on the meshes: the least of ``d[exact]`` and the self pairs' meshes.
 
-        A self pair's distance is thus its hulls' while they are apart (a lower bound of the meshes') and
-        its meshes' once the hulls touch. :meth:`in_collision` with a margin asks the meshes of every self
-        pair whose hulls come within the margin.
+        A hull's distance is a lower bound of its mesh's, so the mesh-backed self pairs are measured on
+        their meshes in ascending hull distance until the next hull is no nearer than the least exact
+        distance found (``exact``: the pairs whose distance counts and is exact already). Pairs left
+        unmeasured keep their hull distance, which is at least that minimum.
         """
-        for k in self._self_mesh:
-            if d[k] <= 0.0:
-                d[k] = self._mesh_distance(k)
+        best = float(d[exact].min()) if exact.any() else float("inf")
+        ks = self._self_mesh_index
+        for k in ks[np.argsort(d[ks], kind="stable")].tolist():
+            if d[k] >= best:
+                break
+            d[k] = self._mesh_distance(k)
+            best = min(best, float(d[k]))
         return d
 
     def _self_pair_hit(self, k: int, gd: pin.GeometryData, margin: float) -> bool:
@@ -381,7 +390,9 @@ class CollisionChecker:
         any_self = bool(is_self.any())
         for i, q in enumerate(path):
             pin.computeDistances(self.robot.model, self.data, self.geometry_model, self.geometry_data, q)
-            d = self._refined(self._distance_array()) if self._self_mesh else self._distance_array()
+            d = self._distance_array()
+            if self._self_mesh:  # the least self distance exact on the meshes (and with it the overall one)
+                d = self._refined(d, is_self & ~self._is_mesh_pair)
             overall[i] = d.min()
             if any_self:
                 self_d[i] = d[is_self].min()
