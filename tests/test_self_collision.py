@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,8 @@ from vfplan_pin.cli.main import main
 from vfplan_pin.model.self_collision import adjacent_bodies, sampled_disabled_pairs, srdf_text
 
 REPO = Path(__file__).resolve().parent.parent
-DATA = REPO.parent / "shared" / "data" / "motionbenchmaker"
+DATA = Path(os.environ.get("VFPLAN_MBM_DATA", REPO.parent / "shared" / "data" / "motionbenchmaker"))
+needs_mbm = pytest.mark.skipif(not DATA.is_dir(), reason=f"MotionBenchMaker data not found at {DATA}")
 
 #: A Panda folded into itself: the hand against the first link (found by seeded sampling).
 FOLDED_PANDA_DEG = [165.0, -90.0, -109.0, -173.0, 10.0, 57.0, -150.0]
@@ -92,6 +94,7 @@ def test_a_goal_configuration_in_self_collision_is_refused():
         build_problem(parse_scenario(data))
 
 
+@needs_mbm
 def test_hulls_that_touch_are_decided_by_the_meshes():
     """A UR5 goal of MotionBenchMaker: the forearm's hull reaches the wrist's, the meshes do not touch."""
     from vfplan_pin.bench.mbm import load_mbm_problem
