@@ -170,8 +170,6 @@ class CollisionChecker:
                                                     robot.meshes.get(j, geoms[j].geometry), i, j)
         self._self_mesh_index = np.array(sorted(self._self_mesh), dtype=int)
         self._is_mesh_pair = np.isin(np.arange(len(self._pair_names)), self._self_mesh_index)
-        # the pairs whose distance is exact as Coal gives it: all but the mesh-backed self pairs
-        self._exact_pairs = ~self._is_mesh_pair
         #: the moving bodies (joint ids) that have collision geometry, in order
         self.body_joints = tuple(sorted({j for j in joints if j > 0}))
         self.geometry_model = gm
@@ -197,7 +195,7 @@ class CollisionChecker:
                                  np.asarray(q, float))
         d = float(self.geometry_data.distanceResults[k].min_distance)
         if k in self._self_mesh:  # the closest hulls stand for meshes: the meshes decide
-            dist = self._refined(self._distance_array(), self._exact_pairs)
+            dist = self._refined(self._distance_array(), ~self._is_mesh_pair)
             k = int(np.argmin(dist))
             d = float(dist[k])
         link, ob = self._pair_names[k]
@@ -224,13 +222,6 @@ class CollisionChecker:
             best = min(best, float(d[k]))
         return d
 
-    def _self_pair_hit(self, k: int, gd: pin.GeometryData, margin: float) -> bool:
-        """Do the meshes of self pair ``k``, reported by the broad phase, touch (or come within ``margin``)?"""
-        # the hulls are within the margin (apart or not): the meshes decide, so that ``False`` proves the
-        # margin on the true shapes. A boolean query with Coal's security margin: about 13x cheaper than
-        # the meshes' distance on the UR5, and the same answer on 1,600 pairs tried
-        return self._mesh_collides(k, gd, max(margin, 0.0))
-
     def _mesh_poses(self, k: int, gd: pin.GeometryData | None = None):
         a, b, i, j = self._self_mesh[k]
         oMg = (gd or self.geometry_data).oMg
@@ -238,7 +229,12 @@ class CollisionChecker:
         return a, coal.Transform3s(Ma.rotation, Ma.translation), b, coal.Transform3s(Mb.rotation, Mb.translation)
 
     def _mesh_collides(self, k: int, gd: pin.GeometryData | None = None, margin: float = 0.0) -> bool:
-        """Do the meshes of self pair ``k`` touch, or come within ``margin`` [m]?"""
+        """Do the meshes of self pair ``k`` touch, or come within ``margin`` [m]?
+
+        With a margin, a boolean query with Coal's security margin: ``False`` proves the margin on the
+        true shapes, about 13x cheaper than the meshes' distance on the UR5 (the same answer on 1,600
+        pairs tried).
+        """
         a, ta, b, tb = self._mesh_poses(k, gd)
         req = coal.CollisionRequest()
         req.security_margin = float(margin)
@@ -295,7 +291,8 @@ class CollisionChecker:
         try:
             while hit:
                 k = int(cb.collisionPairIndex)
-                if k not in self._self_mesh or self._self_pair_hit(k, gd, margin):
+                # a mesh-backed self pair: do its meshes touch, or come within the margin?
+                if k not in self._self_mesh or self._mesh_collides(k, gd, margin):
                     return True
                 gd.deactivateCollisionPair(k)
                 aside.append(k)
@@ -351,8 +348,6 @@ class CollisionChecker:
 
     def _build_sweep(self) -> tuple[np.ndarray, object]:
         model = self.robot.model
-        data = model.createData()
-        pin.forwardKinematics(model, data, pin.neutral(model))
         radii = np.zeros(model.nv)
         gm = self.robot.collision_model
         for g in gm.geometryObjects:
@@ -370,7 +365,8 @@ class CollisionChecker:
         for req in gd.collisionRequests:
             req.security_margin = self.SWEEP_MARGIN
             req.enable_contact = False
-        # the broad phase inflates each object's box by its pairs' security margin
+        # the broad phase inflates each object's box by its pairs' security margin; it refers to ``gd``
+        # without owning it, so the checker keeps it alive
         self._sweep_data = gd
         return radii, pin.BroadPhaseManager_NaiveCollisionManager(model, self.geometry_model, gd)
 
