@@ -41,7 +41,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vfplan_pin.engine.loop import Engine
-from vfplan_pin.model.paths import CHECK_RESOLUTION, certify_path, corner_waypoints, path_length, summed_squared_jerk
+from vfplan_pin.model.paths import (
+    CHECK_RESOLUTION,
+    certify_path,
+    corner_waypoints,
+    densify,
+    path_length,
+    summed_squared_jerk,
+)
 
 __all__ = ["BandReport", "refine_band", "BAND_SPACING_RAD", "BAND_ER", "BAND_STEP_RAD", "NEAR_M", "MARGINS_M"]
 
@@ -121,12 +128,7 @@ def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 10, spaci
     data = robot.model.createData()
     # the band: the path's corners (a densified input comes back as its waypoints), every segment
     # resampled at most ``spacing`` apart
-    corners = corner_waypoints(p)
-    rows = [p[:1]]
-    for a, b in zip(corners[:-1], corners[1:], strict=True):
-        n = max(1, int(np.ceil(float(np.linalg.norm(b - a)) / spacing - 1e-9)))
-        rows.append(a + (np.arange(1, n + 1, dtype=float)[:, None] / n) * (b - a))
-    band = np.vstack(rows)
+    band = densify(corner_waypoints(p), spacing)
     fixed = np.zeros(len(band), dtype=bool)
     fixed[[0, len(band) - 1]] = True
     zero = np.zeros(robot.nq)
