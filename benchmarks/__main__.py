@@ -142,7 +142,7 @@ def dof_main(argv: list[str] | None = None) -> int:
 
 # ----------------------------------------------------------------------
 def mbm_main(argv: list[str] | None = None) -> int:
-    from vfplan_pin.bench.mbm import main as bench_main
+    from vfplan_pin.cli.bench import main as bench_main
 
     return bench_main(["mbm", *(argv or [])])
 
@@ -208,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     if cmd == "mbm":
         return mbm_main(rest)
     if cmd == "arena":
-        from vfplan_pin.bench.mbm import main as bench_main
+        from vfplan_pin.cli.bench import main as bench_main
 
         return bench_main(["arena", *rest])
     if cmd == "soak":

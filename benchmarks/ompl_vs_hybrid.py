@@ -48,18 +48,19 @@ def run(name: str, method: str, seed: int) -> dict:
     t0 = time.perf_counter()
     res = pl.plan(pb.start, pb.targets)
     wall = time.perf_counter() - t0 - res.check_time_s
+    info = res.info.metrics() if res.info is not None else {}
     chk = CollisionChecker(pb.robot, pb.obstacles, sc.allowed_contacts)
     dense_min = float(np.min(chk.path_clearance(densify(res.path, H))))
     return {
         "success": bool(res.success and dense_min > 0.0),
         "time_s": wall,
-        "ompl_time_s": float(pl.info.get("ompl_time_s", 0.0)),
+        "ompl_time_s": float(info.get("ompl_time_s", 0.0)),
         "joint_length_rad": float(np.sum(np.linalg.norm(np.diff(res.path, axis=0), axis=1))),
         "ee_length_m": res.travel_distance_m,
         "min_clearance_m": dense_min,
         "jerk": jerk_measure(res.path),
-        "replans": int(pl.info.get("replans", 0)),
-        "refined": float(pl.info.get("vf_refined_fraction", 0.0)),
+        "replans": int(info.get("replans", 0)),
+        "refined": float(info.get("vf_refined_fraction", 0.0)),
         "duration_s": float(time_path(res.path, TimingLimits.for_robot(pb.robot)).duration_s),
         "path": res.path, "problem": pb,
     }

@@ -101,7 +101,7 @@ def mbm_paths(robot: str, problems: int):
             n += 1
             seed = mbm.problem_seed(0, robot, fam, index)
             for method in MBM_METHODS:
-                path, rec = mbm._run_own(problem, method, seed, settings)
+                path, rec = mbm.run_own(problem, method, seed, settings)
                 if path is None or len(path) < 2 or not rec.get("reported_success"):
                     continue
                 yield f"{robot}/{method}", f"{fam}/{index}", np.asarray(path), \

@@ -15,8 +15,10 @@ from pathlib import Path
 
 import pytest
 
+from vfplan_pin import api
 from vfplan_pin.bench import mbm
-from vfplan_pin.methods import registry
+from vfplan_pin.cli import plan as plan_cmd
+from vfplan_pin.io import scenario
 
 cli = importlib.import_module("vfplan_pin.cli.main")  # the module (vfplan_pin.cli.main is also its function's name)
 
@@ -108,8 +110,8 @@ def no_planning(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("planning started before the bad flag was refused")
 
-    monkeypatch.setattr(cli, "build_problem", refuse)
-    monkeypatch.setattr(registry, "make_planner", refuse)
+    monkeypatch.setattr(scenario, "build_problem", refuse)
+    monkeypatch.setattr(api, "make_planner", refuse)
     monkeypatch.setattr(mbm, "run_bench", refuse)
 
 
@@ -156,9 +158,9 @@ def test_timing_flags_map_timing_options_fields():
     """Each TimingOptions field has its flag, and the flag exists on `vfplan plan`."""
     import dataclasses
 
-    from vfplan_pin.io.scenario import TimingOptions
+    from vfplan_pin.config import TimingOptions
 
-    assert set(cli.TIMING_FLAGS) == {f.name for f in dataclasses.fields(TimingOptions)}
+    assert set(plan_cmd.TIMING_FLAGS) == {f.name for f in dataclasses.fields(TimingOptions)}
     plan_help = cli._parser()._subparsers._group_actions[0].choices["plan"].format_help()
-    for _, flag in cli.TIMING_FLAGS.values():
+    for _, flag in plan_cmd.TIMING_FLAGS.values():
         assert flag in plan_help

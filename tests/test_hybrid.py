@@ -47,7 +47,7 @@ def test_hybrid_solves_task2_unseeded(unseeded):
     res = pl.plan(pb.start, pb.targets)
     assert res.status is Status.REACHED and res.success and res.targets_reached == 2
     assert _dense_clear(pb, res.path) > 0.0  # independent dense re-check between steps
-    assert pl.info["ompl_time_s"] > 0 and pl.info["ompl_solves"] >= 2
+    assert res.info.ompl_time_s > 0 and res.info.ompl_solves >= 2
     assert res.method == "hybrid"
     # target_steps are the real targets only, in order, each reached there
     assert len(res.target_steps) == 2 and res.target_steps == sorted(res.target_steps)
@@ -97,7 +97,7 @@ def test_a_failed_global_plan_is_tried_again(monkeypatch):
 
     monkeypatch.setattr(vo, "plan_global", fail_first)
     res = pl.plan(pb.start, pb.targets)
-    assert res.success and pl.info["replans"] == 1 and len(set(seeds)) == 2
+    assert res.success and res.info.replans == 1 and len(set(seeds)) == 2
     seeds.clear()
     om = make_planner(pb, "ompl")
     assert not om.plan(pb.start, pb.targets).success and len(seeds) == 1
@@ -117,8 +117,8 @@ def test_hybrid_never_loses_to_its_seed(name):
     assert path_length(hy.path) <= 1.1 * path_length(om.path) + 1e-9
     assert summed_squared_jerk(hy.path) <= summed_squared_jerk(om.path) * (1 + 1e-9) + 1e-12
     assert hy.min_clearance_m >= om.min_clearance_m - 1e-6
-    assert 0.0 <= pl.info["vf_refined_fraction"] <= 1.0
-    assert pl.info["vf_refined_fraction"] + pl.info["vf_kept_fraction"] == pytest.approx(1.0)
+    assert 0.0 <= hy.info.vf_refined_fraction <= 1.0
+    assert hy.info.vf_refined_fraction + hy.info.vf_kept_fraction == pytest.approx(1.0)
 
 
 def test_the_band_keeps_the_input_unless_it_proves_more_clearance():

@@ -2,7 +2,8 @@
 
 Layers, inner to outer::
 
-    0 errors, config, _jit   1 model   2 forces   3 engine   4 io   5 adapters   6 methods, api   7 cli, bench
+    0 errors, params, config, registry, _jit   1 model   2 forces   3 engine   4 io   5 adapters
+    6 methods, api   7 cli, bench
 
 A module may import ``vfplan_pin`` modules of its own layer or of inner layers only; every
 ``import`` counts, function-local ones included, except those under ``if TYPE_CHECKING:``.
@@ -24,7 +25,9 @@ ROOT = Path(__file__).resolve().parent.parent / PACKAGE
 #: first component under vfplan_pin -> layer
 LAYERS = {
     "errors": 0,
+    "params": 0,  # the declared parameter rules the config objects use
     "config": 0,
+    "registry": 0,  # the method table, by import path (resolved only when a planner is made)
     "_jit": 0,  # numba's njit with the VFPLAN_JIT=0 fallback (used by model and forces)
     "model": 1,
     "forces": 2,
@@ -218,3 +221,70 @@ def test_import_loads_no_optional_dependency():
     code = ("import vfplan_pin, sys; assert 'ruckig' not in sys.modules and 'ompl' not in sys.modules "
             "and 'ray' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+def import_graph(root: Path = ROOT) -> dict[str, set[str]]:
+    """``module -> the vfplan_pin modules it imports`` (function-local imports too, not ``TYPE_CHECKING`` ones)."""
+    graph: dict[str, set[str]] = {}
+    for path in sorted(root.rglob("*.py")):
+        module = module_name(path, root)
+        deps = graph.setdefault(module, set())
+        for imp in imports(path.read_text(encoding="utf-8"), module, path.name == "__init__.py", root):
+            if imp.top == PACKAGE and imp.target != module:
+                deps.add(imp.target)
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan), each sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    out: list[list[str]] = []
+    counter = [0]
+
+    def strong(v: str) -> None:
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                strong(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            strong(v)
+    return out
+
+
+def test_no_import_cycle():
+    """No two modules import each other, directly or around a loop, function-local imports included."""
+    found = cycles(import_graph())
+    assert not found, "import cycles:\n" + "\n".join(" <-> ".join(c) for c in found)
+
+
+def test_cycle_finder_finds_a_loop_through_a_function_local_import(tmp_path):
+    pkg = tmp_path / PACKAGE
+    (pkg / "model").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "model" / "__init__.py").write_text("")
+    (pkg / "model" / "a.py").write_text("from vfplan_pin.model import b\n")
+    (pkg / "model" / "b.py").write_text("def f():\n    from vfplan_pin.model.c import g\n")
+    (pkg / "model" / "c.py").write_text("from vfplan_pin.model.a import x\n")
+    (pkg / "model" / "d.py").write_text("from vfplan_pin.model import a\n")
+    assert cycles(import_graph(pkg)) == [["vfplan_pin.model.a", "vfplan_pin.model.b", "vfplan_pin.model.c"]]

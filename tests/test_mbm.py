@@ -144,14 +144,17 @@ def test_import_errors_name_file_key_and_expectation():
 
 
 def _cli(argv: list[str]) -> int:
-    """The two lines cli.py gets (``moveit.add_subparsers(sub)``, ``bench.add_subparsers(sub)``) and its error rule."""
+    """The two commands as cli/main.py registers them (``add_parser(sub)``), and its error rule."""
+    from vfplan_pin.cli import bench as bench_cmd
+    from vfplan_pin.cli import import_moveit
+
     p = argparse.ArgumentParser(prog="vfplan")
     sub = p.add_subparsers(dest="command", required=True)
-    moveit.add_subparsers(sub)
-    bench.add_subparsers(sub)
+    import_moveit.add_parser(sub)
+    bench_cmd.add_parser(sub)
     args = p.parse_args(argv)
     try:
-        return args.vfplan_run(args)
+        return args.func(args)
     except InputError as exc:
         print(f"vfplan: error: {exc}")
         return 2
@@ -199,7 +202,7 @@ def test_import_moveit_command_bad_input_exit_2(tmp_path, capsys):
 def test_recheck_rejects_a_colliding_path():
     problem, goal, validity, chk = bench.load_mbm_problem("panda", "box", 1, str(DATA))
     line = np.array([problem.start, goal])  # straight through the box wall
-    v = bench._recheck(problem.robot, chk, line, goal)
+    v = bench.recheck(problem.robot, chk, line, goal)
     assert v["at_goal"] and v["within_limits"] and not v["collision_free"]
     assert v["min_clearance_m"] is None  # boolean re-check: distances only for the report of a path that passes
     assert v["checked"] == math.ceil(np.linalg.norm(goal - problem.start) / bench.RESOLUTION - 1e-9) + 1

@@ -18,10 +18,10 @@ import pinocchio as pin
 import pytest
 import yaml
 
+from vfplan_pin.api import make_planner
 from vfplan_pin.cli.main import main
 from vfplan_pin.errors import ConfigError, ScenarioError
 from vfplan_pin.io.scenario import build_problem, load_scenario, parse_scenario
-from vfplan_pin.methods.registry import make_planner
 from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.model.motion import LinearMotion, Motion, SinusoidMotion, WaypointMotion
 from vfplan_pin.model.obstacles import ObstacleSpec, Pose, build_obstacle, obstacle_poses

@@ -12,10 +12,11 @@ import pytest
 from vfplan_pin.adapters.online_filter import OnlineFilter
 from vfplan_pin.adapters.timing import TimingLimits
 from vfplan_pin.cli import main
+from vfplan_pin.config import OnlineOptions
 from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces import kernels
 from vfplan_pin.io.scenario import build_problem, load_scenario, parse_scenario
-from vfplan_pin.methods.online import OnlineOptions, run_online
+from vfplan_pin.methods.online import run_online
 from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.model.scene_motion import MovingScene
 

@@ -8,12 +8,14 @@ from pathlib import Path
 
 import pytest
 
-from vfplan_pin import api
-from vfplan_pin.config import METHOD_NAMES, HybridParams, PlannerConfig, TerminationParams
+from vfplan_pin import api, registry
+from vfplan_pin.config import METHOD_NAMES, HybridParams, PlannerConfig, TerminationParams, TimingOptions
+from vfplan_pin.engine.planner import Planner
 from vfplan_pin.errors import ConfigError, InputError, OutputError, ScenarioError, VfplanError
-from vfplan_pin.io.scenario import TimingOptions, build_problem, load_scenario, parse_scenario
-from vfplan_pin.methods import registry
-from vfplan_pin.methods.hybrid import HybridPlanner, OmplOnlyPlanner
+from vfplan_pin.forces.ellipsoid_force import EllipsoidFieldForce
+from vfplan_pin.forces.exact_field import ExactDistanceForce
+from vfplan_pin.io.scenario import build_problem, load_scenario, parse_scenario
+from vfplan_pin.methods.hybrid import HybridInfo, HybridPlanner, OmplOnlyPlanner
 from vfplan_pin.methods.vf import VirtualForcePlanner
 
 REPO = Path(__file__).resolve().parent.parent
@@ -27,39 +29,57 @@ def task1():
 
 # ----------------------------------------------------------------------
 # the registry
-def test_registry_names_are_the_config_names():
-    assert tuple(registry.METHODS) == METHOD_NAMES
-    assert registry.METHODS["vf"] is registry.METHODS["vf-exact"] is VirtualForcePlanner
-    assert registry.METHODS["hybrid"] is HybridPlanner and registry.METHODS["ompl"] is OmplOnlyPlanner
+def test_registry_is_the_one_table_of_methods():
+    assert tuple(registry.METHODS) == METHOD_NAMES == ("vf", "vf-exact", "hybrid", "ompl")
+    spec = registry.METHODS
+    assert spec["vf"].planner_class() is spec["vf-exact"].planner_class() is VirtualForcePlanner
+    assert spec["hybrid"].planner_class() is HybridPlanner and spec["ompl"].planner_class() is OmplOnlyPlanner
+    assert spec["vf-exact"].field_class() is ExactDistanceForce
+    assert all(spec[m].field_class() is EllipsoidFieldForce for m in ("vf", "hybrid", "ompl"))
     with pytest.raises(TypeError):
-        registry.METHODS["rrt"] = VirtualForcePlanner  # read-only
+        registry.METHODS["rrt"] = spec["vf"]  # read-only
 
 
 @pytest.mark.parametrize("method", METHOD_NAMES)
-def test_make_planner_passes_the_method_through(task1, method):
-    planner = registry.make_planner(task1, method)
-    assert type(planner) is registry.METHODS[method]
-    assert planner.config.method == method
-    assert task1.scenario.planner.method == "vf"  # the scenario is not rewritten
-    assert callable(planner.plan) and callable(planner.check_start)
+def test_make_planner_gives_each_method_its_planner_and_field(task1, method):
+    planner = api.make_planner(task1, method)
+    assert isinstance(planner, Planner)  # the one contract
+    assert type(planner) is registry.METHODS[method].planner_class()
+    assert planner.method == method and planner.config.method == method
+    engine = planner.engine if hasattr(planner, "engine") else planner.vf.engine
+    assert type(engine.assembly.field) is registry.METHODS[method].field_class()
+    assert task1.planner.method == "vf"  # the problem's parameters are not rewritten
 
 
 def test_make_planner_defaults_and_config(task1):
-    p = api.make_planner(task1)  # the public signature: the scenario's planner.method
-    assert type(p) is VirtualForcePlanner and p.config is task1.scenario.planner
-    cfg = task1.scenario.planner.replace(seed=7, termination=TerminationParams(max_iterations=5))
+    p = api.make_planner(task1)  # the public signature: the problem's planner.method
+    assert type(p) is VirtualForcePlanner and p.config is task1.planner
+    cfg = task1.planner.replace(seed=7, termination=TerminationParams(max_iterations=5))
     p = api.make_planner(task1, "vf-exact", config=cfg)
     assert p.config.method == "vf-exact" and p.config.seed == 7 and p.config.termination.max_iterations == 5
-    p = registry.make_planner(task1, config=cfg.replace(method="hybrid"))  # config.method when no method
+    p = api.make_planner(task1, config=cfg.replace(method="hybrid"))  # config.method when no method
     assert type(p) is HybridPlanner
     res = api.plan(task1, "vf")
-    assert res.method == "vf" and res.success
+    assert res.method == "vf" and res.success and res.info is None
+
+
+def test_hybrid_result_carries_its_typed_info(task1):
+    cfg = task1.planner.replace(hybrid=HybridParams(ompl_iterations=3000, band_iterations=2))
+    res = api.make_planner(task1, "hybrid", config=cfg).plan(task1.start, task1.targets)
+    assert isinstance(res.info, HybridInfo) and res.info.vf_layer and res.info.ompl_solves >= 1
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        res.info.replans = 3  # type: ignore[misc]
+    m = res.info.metrics()
+    assert m["ompl_solves"] == res.info.ompl_solves and m["vf_band"]["iterations"] == 2
+    assert res.time_per_iteration_us is None  # a followed global path has no VF iterations to time
+    ompl = api.make_planner(task1, "ompl", config=cfg).plan(task1.start, task1.targets)
+    assert isinstance(ompl.info, HybridInfo) and not ompl.info.vf_layer
 
 
 def test_make_planner_unknown_method_lists_the_known_ones(task1):
     with pytest.raises(ConfigError, match=r"make_planner\.method: expected one of vf, vf-exact, hybrid, ompl, "
                                           r"got 'rrt'"):
-        registry.make_planner(task1, "rrt")
+        api.make_planner(task1, "rrt")
     with pytest.raises(ValueError):  # a ConfigError is a ValueError
         api.make_planner(task1, "")
 

@@ -85,9 +85,10 @@ def test_ray_sweep_same_rows_as_local(tiny, tmp_path):
 BAD = [
     ("unknown-section", "parameters: {fields.kf: [1, 2]}", "parameters.fields.kf", "SECTION one of"),
     ("unknown-field", "parameters: {field.kq: [1, 2]}", "parameters.field.kq", "a field of field (FieldParams): k_f"),
-    ("bad-value", "parameters: {field.k_f: [100, -5]}", "parameters.field.k_f", "a finite number > 0"),
+    ("bad-value", "parameters: {field.k_f: [100, -5]}", "parameters.field.k_f",
+     "FieldParams.k_f: a number > 0 [N] (got -5)"),
     ("bad-integer", "parameters: {termination.max_iterations: [10, 2.5]}", "parameters.termination.max_iterations",
-     "an integer >= 1"),
+     "an integer in [1, 10000000] (got 2.5)"),
     ("bad-kp", "parameters: {ellipsoids.kp: [1.2, 0.9]}", "parameters.ellipsoids.kp", "Kp > 1"),
     ("bad-range", "parameters: {attraction.k_att: {log_uniform: [0, 10], samples: 3}}",
      "parameters.attraction.k_att.log_uniform", "low > 0"),

@@ -90,7 +90,7 @@ def test_timing_method_and_tolerance_from_the_cli_and_the_scenario(tmp_path, tas
 
 def test_timing_method_names_agree():
     from vfplan_pin.adapters.timing import METHODS
-    from vfplan_pin.io.scenario import TIMING_METHODS
+    from vfplan_pin.config import TIMING_METHODS
 
     assert TIMING_METHODS == METHODS
 

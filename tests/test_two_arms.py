@@ -11,11 +11,11 @@ import pytest
 import yaml
 
 from vfplan_pin.cli.main import main
+from vfplan_pin.config import OnlineOptions
 from vfplan_pin.errors import InputError
 from vfplan_pin.io.multi_arm import build_multi_problem
 from vfplan_pin.io.robot_file import load_robot
 from vfplan_pin.io.scenario import build_problem, parse_scenario
-from vfplan_pin.methods.online import OnlineOptions
 from vfplan_pin.methods.online_multi import arm_arm_check, run_online_multi
 from vfplan_pin.model.arms import ArmArmChecker, ArmCapsules
 from vfplan_pin.model.robot import place_robot

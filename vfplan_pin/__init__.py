@@ -11,11 +11,20 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 from vfplan_pin.api import make_planner, plan
-from vfplan_pin.config import AttractionParams, DynamicsParams, FieldParams, PlannerConfig, TerminationParams
+from vfplan_pin.config import (
+    AttractionParams,
+    DynamicsParams,
+    FieldParams,
+    OnlineOptions,
+    PlannerConfig,
+    TerminationParams,
+    TimingOptions,
+)
+from vfplan_pin.engine.problem import Problem
 from vfplan_pin.engine.result import PlanResult, Status, Target
 from vfplan_pin.errors import ConfigError, InputError, RobotError, ScenarioError, VfplanError
 from vfplan_pin.io.robot_file import load_robot
-from vfplan_pin.io.scenario import Problem, Scenario, TimingOptions, build_problem, load_scenario, parse_scenario
+from vfplan_pin.io.scenario import Scenario, build_problem, load_scenario, parse_scenario
 from vfplan_pin.methods.vf import StepForces, VirtualForcePlanner
 from vfplan_pin.model.collision import Clearance, CollisionChecker
 from vfplan_pin.model.ik import IKResult, solve_ik
@@ -27,7 +36,7 @@ from vfplan_pin.model.robot import EllipsoidSpec, Robot
 _LAZY = {"TimedTrajectory": "vfplan_pin.adapters.timing", "TimingLimits": "vfplan_pin.adapters.timing",
          "time_path": "vfplan_pin.adapters.timing",
          # online execution among moving obstacles (vfplan run): Ruckig's online mode, loaded when asked for
-         "run_online": "vfplan_pin.methods.online", "OnlineOptions": "vfplan_pin.methods.online",
+         "run_online": "vfplan_pin.methods.online",
          "OnlineResult": "vfplan_pin.methods.online", "MovingScene": "vfplan_pin.model.scene_motion"}
 
 

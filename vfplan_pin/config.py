@@ -1,12 +1,15 @@
-"""Frozen parameter objects of the planner, one per algorithm piece.
+"""Frozen parameter objects, one per algorithm piece, each field's rule declared once.
 
-The scenario YAML (``planner:`` block) loads into exactly these objects, so every
-default lives here and nowhere else.  All values are SI: metres, seconds,
+Each field is declared with :func:`~vfplan_pin.params.param`: its default, its
+range or choices and its unit, in one place.  The scenario YAML (``planner:``
+and ``timing:``), ``vfplan run``'s and ``vfplan plan``'s flags and the sweeps
+all read these declarations (:mod:`vfplan_pin.params`), so every default and
+every rule lives here and nowhere else.  All values are SI: metres, seconds,
 newtons, radians.
 
-The defaults reproduce the constants of Section IV of the paper
-(dt = 0.1 s, Kf = 100, I = [200 200 200 100 100 1], k_sp = [.5 .5 .5 .001 .001
-.001], Ks = 10, Kzero = 0.001, Katt = 200).  Two readings were needed:
+The defaults of :class:`PlannerConfig` reproduce the constants of Section IV of
+the paper (dt = 0.1 s, Kf = 100, I = [200 200 200 100 100 1], k_sp = [.5 .5 .5
+.001 .001 .001], Ks = 10, Kzero = 0.001, Katt = 200).  Two readings were needed:
 
 * **Ks is per millimetre.**  Eq (2) with S_t in metres and Ks = 10 gives half
   force at S_t = ln(1/Kzero)/Ks = 0.69 m, so the joint springs win long before
@@ -20,18 +23,18 @@ The defaults reproduce the constants of Section IV of the paper
   than the shoulder's, so a beta that keeps the shoulder calm freezes the
   wrist, and the arm cannot turn its tool into a hole.  The spring-damper part
   is integrated implicitly, so any beta >= 0 is stable (see
-  :mod:`vfplan_pin.dynamics`).
+  :mod:`vfplan_pin.engine.eq15_dynamics`).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import numbers
 from dataclasses import dataclass
-from dataclasses import field as dc_field
 from typing import Literal
 
 from vfplan_pin.errors import ConfigError
+from vfplan_pin.params import check_params, nested, param
+from vfplan_pin.registry import METHOD_NAMES
 
 __all__ = [
     "AttractionParams",
@@ -40,23 +43,26 @@ __all__ = [
     "TerminationParams",
     "HybridParams",
     "PlannerConfig",
+    "TimingOptions",
+    "OnlineOptions",
     "METHOD_NAMES",
+    "TIMING_METHODS",
     "PAPER_DAMPING_TIME",
+    "MAX_ONLINE_DURATION_S",
     "paper_joint_vector",
 ]
-
-#: The names ``planner.method`` accepts (their classes: :data:`vfplan_pin.methods.registry.METHODS`).
-#: ``vf``: the paper's ellipsoid field; ``vf-exact``: the same with repulsion from exact
-#: Coal distances (see :mod:`vfplan_pin.forces.exact_field`).
-#: ``hybrid``: OMPL intermediate goals driven by the VF layer, replanning on stalls;
-#: ``ompl``: the global planner alone (see :mod:`vfplan_pin.methods.hybrid`).
-METHOD_NAMES: tuple[str, ...] = ("vf", "vf-exact", "hybrid", "ompl")
 
 #: The paper's beta is not given: beta_i = I_i / PAPER_DAMPING_TIME [s].
 #: Measured on Task 1 (J1 = 120 deg start): tau_beta = 2 s overshoots into the
 #: plate for some Vmax, 0.5 s freezes the wrist longer; 1 s reached the target
 #: for every Vmax in {0.1, 0.2, 0.4} m/s.
 PAPER_DAMPING_TIME = 1.0
+
+#: ``timing.method`` names (those of :data:`vfplan_pin.adapters.timing.METHODS`; a test keeps them equal).
+TIMING_METHODS = ("blend", "rest-to-rest", "waypoints")
+
+#: Longest online run [s] (memory: the trajectory is kept at the check rate).
+MAX_ONLINE_DURATION_S = 600.0
 
 
 def paper_joint_vector(n: int, arm: float, wrist: float, last: float) -> tuple[float, ...]:
@@ -82,12 +88,12 @@ class AttractionParams:
         k_zero: Small positive constant Kzero [-].
     """
 
-    k_att: float = 200.0
-    k_s: float = 1.0e4
-    k_zero: float = 1.0e-3
+    k_att: float = param(200.0, gt=0.0, unit="N")
+    k_s: float = param(1.0e4, gt=0.0, unit="1/m")
+    k_zero: float = param(1.0e-3, gt=0.0)
 
     def __post_init__(self) -> None:
-        _check_positive(self, ("k_att", "k_s", "k_zero"))
+        check_params(self)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -97,21 +103,20 @@ class FieldParams:
     Attributes:
         k_f: Maximum repulsive force Kf [N] (paper: 100 for each ellipsoid).
         er_epsilon: Below this speed ratio Er [-] eq (12) is replaced by its
-            Er -> 0 limit, a step at Cx = Kp (Kf inside, Kf/2 on, 0 outside).
+            Er -> 0 limit, a step at Cx = Kp: Kf inside D_min, Kf e^5 / (1 + e^5)
+            = 0.9933 Kf on its surface, 0 outside.
         cancel_attraction: The second case of eq (24) on a link whose D_min is
             hit: ``True`` subtracts F_att at the link (literal), ``"support"``
             removes the attraction's torque on the joints carrying the link,
             ``False`` skips it (see :class:`~vfplan_pin.forces.EllipsoidFieldForce`).
     """
 
-    k_f: float = 100.0
-    er_epsilon: float = 1.0e-6
-    cancel_attraction: bool | str = True
+    k_f: float = param(100.0, gt=0.0, unit="N")
+    er_epsilon: float = param(1.0e-6, gt=0.0)
+    cancel_attraction: bool | str = param(True, choices=(True, False, "support"))
 
     def __post_init__(self) -> None:
-        _check_positive(self, ("k_f", "er_epsilon"))
-        if self.cancel_attraction not in (True, False, "support"):
-            raise ConfigError("FieldParams.cancel_attraction", "true, false or 'support'", self.cancel_attraction)
+        check_params(self)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -129,37 +134,25 @@ class DynamicsParams:
             ``inertia / PAPER_DAMPING_TIME`` (in ``rigid_body`` mode too).
     """
 
-    mode: Literal["paper", "rigid_body"] = "paper"
-    dt: float = 0.1
-    inertia: tuple[float, ...] | None = None
-    stiffness: tuple[float, ...] | None = None
-    damping: float | tuple[float, ...] | None = None
+    mode: Literal["paper", "rigid_body"] = param("paper", choices=("paper", "rigid_body"))
+    dt: float = param(0.1, gt=0.0, le=10.0, unit="s")
+    inertia: tuple[float, ...] | None = param(None, kind="vector", ge=0.0, unit="kg m^2")
+    stiffness: tuple[float, ...] | None = param(None, kind="vector", ge=0.0, unit="N m/rad")
+    damping: float | tuple[float, ...] | None = param(None, kind="number_or_vector", ge=0.0, unit="N m s/rad")
 
     def __post_init__(self) -> None:
-        if self.mode not in ("paper", "rigid_body"):
-            raise ConfigError("DynamicsParams.mode", "'paper' or 'rigid_body'", self.mode)
-        _check_positive(self, ("dt",))
-        for name in ("inertia", "stiffness"):
-            v = getattr(self, name)
-            if v is not None:
-                object.__setattr__(self, name, tuple(float(x) for x in v))
-                if any(not x >= 0 for x in getattr(self, name)):
-                    raise ConfigError(f"DynamicsParams.{name}", "non-negative values", v)
-        d = self.damping
-        if isinstance(d, (list, tuple)):
-            object.__setattr__(self, "damping", tuple(float(x) for x in d))
-            if any(not x >= 0 for x in self.damping):  # type: ignore[union-attr]
-                raise ConfigError("DynamicsParams.damping", "values >= 0", d)
-        elif d is not None and not float(d) >= 0:
-            raise ConfigError("DynamicsParams.damping", "a value >= 0", d)
+        check_params(self)
 
     def inertia_vector(self, n: int) -> tuple[float, ...]:
+        """I per joint [kg m^2] for ``n`` joints."""
         return self.inertia if self.inertia is not None else paper_joint_vector(n, 200.0, 100.0, 1.0)
 
     def stiffness_vector(self, n: int) -> tuple[float, ...]:
+        """k_sp per joint [N m/rad] for ``n`` joints."""
         return self.stiffness if self.stiffness is not None else paper_joint_vector(n, 0.5, 0.001, 0.001)
 
     def damping_vector(self, n: int) -> tuple[float, ...]:
+        """beta per joint [N m s/rad] for ``n`` joints."""
         if isinstance(self.damping, tuple):
             return self.damping
         if self.damping is None:
@@ -169,7 +162,7 @@ class DynamicsParams:
 
 @dataclass(frozen=True, kw_only=True)
 class TerminationParams:
-    """When a run stops.
+    """When a run stops (in a scenario, these keys sit directly in ``planner:``).
 
     Attributes:
         max_iterations: Hard cap on integration steps [-].
@@ -179,19 +172,13 @@ class TerminationParams:
         max_time_s: Wall-clock budget [s] (``None``: none).
     """
 
-    max_iterations: int = 2000
-    stall_window: int = 150
-    stall_tolerance: float = 1.0e-3
-    max_time_s: float | None = None
+    max_iterations: int = param(2000, ge=1, le=10_000_000)
+    stall_window: int = param(150, ge=2, le=10_000_000)
+    stall_tolerance: float = param(1.0e-3, gt=0.0, unit="m")
+    max_time_s: float | None = param(None, kind="number", gt=0.0, unit="s")
 
     def __post_init__(self) -> None:
-        if not (_is_int(self.max_iterations) and self.max_iterations >= 1):
-            raise ConfigError("TerminationParams.max_iterations", "an integer >= 1", self.max_iterations)
-        if not (_is_int(self.stall_window) and self.stall_window >= 2):
-            raise ConfigError("TerminationParams.stall_window", "an integer >= 2", self.stall_window)
-        _check_positive(self, ("stall_tolerance",))
-        if self.max_time_s is not None:
-            _check_positive(self, ("max_time_s",))
+        check_params(self)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -204,7 +191,8 @@ class HybridParams:
     the rule that keeps a band only where it is provably no worse).
 
     Attributes:
-        global_planner: An OMPL geometric planner by name (RRTConnect, RRT, PRM, ...).
+        global_planner: An OMPL geometric planner by name (RRTConnect, RRT, PRM, ...; a scenario's
+            name is checked against OMPL when the file is read).
         time_limit_s: Planning time budget per global plan [s]; with ``ompl_iterations``
             a wall-clock safety cap only.
         ompl_iterations: Iteration budget per global plan: OMPL stops after this many
@@ -213,10 +201,10 @@ class HybridParams:
             ``None``: no iteration budget, ``time_limit_s`` alone
             (:func:`vfplan_pin.adapters.ompl.plan_global`'s ``iterations``).
         max_replans: ``hybrid``: global plans tried again, with a new seed, when one finds no path.
-        ik_restarts, ik_solutions: IK random restarts, and solutions to collect
-            (the one nearest the current configuration is used).
+        ik_restarts: IK random restarts.
+        ik_solutions: IK solutions to collect (the one nearest the current configuration is used).
         goal_margin_m: Clearance an IK goal configuration must have [m].
-        path_margin_m: Clearance every state of the global path must have [m].
+        path_margin_m: Clearance every state of the global path must have [m] (0: collision-free).
         band_iterations: Elastic-band iterations of the VF layer (0: the global path as it is).
         band_spacing_rad: Joint spacing of the band's configurations [rad].
         band_contraction: The band's internal springs' step gain, in (0, 0.5].
@@ -229,69 +217,130 @@ class HybridParams:
     for 2.0x, 6 at 0.2 rad on 7 for 1.6x (measured here, same run).
     """
 
-    global_planner: str = "RRTConnect"
-    time_limit_s: float = 2.0
-    ompl_iterations: int | None = None
-    max_replans: int = 3
-    ik_restarts: int = 200
-    ik_solutions: int = 4
-    goal_margin_m: float = 0.005
-    path_margin_m: float = 0.0
-    band_iterations: int = 10
-    band_spacing_rad: float = 0.15
-    band_contraction: float = 0.25
-    band_step_rad: float = 0.02
-    band_er: float = 0.5
+    global_planner: str = param("RRTConnect", check="ompl_planner")
+    time_limit_s: float = param(2.0, gt=0.0, le=1.0e4, unit="s")
+    ompl_iterations: int | None = param(None, kind="integer", ge=1, le=1_000_000_000)
+    max_replans: int = param(3, ge=0, le=100)
+    ik_restarts: int = param(200, ge=1, le=10_000)
+    ik_solutions: int = param(4, ge=1, le=10_000)
+    goal_margin_m: float = param(0.005, gt=0.0, le=1.0, unit="m")
+    path_margin_m: float = param(0.0, ge=0.0, lt=1.0, unit="m")
+    band_iterations: int = param(10, ge=0, le=10_000)
+    band_spacing_rad: float = param(0.15, gt=0.0, le=1.0e4, unit="rad")
+    band_contraction: float = param(0.25, gt=0.0, le=0.5)
+    band_step_rad: float = param(0.02, gt=0.0, le=1.0e4, unit="rad")
+    band_er: float = param(0.5, gt=0.0, le=1.0)
 
     def __post_init__(self) -> None:
-        _check_positive(self, ("time_limit_s", "goal_margin_m", "band_spacing_rad", "band_step_rad", "band_er"))
-        if not (0.0 <= self.path_margin_m < 1.0):
-            raise ConfigError("HybridParams.path_margin_m", "a clearance in [0, 1) m", self.path_margin_m)
-        if not (_is_int(self.max_replans) and 0 <= self.max_replans <= 100):
-            raise ConfigError("HybridParams.max_replans", "an integer in [0, 100]", self.max_replans)
-        if not (_is_int(self.band_iterations) and 0 <= self.band_iterations <= 10_000):
-            raise ConfigError("HybridParams.band_iterations", "an integer in [0, 10000]", self.band_iterations)
-        if not (0.0 < self.band_contraction <= 0.5):
-            raise ConfigError("HybridParams.band_contraction", "a gain in (0, 0.5]", self.band_contraction)
-        if not self.band_er <= 1.0:
-            raise ConfigError("HybridParams.band_er", "a speed ratio in (0, 1]", self.band_er)
-        for name in ("ik_restarts", "ik_solutions"):
-            v = getattr(self, name)
-            if not (_is_int(v) and 1 <= v <= 10_000):
-                raise ConfigError(f"HybridParams.{name}", "an integer in [1, 10000]", v)
-        if self.ompl_iterations is not None and not (_is_int(self.ompl_iterations) and self.ompl_iterations >= 1):
-            raise ConfigError("HybridParams.ompl_iterations", "an integer >= 1, or None (no iteration budget)",
-                              self.ompl_iterations)
-        if not isinstance(self.global_planner, str) or not self.global_planner:
-            raise ConfigError("HybridParams.global_planner", "an OMPL planner name", self.global_planner)
+        check_params(self)
 
 
 @dataclass(frozen=True, kw_only=True)
 class PlannerConfig:
-    """Everything that configures one planning run (the scenario's ``planner:``)."""
+    """Everything that configures one planning run (the scenario's ``planner:``).
 
-    method: str = "vf"
-    attraction: AttractionParams = dc_field(default_factory=AttractionParams)
-    field: FieldParams = dc_field(default_factory=FieldParams)
-    dynamics: DynamicsParams = dc_field(default_factory=DynamicsParams)
-    termination: TerminationParams = dc_field(default_factory=TerminationParams)
-    hybrid: HybridParams = dc_field(default_factory=HybridParams)
-    seed: int = 0
+    Attributes:
+        method: A method of :data:`vfplan_pin.registry.METHODS` (the planner and its field).
+        attraction, field, dynamics, termination, hybrid: The pieces' parameters.
+        seed: Seed of every random choice of the run (IK restarts, OMPL) [-].
+    """
+
+    method: str = param("vf", choices=METHOD_NAMES)
+    attraction: AttractionParams = nested(AttractionParams)
+    field: FieldParams = nested(FieldParams)
+    dynamics: DynamicsParams = nested(DynamicsParams)
+    termination: TerminationParams = nested(TerminationParams, flat=True)
+    hybrid: HybridParams = nested(HybridParams)
+    seed: int = param(0, ge=0, le=2**63 - 1)
 
     def __post_init__(self) -> None:
-        if self.method not in METHOD_NAMES:
-            raise ConfigError("PlannerConfig.method", f"one of {', '.join(METHOD_NAMES)}", self.method)
+        check_params(self)
 
     def replace(self, **changes) -> PlannerConfig:
+        """A copy with ``changes`` (checked like a new object)."""
         return dataclasses.replace(self, **changes)
 
 
-def _check_positive(obj: object, names: tuple[str, ...]) -> None:
-    for name in names:
-        v = getattr(obj, name)
-        if not (isinstance(v, (int, float)) and not isinstance(v, bool) and 0 < v < float("inf")):
-            raise ConfigError(f"{type(obj).__name__}.{name}", "a finite number > 0", v)
+@dataclass(frozen=True, kw_only=True)
+class TimingOptions:
+    """How a plan is timed (the scenario's ``timing:``; MoveIt-style scaling).
+
+    Attributes:
+        velocity_scale: Fraction of the velocity limits used, in (0, 1].
+        acceleration_scale: Fraction of the acceleration (and jerk) limits used, in (0, 1].
+        rate_hz: Sample rate of ``timed_trajectory.csv`` [Hz].
+        method: How the path is timed: ``blend`` (through the corners, the
+            default), ``rest-to-rest`` (stop at each corner) or ``waypoints``
+            (stop at every planned waypoint).
+        tolerance: Bound on the timed path's distance from the planned one
+            [rad, joint space] (``blend`` and ``rest-to-rest``).
+    """
+
+    velocity_scale: float = param(1.0, gt=0.0, le=1.0)
+    acceleration_scale: float = param(1.0, gt=0.0, le=1.0)
+    rate_hz: float = param(250.0, gt=0.0, le=100_000.0, unit="Hz")
+    method: str = param("blend", choices=TIMING_METHODS)
+    tolerance: float = param(0.01, ge=0.0, le=1.0, unit="rad")
+
+    def __post_init__(self) -> None:
+        check_params(self)
 
 
-def _is_int(v: object) -> bool:
-    return isinstance(v, numbers.Integral) and not isinstance(v, bool)
+@dataclass(frozen=True, kw_only=True)
+class OnlineOptions:
+    """How ``vfplan run`` runs (:func:`vfplan_pin.methods.online.run_online`).
+
+    Attributes:
+        rate_hz: Control rate [Hz] (one VF step and one Ruckig update per cycle).
+        duration_s: Simulated time [s], at least one control period; the arm holds the goal once reached.
+        predict_s: Let the field also see each moving obstacle this far ahead [s], from its known
+            motion (0: only now).
+        extrapolate_s: Let the field also see each moving obstacle where its present twist would take
+            it in this time [s]: a constant-velocity guess from the sensor's view now (0: none).
+            At most one of ``predict_s`` and ``extrapolate_s``.
+        check_rate_hz: Rate of the space-time Coal check [Hz] (a whole multiple of ``rate_hz``).
+        guard: Scale the desired velocity down to stop 1 cm short of the static scene or the arm
+            itself (:class:`~vfplan_pin.engine.online.HaltGuard`, as MoveIt Servo does).
+        replan_stall_s: When the end-effector has come no closer than
+            :data:`~vfplan_pin.methods.online.REPLAN_PROGRESS_M` to its target for this long [s],
+            plan globally from the current command (the hybrid's replanning); 0: never.
+        time_scale: Seconds of eq (15)'s pseudo-time per second of real time: each cycle
+            integrates eq (15) over ``time_scale / rate_hz`` (at most 10 s) and the arm does that
+            step in one period (V_max of eq (10) is scaled alike).
+        velocity_scale: Fraction of the robot's velocity limits, (0, 1].
+        acceleration_scale: Fraction of the robot's acceleration and jerk limits, (0, 1].
+    """
+
+    rate_hz: float = param(250.0, gt=0.0, le=10_000.0, unit="Hz")
+    duration_s: float = param(10.0, gt=0.0, le=MAX_ONLINE_DURATION_S, unit="s")
+    predict_s: float = param(0.0, ge=0.0, le=10.0, unit="s")
+    extrapolate_s: float = param(0.0, ge=0.0, le=10.0, unit="s")
+    check_rate_hz: float = param(1000.0, gt=0.0, le=100_000.0, unit="Hz")
+    guard: bool = param(True)
+    replan_stall_s: float = param(0.0, ge=0.0, le=600.0, unit="s")
+    time_scale: float = param(3.0, gt=0.0, le=1000.0)
+    velocity_scale: float = param(1.0, gt=0.0, le=1.0)
+    acceleration_scale: float = param(1.0, gt=0.0, le=1.0)
+
+    def __post_init__(self) -> None:
+        check_params(self)
+        if self.predict_s > 0 and self.extrapolate_s > 0:
+            raise ConfigError("OnlineOptions.extrapolate_s", "0 when predict_s is set (one ghost per obstacle)",
+                              self.extrapolate_s)
+        ratio = self.check_rate_hz / self.rate_hz
+        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-9:
+            raise ConfigError("OnlineOptions.check_rate_hz",
+                              f"a whole multiple of the control rate {self.rate_hz:g} Hz", self.check_rate_hz)
+        if self.duration_s < self.period_s * (1.0 - 1e-9):
+            raise ConfigError("OnlineOptions.duration_s",
+                              f"at least one control period ({self.period_s:g} s at {self.rate_hz:g} Hz)",
+                              self.duration_s)
+        if self.time_scale * self.period_s > 10.0:
+            raise ConfigError("OnlineOptions.time_scale",
+                              f"at most 10 s of eq (15)'s pseudo-time per control period, i.e. <= "
+                              f"{10.0 * self.rate_hz:g} at {self.rate_hz:g} Hz", self.time_scale)
+
+    @property
+    def period_s(self) -> float:
+        """The control period [s]."""
+        return 1.0 / self.rate_hz

@@ -346,7 +346,7 @@ def scene_commands(problem, result: PlanResult, *, max_frames: int = MAX_FRAMES,
     """Build the meshcat commands of a plan's scene and its replay.
 
     Args:
-        problem: The :class:`~vfplan_pin.io.scenario.Problem` (robot, obstacles, targets).
+        problem: The :class:`~vfplan_pin.engine.problem.Problem` (robot, obstacles, targets).
         result: Its :class:`~vfplan_pin.engine.result.PlanResult`.
         max_frames: At most this many animation frames (the path is subsampled
             evenly; target steps and the closest step are kept).
@@ -690,7 +690,7 @@ def write_report(path: Path | str, problem, result: PlanResult, metrics: dict | 
 
     Args:
         path: The file to write (its folder is created); written atomically.
-        problem: The :class:`~vfplan_pin.io.scenario.Problem`.
+        problem: The :class:`~vfplan_pin.engine.problem.Problem`.
         result: Its plan.
         metrics: ``metrics.json``'s content (:func:`~vfplan_pin.io.output.metrics_dict`), shown as a table.
         pngs: PNG files to embed (e.g. :func:`vfplan_pin.adapters.plots.write_plots`' paths), or

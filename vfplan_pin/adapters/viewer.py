@@ -23,8 +23,8 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # no package imports at module level: ``--serve`` runs this file with meshcat only
     from vfplan_pin.adapters.report import Scene
+    from vfplan_pin.engine.problem import Problem
     from vfplan_pin.engine.result import PlanResult
-    from vfplan_pin.io.scenario import Problem
 
 __all__ = ["LOCALHOST", "ServerProcess", "LiveViewer", "start_server", "view"]
 

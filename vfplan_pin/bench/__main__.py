@@ -3,7 +3,7 @@
 import sys
 
 from vfplan_pin.adapters.ompl import silence_leak_warnings
-from vfplan_pin.bench.mbm import main
+from vfplan_pin.cli.bench import main
 
 silence_leak_warnings()
 sys.exit(main())

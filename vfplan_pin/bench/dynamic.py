@@ -53,7 +53,8 @@ from pathlib import Path
 
 import numpy as np
 
-from vfplan_pin.io.scenario import Problem, build_problem, parse_scenario
+from vfplan_pin.engine.problem import Problem
+from vfplan_pin.io.scenario import build_problem, parse_scenario
 
 __all__ = ["DynamicProblem", "make_problems", "METHODS", "run_method", "speed_band", "summarise"]
 
@@ -256,8 +257,8 @@ def run_method(dp: DynamicProblem, method: str, *, rate_hz: float = 250.0, durat
     sub = int(round(check_rate_hz / rate_hz))
     t0 = time.perf_counter()
     if method.startswith("vf"):
-        from vfplan_pin.config import PlannerConfig
-        from vfplan_pin.methods.online import OnlineOptions, run_online
+        from vfplan_pin.config import OnlineOptions, PlannerConfig
+        from vfplan_pin.methods.online import run_online
 
         kw: dict = {"time_scale": ONLINE_TIME_SCALE}
         config = None
@@ -295,7 +296,7 @@ def run_method(dp: DynamicProblem, method: str, *, rate_hz: float = 250.0, durat
 
 def _plan_once(dp: DynamicProblem, pb: Problem, rate_hz: float, duration_s: float, sub: int) -> dict:
     from vfplan_pin.adapters.timing import TimingLimits, time_path
-    from vfplan_pin.methods.registry import make_planner
+    from vfplan_pin.api import make_planner
     from vfplan_pin.model.collision import CollisionChecker
 
     frozen = build_problem(pb.scenario.frozen_at(0.0))

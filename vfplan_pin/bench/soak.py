@@ -26,11 +26,12 @@ from collections import Counter
 import numpy as np
 
 from vfplan_pin.adapters.timing import TimingLimits, time_path
+from vfplan_pin.api import make_planner
 from vfplan_pin.config import PlannerConfig, TerminationParams
+from vfplan_pin.engine.problem import Problem
 from vfplan_pin.engine.result import Target
 from vfplan_pin.io.robot_file import load_robot
-from vfplan_pin.io.scenario import Problem, Scenario, build_problem
-from vfplan_pin.methods.registry import make_planner
+from vfplan_pin.io.scenario import Scenario, build_problem
 from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.model.obstacles import ObstacleSpec, Pose
 from vfplan_pin.model.paths import densify

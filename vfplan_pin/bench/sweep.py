@@ -34,7 +34,7 @@ A scenario keeps its own ``planner:`` block (seed and budgets), the point
 applied on top; a MotionBenchMaker problem gets the bench's budgets and seed
 (:func:`vfplan_pin.bench.mbm.problem_seed`), the point on top, so a point of
 default values reproduces ``vfplan plan`` and ``vfplan bench mbm``.  Every
-path is re-checked by the bench's own checker (:func:`vfplan_pin.bench.mbm._recheck`):
+path is re-checked by the bench's own checker (:func:`vfplan_pin.bench.mbm.recheck`):
 a run succeeds when the planner says so (scenarios; MotionBenchMaker: the path
 ends at the goal) and the densified path is collision-free and within the limits.
 
@@ -47,7 +47,6 @@ success rate and median time against each swept parameter, PNGs inlined).
 
 from __future__ import annotations
 
-import argparse
 import base64
 import copy
 import csv
@@ -55,14 +54,13 @@ import dataclasses
 import io
 import itertools
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from vfplan_pin.bench.executors import EXECUTORS, Executor, Job, make_executor
+from vfplan_pin.bench.executors import Executor, Job
 from vfplan_pin.config import (
     AttractionParams,
     DynamicsParams,
@@ -86,8 +84,6 @@ __all__ = [
     "summary_markdown",
     "sweep_csv",
     "sweep_html",
-    "add_subparsers",
-    "run",
 ]
 
 #: Config path sections: the scenario's ``planner:`` names and their config objects.
@@ -437,7 +433,7 @@ def _run_job(payload: tuple) -> list[dict]:
         problem = dataclasses.replace(problem, robot=robot)
     rows = []
     for m in methods:
-        cfg = mbm._planner_config(problem, m, run_seed, settings) if prob["kind"] == "mbm" else problem.scenario.planner
+        cfg = mbm.planner_config(problem, m, run_seed, settings) if prob["kind"] == "mbm" else problem.scenario.planner
         r = mbm.run_method(problem, m, run_seed, settings, checker, goal, config=apply_point(cfg, point))
         rows.append({"point": pid, **point, "problem": name, "method": m, **{k: r.get(k) for k in METRICS}})
     return rows
@@ -456,9 +452,9 @@ def run_sweep(spec: SweepSpec, executor: Executor | None = None, out: str | Path
         progress: ``callable(done, total, rows)`` after each job.
     """
     from vfplan_pin.bench.executors import LocalExecutor
-    from vfplan_pin.bench.mbm import _init_worker
+    from vfplan_pin.bench.mbm import init_worker
 
-    executor = executor or LocalExecutor(1, initializer=_init_worker)
+    executor = executor or LocalExecutor(1, initializer=init_worker)
     problems = spec.problems()
     payloads = [(k, pt, prob, spec.methods, spec.seed, spec.budgets)
                 for k, pt in enumerate(spec.points) for prob in problems]
@@ -541,7 +537,7 @@ def _fmt(x, scale: float = 1.0, prec: int = 1, unit: str = "") -> str:
 
 
 def _fmt_time(x) -> str:
-    from vfplan_pin.bench.mbm import _fmt_time as f
+    from vfplan_pin.bench.mbm import fmt_time as f
 
     return f(x)
 
@@ -663,46 +659,3 @@ def sweep_html(spec: SweepSpec, rows: list[dict], stats: list[dict]) -> str:
 
 # ----------------------------------------------------------------------
 # command line
-def add_subparsers(sub) -> None:
-    """Add ``sweep`` to the ``vfplan`` sub-command parsers."""
-    ps = sub.add_parser("sweep", help="sweep planner parameters over scenarios and MotionBenchMaker families; "
-                        "writes DIR/sweep.csv, summary.md, sweep.html")
-    ps.add_argument("sweep", type=Path, help="a sweep file (see sweeps/field_constants.yaml)")
-    ps.add_argument("--executor", choices=EXECUTORS, default="local",
-                    help="local: this process or a process pool (default); ray: Ray tasks")
-    ps.add_argument("--address", default=None, help="--executor ray: a running Ray cluster (default: a local one)")
-    ps.add_argument("--workers", type=int, default=1, help="parallel processes, or num_cpus of a local Ray")
-    ps.add_argument("--out", type=Path, default=None, help="output folder (default results/sweep-<name>/)")
-    ps.add_argument("--data", default=None, help="MotionBenchMaker data folder (default: the file's data:, "
-                    "$VFPLAN_MBM_DATA or ../shared/data/motionbenchmaker)")
-    ps.add_argument("--quiet", action="store_true", help="print only the summary")
-    ps.set_defaults(vfplan_run=run)
-
-
-def run(args: argparse.Namespace) -> int:
-    """Run ``vfplan sweep``; raises :class:`InputError` on bad input (exit 2 in the CLI)."""
-    from vfplan_pin.bench.mbm import _init_worker
-    from vfplan_pin.io.output import check_result_dir
-
-    if args.workers < 1:
-        raise InputError("<command line>", "--workers", "an integer >= 1", args.workers)
-    executor = make_executor(args.executor, args.workers, address=args.address, initializer=_init_worker)
-    spec = load_sweep(args.sweep, args.data)
-    out = args.out or Path("results") / f"sweep-{spec.name}"
-    check_result_dir(out)
-
-    def progress(done, total, rows):
-        if not args.quiet:
-            what = ", ".join(f"{r['method']} {'ok' if r['success'] else r['status']}" for r in rows)
-            print(f"[{done}/{total}] point {rows[0]['point']} {rows[0]['problem']}: {what}  | "
-                  f"{executor.counts.text()}", file=sys.stderr, flush=True)
-
-    with executor:
-        rows = run_sweep(spec, executor, out, progress)
-    print((out / "summary.md").read_text(encoding="utf-8"), end="")
-    print(f"written    {out}/sweep.csv, summary.md, sweep.html ({len(rows)} rows)")
-    if executor.counts.failed:
-        print(f"vfplan sweep: {executor.counts.failed} job(s) not run (their worker died every time)",
-              file=sys.stderr)
-        return 1
-    return 0

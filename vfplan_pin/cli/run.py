@@ -11,16 +11,16 @@ nothing written).
 from __future__ import annotations
 
 import argparse
-import io
 from pathlib import Path
 
 import numpy as np
 
-from vfplan_pin.errors import ConfigError, InputError
-from vfplan_pin.io.output import check_result_dir, metrics_json, write_result_dir
-from vfplan_pin.io.scenario import build_problem, load_scenario
+from vfplan_pin.cli.common import options_from_flags
+from vfplan_pin.cli.run_files import obstacles_csv, trajectory_csv
+from vfplan_pin.cli.run_multi import cmd_run_multi
+from vfplan_pin.config import OnlineOptions
 
-__all__ = ["add_subparser", "cmd_run", "trajectory_csv", "obstacles_csv", "RUN_FLAGS"]
+__all__ = ["add_parser", "cmd_run", "trajectory_csv", "obstacles_csv", "RUN_FLAGS"]
 
 #: ``vfplan run``'s flags, by the :class:`~vfplan_pin.methods.online.OnlineOptions` field they set.
 RUN_FLAGS = {"rate_hz": ("rate", "--rate"), "duration_s": ("duration", "--duration"),
@@ -30,7 +30,8 @@ RUN_FLAGS = {"rate_hz": ("rate", "--rate"), "duration_s": ("duration", "--durati
              "acceleration_scale": ("acceleration_scale", "--acceleration-scale")}
 
 
-def add_subparser(sub) -> None:
+def add_parser(sub) -> None:
+    """Add ``run`` to the ``vfplan`` sub-command parsers."""
     pr = sub.add_parser("run", help="run a (moving) scenario online at the control rate; write DIR/metrics.json, "
                                     "DIR/timed_trajectory.csv, DIR/obstacles.csv")
     pr.add_argument("scenario", type=Path)
@@ -54,38 +55,12 @@ def add_subparser(sub) -> None:
                     help="fraction of the acceleration and jerk limits, (0, 1]")
     pr.add_argument("--html", action="store_true", help="also write DIR/report.html (the replay, in sync)")
     pr.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    pr.set_defaults(vfplan_run=cmd_run)
+    pr.set_defaults(func=cmd_run)
 
 
-def _options(args: argparse.Namespace):
-    from vfplan_pin.methods.online import OnlineOptions
-
-    changes = {key: getattr(args, attr) for key, (attr, _) in RUN_FLAGS.items() if getattr(args, attr) is not None}
-    try:
-        return OnlineOptions(**changes)
-    except ConfigError as exc:
-        flag = RUN_FLAGS[exc.field][1] if exc.field in RUN_FLAGS else exc.key
-        raise InputError("<command line>", flag, exc.expected, exc.got) from None
-
-
-def trajectory_csv(joint_names, result) -> str:
-    """The command at the control rate: ``t, q_<joint>..., qd_<joint>..., qdd_<joint>...`` [s, rad, rad/s, rad/s^2]."""
-    buf = io.StringIO()
-    head = ["t"] + [f"{d}_{j}" for d in ("q", "qd", "qdd") for j in joint_names]
-    buf.write(",".join(head) + "\n")
-    table = np.column_stack([result.times, result.q, result.qd, result.qdd])
-    np.savetxt(buf, table, delimiter=",", fmt="%.9g")
-    return buf.getvalue()
-
-
-def obstacles_csv(result) -> str:
-    """Each moving obstacle's pose at the control rate: ``t, name, x, y, z, qx, qy, qz, qw`` [s, m]."""
-    lines = ["t,name,x,y,z,qx,qy,qz,qw"]
-    for k, t in enumerate(result.times):
-        for i, name in enumerate(result.obstacle_names):
-            p = result.obstacle_poses[i, k]
-            lines.append(f"{t:.6f},{name}," + ",".join(f"{x:.9g}" for x in p))
-    return "\n".join(lines) + "\n"
+def _options(args: argparse.Namespace, base: OnlineOptions | None = None) -> OnlineOptions:
+    """The run's options: the scenario's ``online:`` (``base``), with the flags given on top."""
+    return options_from_flags(OnlineOptions, args, RUN_FLAGS, base=base)
 
 
 def _report(problem, result, metrics: dict) -> str:
@@ -109,15 +84,17 @@ def _report(problem, result, metrics: dict) -> str:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    """Run ``vfplan run``: exit 0 on success, 1 otherwise."""
+    from vfplan_pin.io.output import check_result_dir, metrics_json, write_result_dir
+    from vfplan_pin.io.scenario import build_problem, load_scenario
     from vfplan_pin.methods.online import run_online
 
-    options = _options(args)
+    _options(args)  # every flag checked before the file is read
     scenario = load_scenario(args.scenario)
+    options = _options(args, scenario.online)
     out = args.out or Path("results") / f"{scenario.name}-run"
     check_result_dir(out)
     if scenario.arms:
-        from vfplan_pin.cli.run_multi import cmd_run_multi
-
         return cmd_run_multi(args, scenario, options, out)
     problem = build_problem(scenario)
     result = run_online(problem, options)

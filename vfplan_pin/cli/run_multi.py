@@ -16,9 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from vfplan_pin.cli.run_files import obstacles_csv
 from vfplan_pin.errors import InputError
-from vfplan_pin.io.output import metrics_json, write_result_dir
-from vfplan_pin.io.scenario import Scenario
 
 __all__ = ["cmd_run_multi", "multi_trajectory_csv"]
 
@@ -36,10 +35,10 @@ def multi_trajectory_csv(result) -> str:
     return buf.getvalue()
 
 
-def cmd_run_multi(args: argparse.Namespace, scenario: Scenario, options, out: Path) -> int:
+def cmd_run_multi(args: argparse.Namespace, scenario, options, out: Path) -> int:
     """The multi-arm ``vfplan run``; exit 0 on success (every arm reached, nothing touched), 1 otherwise."""
-    from vfplan_pin.cli.run import obstacles_csv
     from vfplan_pin.io.multi_arm import build_multi_problem
+    from vfplan_pin.io.output import metrics_json, write_result_dir
     from vfplan_pin.methods.online_multi import run_online_multi
 
     if args.html:

@@ -9,10 +9,11 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass, field
+from typing import Any, Protocol
 
 import numpy as np
 
-__all__ = ["Status", "Target", "PlanResult"]
+__all__ = ["Status", "Target", "PlanResult", "MethodInfo"]
 
 
 class Status(str, enum.Enum):
@@ -65,6 +66,15 @@ class Target:
             object.__setattr__(self, "configuration", c)
 
 
+class MethodInfo(Protocol):
+    """What a method measured about its own run (a frozen dataclass of the method's, e.g.
+    :class:`vfplan_pin.methods.hybrid.HybridInfo`), carried by its :class:`PlanResult`."""
+
+    def metrics(self) -> dict[str, Any]:
+        """Its fields as ``metrics.json`` keys (plain, JSON-safe values)."""
+        ...
+
+
 @dataclass
 class PlanResult:
     """The outcome of one planning run.
@@ -90,6 +100,7 @@ class PlanResult:
         ellipsoid_min_cx: Per iteration and carrier, the smallest Cx nearby, same shape.
         method: Planner name.
         message: One human line on the outcome.
+        info: What the method measured about its run (``None``: nothing beyond these fields).
     """
 
     status: Status
@@ -123,6 +134,7 @@ class PlanResult:
     self_clearance_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: the self-collision pairs that were checked, (link, link)
     self_pairs: tuple[tuple[str, str], ...] = ()
+    info: MethodInfo | None = None
 
     @property
     def min_clearance_m(self) -> float:
@@ -150,6 +162,8 @@ class PlanResult:
         return float(np.sum(np.linalg.norm(np.diff(self.ee_path, axis=0), axis=1)))
 
     @property
-    def time_per_iteration_us(self) -> float:
-        """Median wall time of one iteration [us]."""
-        return float(np.median(self.step_times_s) * 1e6) if len(self.step_times_s) else 0.0
+    def time_per_iteration_us(self) -> float | None:
+        """Median wall time of one timed iteration [us]; ``None`` when no step was an iteration of the VF loop
+        (a global path followed as it is: ``ompl``, ``hybrid``)."""
+        timed = self.step_times_s[self.step_times_s > 0.0] if len(self.step_times_s) else self.step_times_s
+        return float(np.median(timed) * 1e6) if len(timed) else None

@@ -104,8 +104,11 @@ class Trace:
 def result_from_trace(trace: Trace, checker: CollisionChecker, *, status: Status, method: str, n_targets: int,
                       targets_reached: int, final_error_m: float, message: str,
                       carrier_joints: tuple[int, ...] = (), carrier_names: tuple[str, ...] = (),
-                      compute_time_s: float | None = None) -> PlanResult:
+                      compute_time_s: float | None = None, info=None,
+                      clearance_m: np.ndarray | None = None) -> PlanResult:
     """The :class:`PlanResult` of a trace, with the exact Coal clearance of every state (one pass).
+
+    The one place a :class:`PlanResult` is made (offline plans and online runs alike).
 
     Args:
         trace: The run(s).
@@ -113,6 +116,10 @@ def result_from_trace(trace: Trace, checker: CollisionChecker, *, status: Status
         status, method, n_targets, targets_reached, final_error_m, message: The outcome.
         carrier_joints, carrier_names: The field's carriers (columns of the per-carrier records).
         compute_time_s: Planning wall time [s] (default: the trace's).
+        info: What the method measured about its run (:class:`~vfplan_pin.engine.result.MethodInfo`).
+        clearance_m: The exact clearance of every state, when the caller has it already (an online
+            run's space-time check, against the obstacles where they were then) [m]; ``None``: the
+            clearance pass against ``checker``'s scene.
     """
     import time
 
@@ -123,7 +130,11 @@ def result_from_trace(trace: Trace, checker: CollisionChecker, *, status: Status
         data = robot.model.createData()
         ee = np.vstack([ee, [robot.ee_position(q, data) for q in path[len(ee):]]])
     t0 = time.perf_counter()
-    dist = checker.path_distances(path)
+    if clearance_m is None:
+        dist = checker.path_distances(path)
+        overall, self_d, per_body = dist.overall, dist.self_distance, dist.per_body
+    else:
+        overall, self_d, per_body = clearance_m, np.zeros(0), np.zeros((0, 0))
     check_time = time.perf_counter() - t0
     n = trace.steps
     nc = trace.n_carriers
@@ -137,8 +148,8 @@ def result_from_trace(trace: Trace, checker: CollisionChecker, *, status: Status
         compute_time_s=trace.compute_time_s if compute_time_s is None else compute_time_s,
         step_times_s=np.array(trace.step_times_s, dtype=float),
         final_error_m=float(final_error_m) if math.isfinite(final_error_m) else math.inf,
-        clearance_m=np.asarray(dist.overall, dtype=float),
-        self_clearance_m=np.asarray(dist.self_distance, dtype=float),
+        clearance_m=np.asarray(overall, dtype=float),
+        self_clearance_m=np.asarray(self_d, dtype=float),
         self_pairs=tuple(checker.self_pair_names),
         collision_step=trace.collision_step,
         attraction_n=np.array(trace.attraction_n, dtype=float),
@@ -150,9 +161,10 @@ def result_from_trace(trace: Trace, checker: CollisionChecker, *, status: Status
         method=method,
         message=message,
         check_time_s=check_time,
-        body_clearance_m=dist.per_body,
+        body_clearance_m=per_body,
         body_joints=checker.body_joints,
         body_names=tuple(joint_link_name(robot, j) for j in checker.body_joints),
         carrier_joints=tuple(carrier_joints),
         carrier_names=tuple(carrier_names),
+        info=info,
     )

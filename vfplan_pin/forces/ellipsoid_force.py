@@ -37,9 +37,12 @@ class EllipsoidFieldForce:
         robot: The robot and its covers.
         obstacles: The scene.
         params: Kf, the Er -> 0 threshold.
+        allowed_contacts: Accepted for the field contract (every field is built alike); the
+            ellipsoids push from every obstacle (allowed contacts concern the collision check).
     """
 
-    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], params: FieldParams):
+    def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], params: FieldParams,
+                 allowed_contacts: Sequence[tuple[str, str]] = ()):
         self.robot = robot
         self.params = params
         self.obstacles = list(obstacles)

@@ -1,113 +1,98 @@
-"""The scenario's ``planner:`` block, read into the frozen config objects of :mod:`vfplan_pin.config`.
+"""Config objects read from YAML by their own declared rules (:mod:`vfplan_pin.params`).
 
-The config objects know nothing of YAML; this module maps a validated
-:class:`~vfplan_pin.io.schema.Node` onto them, and turns the errors they raise
-into one-line :class:`~vfplan_pin.errors.InputError` exceptions naming the key.
+:func:`config_from_node` reads any frozen config class of
+:mod:`vfplan_pin.config` from a mapping: each key is a field (or, for a
+nested object declared ``flat``, one of its fields), each value is checked by
+the field's declared rule, and each error is one line naming the file and the
+key path, ``scenario.yaml: planner.hybrid.band_er: a number in (0, 1] (got 2)``.
+Rules that tie several fields together are the class's own (its
+``__post_init__``); their errors name the key of the field they report.
+
+The one check that needs more than the declaration is
+``hybrid.global_planner``: a name OMPL knows, checked here when the file is
+read (with OMPL imported then, not before).
 """
 
 from __future__ import annotations
 
-import dataclasses
-from typing import Any
+from typing import Any, TypeVar
 
-from vfplan_pin.config import (
-    METHOD_NAMES,
-    AttractionParams,
-    DynamicsParams,
-    FieldParams,
-    HybridParams,
-    PlannerConfig,
-    TerminationParams,
-)
+from vfplan_pin.config import PlannerConfig
 from vfplan_pin.errors import ConfigError
 from vfplan_pin.io.schema import Node
+from vfplan_pin.params import RuleViolation, flat_nested, nested_of, rules_of
 
-__all__ = ["planner_config_from_node"]
+__all__ = ["config_from_node", "planner_config_from_node"]
+
+C = TypeVar("C")
 
 
 def planner_config_from_node(node: Node | None) -> PlannerConfig:
-    """Build from a scenario's ``planner:`` mapping (``None`` = defaults)."""
-    if node is None:
-        return PlannerConfig()
-    node.mapping({"method", "max_iterations", "stall_window", "stall_tolerance",
-                  "max_time_s", "seed", "attraction", "field", "dynamics", "hybrid"})
-    method = node["method"].string(METHOD_NAMES) if node.get("method") else "vf"
-    term: dict[str, Any] = {}
-    if (n := node.get("max_iterations")) is not None:
-        term["max_iterations"] = n.integer(min_value=1, max_value=10_000_000)
-    if (n := node.get("stall_window")) is not None:
-        term["stall_window"] = n.integer(min_value=2, max_value=10_000_000)
-    if (n := node.get("stall_tolerance")) is not None:
-        term["stall_tolerance"] = n.number(positive=True)
-    if (n := node.get("max_time_s")) is not None:
-        term["max_time_s"] = n.number(positive=True)
-    seed = node["seed"].integer(min_value=0) if node.get("seed") else 0
-    att = _dataclass_from_node(AttractionParams, node.get("attraction"))
-    fld = _dataclass_from_node(FieldParams, node.get("field"))
-    dyn = _dynamics_from_node(node.get("dynamics"))
-    hyb = _hybrid_from_node(node.get("hybrid"))
-    termination = _build(TerminationParams, node, term)
-    return _build(PlannerConfig, node, dict(method=method, attraction=att, field=fld, dynamics=dyn,
-                                            termination=termination, hybrid=hyb, seed=seed))
+    """A scenario's ``planner:`` mapping (``None``: the defaults)."""
+    return config_from_node(PlannerConfig, node)
 
 
+def config_from_node(cls: type[C], node: Node | None) -> C:
+    """An object of config class ``cls`` from a YAML mapping (``None``: the defaults).
 
-def _dataclass_from_node(cls, node: Node | None):
+    Raises:
+        InputError: of ``node``'s kind (e.g. :class:`~vfplan_pin.errors.ScenarioError`), naming the key.
+    """
     if node is None:
         return cls()
-    names = {f.name for f in dataclasses.fields(cls)}
-    node.mapping(names)
+    kwargs, where = _read(cls, node)
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:  # a rule over several fields (the class's __post_init__)
+        child = where.get(exc.field)
+        raise (child or node).fail(exc.expected, exc.got) from None
+
+
+def _read(cls: type, node: Node) -> tuple[dict[str, Any], dict[str, Node]]:
+    """The keyword arguments of ``cls`` in ``node``, and the node of each (for cross-field errors)."""
+    rules = rules_of(cls)
+    subs = nested_of(cls)
+    flat = {name: subs[name] for name in flat_nested(cls)}
+    flat_keys = {key: name for name, sub in flat.items() for key in (*rules_of(sub), *nested_of(sub))}
+    node.mapping(set(rules) | (set(subs) - set(flat)) | set(flat_keys))
     kwargs: dict[str, Any] = {}
+    where: dict[str, Node] = {}
+    flat_nodes: dict[str, dict[str, Any]] = {}
     for key, child in node.items():
-        default = getattr(cls(), key)
-        if key == "cancel_attraction" and child.value == "support":
-            kwargs[key] = "support"
-        elif isinstance(default, bool):
-            kwargs[key] = child.boolean()
+        if child.value is None:  # an empty key is an absent one: the default
+            continue
+        if key in flat_keys:
+            flat_nodes.setdefault(flat_keys[key], {})[key] = child.value
+            continue
+        where[key] = child
+        if key in subs:
+            kwargs[key] = config_from_node(subs[key], child)
         else:
-            kwargs[key] = child.number(positive=True)
-    return _build(cls, node, kwargs)
+            kwargs[key] = _value(cls, key, child)
+    for name, values in flat_nodes.items():  # a flat object: its keys, read from the parent's mapping
+        sub_node = Node(values, node.file, node.path, node.error)
+        sub_kwargs, sub_where = _read(flat[name], sub_node)
+        where.update({k: node[k] for k in sub_where})
+        try:
+            kwargs[name] = flat[name](**sub_kwargs)
+        except ConfigError as exc:
+            raise (node.get(exc.field) or node).fail(exc.expected, exc.got) from None
+    return kwargs, where
 
 
-def _dynamics_from_node(node: Node | None) -> DynamicsParams:
-    if node is None:
-        return DynamicsParams()
-    node.mapping({"mode", "dt", "inertia", "stiffness", "damping"})
-    kwargs: dict = {}
-    if (n := node.get("mode")) is not None:
-        kwargs["mode"] = n.string(("paper", "rigid_body"))
-    if (n := node.get("dt")) is not None:
-        kwargs["dt"] = n.number(positive=True, max_value=10.0)
-    for key in ("inertia", "stiffness"):
-        if (n := node.get(key)) is not None:
-            kwargs[key] = n.vector(nonnegative=True)
-    if (n := node.get("damping")) is not None:
-        kwargs["damping"] = n.vector(nonnegative=True) if isinstance(n.value, list) else n.number(min_value=0.0)
-    return _build(DynamicsParams, node, kwargs)
+def _value(cls: type, key: str, child: Node) -> Any:
+    """One field's value, by its declared rule."""
+    rule = rules_of(cls)[key]
+    try:
+        value = rule.coerce(child.value)
+    except RuleViolation:
+        raise child.fail(rule.expected(), child.value) from None
+    if rule.check == "ompl_planner":
+        _check_global_planner(child, value)
+    return value
 
 
-def _hybrid_from_node(node: Node | None) -> HybridParams:
-    if node is None:
-        return HybridParams()
-    node.mapping({f.name for f in dataclasses.fields(HybridParams)})
-    kwargs: dict = {}
-    for key, child in node.items():
-        if key == "global_planner":
-            kwargs[key] = _global_planner(child)
-        elif key == "ompl_iterations":
-            kwargs[key] = child.integer(min_value=1, max_value=1_000_000_000)
-        elif key in ("max_replans",):
-            kwargs[key] = child.integer(min_value=0, max_value=100)
-        elif key == "band_iterations":
-            kwargs[key] = child.integer(min_value=0, max_value=10_000)
-        elif key in ("ik_restarts", "ik_solutions"):
-            kwargs[key] = child.integer(min_value=1, max_value=10_000)
-        else:
-            kwargs[key] = child.number(positive=True, max_value=1e4)
-    return _build(HybridParams, node, kwargs)
-
-
-def _global_planner(node: Node) -> str:
+def _check_global_planner(node: Node, name: str) -> None:
     """An OMPL planner name :func:`~vfplan_pin.adapters.ompl.plan_global` accepts, checked now (not at plan time).
 
     Without OMPL the name is taken as written; the hybrid and ompl methods
@@ -115,20 +100,9 @@ def _global_planner(node: Node) -> str:
     """
     from vfplan_pin.io.ompl_names import global_planner_problem
 
-    name = node.string()
     try:
         problem = global_planner_problem(name)
     except ImportError:  # pragma: no cover - OMPL is a dependency
-        return name
+        return
     if problem is not None:
         raise node.fail(problem, name)
-    return name
-
-
-def _build(cls, node: Node, kwargs: dict):
-    try:
-        return cls(**kwargs)
-    except ConfigError as exc:
-        raise node.fail(f"{exc.key}: {exc.expected}", exc.got) from None
-    except (TypeError, ValueError) as exc:
-        raise node.fail(str(exc)) from None

@@ -20,7 +20,7 @@ joint-space goal in ``goal_constraints[0].joint_constraints``).
   a robot file without ellipsoids.
 * :class:`ProblemArchive` reads ``problems.tar.bz2`` in place (members are
   read into memory once per process; nothing is extracted to disk).
-* ``vfplan import-moveit`` (:func:`add_subparsers`, :func:`run`) writes a
+* :func:`write_import` (``vfplan import-moveit``, :mod:`vfplan_pin.cli.import_moveit`) writes a
   scenario file and the robot file it names.
 
 The data is never copied: it is read from its folder, ``--data DIR``,
@@ -47,7 +47,6 @@ Modelling choices (each measured or forced by the data):
 
 from __future__ import annotations
 
-import argparse
 import io
 import math
 import os
@@ -77,8 +76,6 @@ __all__ = [
     "import_moveit",
     "robot_file_text",
     "write_import",
-    "add_subparsers",
-    "run",
 ]
 
 #: Environment variable naming the MotionBenchMaker data folder.
@@ -604,24 +601,3 @@ def write_import(scene: str | Path, request: str | Path, out: str | Path, robot:
     atomic_write_text(robot_file, robot_file_text(robot, data_dir))
     atomic_write_text(out, text)
     return out, robot_file
-
-
-def add_subparsers(sub) -> None:
-    """Add ``import-moveit`` to the ``vfplan`` sub-command parsers."""
-    p = sub.add_parser("import-moveit", help="turn a MoveIt planning scene + request (MotionBenchMaker) into a "
-                       "scenario file")
-    p.add_argument("scene", help="MoveIt planning scene YAML (or a member of the data's problems.tar.bz2)")
-    p.add_argument("request", help="MoveIt motion plan request YAML (or an archive member)")
-    p.add_argument("--robot", choices=sorted(MBM_ROBOTS), default=None,
-                   help="MotionBenchMaker robot (default: from the scene's robot_model_name)")
-    p.add_argument("--data", default=None,
-                   help=f"MotionBenchMaker data folder (default ${DATA_ENV} or ../shared/data/motionbenchmaker)")
-    p.add_argument("-o", "--out", required=True, help="scenario file to write (.yaml)")
-    p.set_defaults(vfplan_run=run)
-
-
-def run(args: argparse.Namespace) -> int:
-    """Run ``vfplan import-moveit``; raises :class:`InputError` on bad input (exit 2 in the CLI)."""
-    scen, rob = write_import(args.scene, args.request, args.out, args.robot, args.data)
-    print(f"written    {scen}\n           {rob} (robot file; URDF read in place)")
-    return 0

@@ -12,9 +12,10 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+from vfplan_pin.engine.problem import Problem
 from vfplan_pin.errors import ScenarioError
 from vfplan_pin.io.robot_file import load_robot
-from vfplan_pin.io.scenario import Problem, Scenario, build_problem
+from vfplan_pin.io.scenario import Scenario, build_problem
 from vfplan_pin.model.arms import ArmArmChecker
 from vfplan_pin.model.obstacles import Obstacle, build_obstacle
 from vfplan_pin.model.robot import place_robot

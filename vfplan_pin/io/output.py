@@ -33,7 +33,12 @@ def _finite(x: float) -> float | None:
 
 def metrics_dict(scenario_name: str, robot: Robot, result: PlanResult,
                  paper_reference: dict | None = None, extra: dict | None = None) -> dict:
-    """The ``metrics.json`` content of one run (JSON-safe: no NaN or inf)."""
+    """The ``metrics.json`` content of one run (JSON-safe: no NaN or inf).
+
+    Everything comes from the result (the method's own measurements are its
+    :attr:`~vfplan_pin.engine.result.PlanResult.info`); ``extra`` adds what was
+    measured about it afterwards (its timing).
+    """
     m = {
         "scenario": scenario_name,
         "robot": robot.name,
@@ -46,7 +51,7 @@ def metrics_dict(scenario_name: str, robot: Robot, result: PlanResult,
         "targets": int(result.n_targets),
         "target_iterations": [int(s) for s in result.target_steps],
         "compute_time_s": float(result.compute_time_s),
-        "time_per_iteration_us": float(result.time_per_iteration_us),
+        "time_per_iteration_us": result.time_per_iteration_us,
         "clearance_check_time_s": float(result.check_time_s),
         "travel_distance_m": float(result.travel_distance_m),
         "final_error_m": float(result.final_error_m),
@@ -60,6 +65,8 @@ def metrics_dict(scenario_name: str, robot: Robot, result: PlanResult,
         "field_active_iterations": int(np.sum(np.any(result.ellipsoid_force_n > 0, axis=1)))
         if result.ellipsoid_force_n.size else 0,
     }
+    if result.info is not None:
+        m.update({k: (_finite(v) if isinstance(v, float) else v) for k, v in result.info.metrics().items()})
     if extra:
         m.update({k: (_finite(v) if isinstance(v, float) else v) for k, v in extra.items()})
     if paper_reference:

@@ -9,17 +9,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import numbers
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from vfplan_pin.config import PlannerConfig
+from vfplan_pin.config import OnlineOptions, PlannerConfig, TimingOptions
+from vfplan_pin.engine.problem import Problem
 from vfplan_pin.engine.result import Target
 from vfplan_pin.errors import ConfigError, ScenarioError
-from vfplan_pin.io.config_yaml import planner_config_from_node
+from vfplan_pin.io.config_yaml import config_from_node, planner_config_from_node
 from vfplan_pin.io.robot_file import load_robot
 from vfplan_pin.io.schema import Node, load_yaml
 from vfplan_pin.model.collision import CollisionChecker
@@ -27,23 +27,16 @@ from vfplan_pin.model.motion import MAX_MOTION_TIME_S, MOTION_TYPES, Motion
 from vfplan_pin.model.obstacles import OBSTACLE_TYPES, Obstacle, ObstacleSpec, Pose, build_obstacle
 from vfplan_pin.model.robot import Robot, reach_bound
 
-__all__ = ["ArmSpec", "TimingOptions", "Scenario", "load_scenario", "parse_scenario", "Problem", "build_problem",
-           "MAX_EXTENT", "require_static"]
+__all__ = ["ArmSpec", "Scenario", "load_scenario", "parse_scenario", "build_problem", "MAX_EXTENT"]
 
 #: Largest obstacle extent or coordinate accepted [m].
 MAX_EXTENT = 100.0
 MAX_OBSTACLES = 10_000
-#: Highest ``timing.rate_hz`` accepted [Hz].
-MAX_RATE_HZ = 100_000.0
-#: ``timing.method`` names (those of :data:`vfplan_pin.adapters.timing.METHODS`; a test keeps them equal).
-TIMING_METHODS = ("blend", "rest-to-rest", "waypoints")
-#: Largest ``timing.tolerance`` accepted [rad].
-MAX_TOLERANCE_RAD = 1.0
 MAX_TARGETS = 1_000
 
 _SCENARIO_NAME_RE = re.compile(r"^\w[\w.-]*$")
 _TOP_KEYS = {"name", "description", "arms", "robot", "start", "start_deg", "obstacles", "targets", "planner",
-             "allowed_contacts", "paper_reference", "notes", "timing"}
+             "allowed_contacts", "paper_reference", "notes", "timing", "online"}
 _COMMON_OB = {"name", "type", "position", "orientation", "motion"}
 #: ``motion.type`` -> the keys its block may have (besides ``type``).
 _MOTION_KEYS = {
@@ -64,46 +57,6 @@ _OB_KEYS = {
     "mesh": {"file", "scale"},
     "points": {"file"},
 }
-
-
-@dataclass(frozen=True, kw_only=True)
-class TimingOptions:
-    """How a plan is timed (the scenario's ``timing:``; MoveIt-style scaling).
-
-    Attributes:
-        velocity_scale: Fraction of the velocity limits used, in (0, 1].
-        acceleration_scale: Fraction of the acceleration (and jerk) limits used, in (0, 1].
-        rate_hz: Sample rate of ``timed_trajectory.csv`` [Hz].
-        method: How the path is timed: ``blend`` (through the corners, the
-            default), ``rest-to-rest`` (stop at each corner) or ``waypoints``
-            (stop at every planned waypoint).
-        tolerance: Bound on the timed path's distance from the planned one
-            [rad, joint space] (``blend`` and ``rest-to-rest``).
-    """
-
-    velocity_scale: float = 1.0
-    acceleration_scale: float = 1.0
-    rate_hz: float = 250.0
-    method: str = "blend"
-    tolerance: float = 0.01
-
-    def __post_init__(self) -> None:
-        """The one check of the ranges, wherever the options are built (a file, the CLI's flags, the API).
-
-        Raises:
-            ConfigError: a value outside its range; ``field`` names it.
-        """
-        for name, hi in (("velocity_scale", 1.0), ("acceleration_scale", 1.0), ("rate_hz", MAX_RATE_HZ)):
-            v = getattr(self, name)
-            if not (isinstance(v, numbers.Real) and not isinstance(v, bool) and 0.0 < float(v) <= hi):
-                raise ConfigError(f"TimingOptions.{name}", f"a number in (0, {hi:g}]", v)
-            object.__setattr__(self, name, float(v))
-        if self.method not in TIMING_METHODS:
-            raise ConfigError("TimingOptions.method", f"one of {', '.join(TIMING_METHODS)}", self.method)
-        t = self.tolerance
-        if not (isinstance(t, numbers.Real) and not isinstance(t, bool) and 0.0 <= float(t) <= MAX_TOLERANCE_RAD):
-            raise ConfigError("TimingOptions.tolerance", f"a number in [0, {MAX_TOLERANCE_RAD:g}] [rad]", t)
-        object.__setattr__(self, "tolerance", float(t))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -139,6 +92,8 @@ class Scenario:
         allowed_contacts: Extra (link, obstacle) pairs allowed to touch.
         paper_reference: What the paper reports for this task, if it is one
             (``{"iterations": 164, "travel_distance_mm": 1525}``).
+        timing: How ``vfplan plan`` times the path (``timing:``).
+        online: How ``vfplan run`` runs it (``online:``; its flags override these).
         source: The file it was read from.
         arms: The arms of a multi-arm scenario (``arms:``; empty: one arm, the top level's).  With
             arms, ``robot``, ``start`` and ``targets`` repeat arm 0's, and :func:`build_problem`
@@ -156,6 +111,7 @@ class Scenario:
     paper_reference: dict | None = None
     description: str = ""
     timing: TimingOptions = field(default_factory=lambda: TimingOptions())
+    online: OnlineOptions = field(default_factory=lambda: OnlineOptions())
     source: str = "<api>"
     arms: tuple[ArmSpec, ...] = ()
 
@@ -168,28 +124,9 @@ class Scenario:
 
         This is how a plan "against the obstacles at t" is asked for
         explicitly (planners refuse a scene that moves: see
-        :func:`require_static`).
+        :meth:`vfplan_pin.engine.problem.Problem.require_static`).
         """
         return dataclasses.replace(self, obstacles=tuple(ob.at_time(t) for ob in self.obstacles))
-
-
-def require_static(scenario: Scenario, what: str = "planning") -> None:
-    """Refuse a scene with moving obstacles where only a static one makes sense.
-
-    A plan made against obstacles frozen at one instant is neither collision-free
-    nor checked once they move; that is asked for explicitly with
-    :meth:`Scenario.frozen_at`.
-
-    Raises:
-        ScenarioError: naming the first moving obstacle's ``motion`` key.
-    """
-    moving = scenario.moving_obstacles()
-    if moving:
-        i = moving[0]
-        raise ScenarioError(scenario.source, f"obstacles[{i}].motion",
-                            f"a static scene for {what}, and obstacle {scenario.obstacles[i].name!r} moves "
-                            f"({len(moving)} moving); vfplan run executes a moving scene online, and "
-                            "Scenario.frozen_at(t) plans against the obstacles at time t")
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -242,26 +179,11 @@ def parse_scenario(data: object, source: str = "<api>", base_dir: Path | None = 
         rn.mapping({"iterations", "travel_distance_mm", "compute_time_s"})
         ref = {k: v.number(min_value=0.0) for k, v in rn.items()}
     desc = root["description"].string() if root.get("description") else ""
-    timing = TimingOptions()
-    if (tim := root.get("timing")) is not None:
-        tim.mapping({"velocity_scale", "acceleration_scale", "rate_hz", "method", "tolerance"})
-        kw: dict = {}
-        if (n := tim.get("method")) is not None:
-            kw["method"] = n.string(TIMING_METHODS)
-        if (n := tim.get("tolerance")) is not None:
-            kw["tolerance"] = n.number(min_value=0.0, max_value=MAX_TOLERANCE_RAD)
-        for key in ("velocity_scale", "acceleration_scale"):
-            if (n := tim.get(key)) is not None:
-                kw[key] = n.number(positive=True, max_value=1.0)
-        if (n := tim.get("rate_hz")) is not None:
-            kw["rate_hz"] = n.number(positive=True, max_value=MAX_RATE_HZ)
-        try:
-            timing = TimingOptions(**kw)
-        except ConfigError as exc:  # not reached: the numbers were checked above, with the same ranges
-            raise tim.fail(exc.expected, exc.got) from None
+    timing = config_from_node(TimingOptions, root.get("timing"))
+    online = config_from_node(OnlineOptions, root.get("online"))
     return Scenario(name=name, robot=robot, start=start, obstacles=tuple(obstacles), targets=tuple(targets),
                     planner=planner, allowed_contacts=tuple(allowed), paper_reference=ref,
-                    description=desc, timing=timing, source=source, arms=arms)
+                    description=desc, timing=timing, online=online, source=source, arms=arms)
 
 
 def _parse_start(node: Node) -> tuple[float, ...]:
@@ -447,19 +369,6 @@ def _parse_motion(mn: Node) -> Motion:
         raise (node or mn).fail(exc.expected, exc.got) from None
 
 
-@dataclass
-class Problem:
-    """A scenario made concrete: robot, obstacle geometry, start and targets, all checked."""
-
-    scenario: Scenario
-    robot: Robot
-    obstacles: list[Obstacle]
-    start: np.ndarray
-    targets: tuple[Target, ...]
-    #: the exact collision checker of this robot and scene, built once and shared by the planners
-    checker: CollisionChecker | None = None
-
-
 def build_problem(scenario: Scenario, *, robot: Robot | None = None, key_prefix: str = "",
                   obstacles: list[Obstacle] | None = None) -> Problem:
     """Load the robot and obstacle geometry and check the problem is well posed.
@@ -534,4 +443,5 @@ def build_problem(scenario: Scenario, *, robot: Robot | None = None, key_prefix:
                 raise ScenarioError(src, f"{kp}targets[{i}].configuration",
                                     "a goal configuration free of collision (self-collision included)", c.describe())
     return Problem(scenario=scenario, robot=robot, obstacles=obstacles, start=q, targets=scenario.targets,
-                   checker=checker)
+                   checker=checker, planner=scenario.planner, allowed_contacts=tuple(scenario.allowed_contacts),
+                   name=scenario.name, source=src, moving=tuple(scenario.moving_obstacles()))

@@ -23,8 +23,9 @@ global planner, and the paper's field refines it:
    global path.
 
 So ``hybrid`` solves every problem ``ompl`` solves with the same seed and
-budget, and more where a new seed finds a path.  ``info`` reports what the
-layer did (``vf_refined_fraction``, ``vf_kept_fraction``,
+budget, and more where a new seed finds a path.  The result's ``info`` (a
+:class:`HybridInfo`) reports what OMPL spent and what the layer did
+(``vf_refined_fraction``, ``vf_kept_fraction``,
 ``vf_refined_clearance_at_least_m``, ``vf_global_clearance_below_m``, lengths).
 
 The ``ompl`` method is the global path alone, for comparison.
@@ -32,8 +33,11 @@ The ``ompl`` method is the global path alone, for comparison.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -41,6 +45,7 @@ from vfplan_pin.config import PlannerConfig
 from vfplan_pin.engine.band import refine_band
 from vfplan_pin.engine.result import PlanResult, Status, Target
 from vfplan_pin.engine.trace import Trace, result_from_trace
+from vfplan_pin.forces.ellipsoid_force import EllipsoidFieldForce
 from vfplan_pin.methods.vf import VirtualForcePlanner
 from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.model.ik import solve_ik
@@ -48,7 +53,51 @@ from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.paths import certify_path, densify
 from vfplan_pin.model.robot import Robot
 
-__all__ = ["HybridPlanner", "OmplOnlyPlanner"]
+__all__ = ["HybridPlanner", "OmplOnlyPlanner", "HybridInfo"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class HybridInfo:
+    """What a ``hybrid`` or ``ompl`` plan spent and did (its :attr:`PlanResult.info`).
+
+    Attributes:
+        global_planner: The OMPL planner's name.
+        vf_layer: The VF layer ran (``hybrid``); ``False``: the global path alone (``ompl``).
+        ompl_time_s: OMPL's planning and simplification wall time, every solve [s].
+        ompl_solves: Global plans made; ``replans``: those made again with a new seed.
+        ompl_iterations: Termination-condition polls used, every solve.
+        ompl_budget_exhausted: Solves that used their whole iteration budget.
+        ompl_time_cap_hits: Solves stopped by the wall-clock cap.
+        ik_time_s: IK wall time [s].
+        vf_time_s: The VF layer's wall time [s].
+        vf_refined_fraction: Share of the global path's length the band replaced; ``vf_kept_fraction``: the rest.
+        vf_refined_clearance_at_least_m: The clearance the band proved where it replaced the path [m].
+        vf_global_clearance_below_m: The clearance the global path did not have there [m].
+        global_length_rad, refined_length_rad: Joint-space lengths before and after the layer [rad].
+        vf_band: The layer's parameters as used (:class:`~vfplan_pin.config.HybridParams`' ``band_*``).
+    """
+
+    global_planner: str
+    vf_layer: bool = True
+    ompl_time_s: float = 0.0
+    ompl_solves: int = 0
+    replans: int = 0
+    ompl_iterations: int = 0
+    ompl_budget_exhausted: int = 0
+    ompl_time_cap_hits: int = 0
+    ik_time_s: float = 0.0
+    vf_time_s: float = 0.0
+    vf_refined_fraction: float = 0.0
+    vf_kept_fraction: float = 1.0
+    vf_refined_clearance_at_least_m: float | None = None
+    vf_global_clearance_below_m: float | None = None
+    global_length_rad: float = 0.0
+    refined_length_rad: float = 0.0
+    vf_band: dict = dataclasses.field(default_factory=dict)
+
+    def metrics(self) -> dict[str, Any]:
+        """The fields as ``metrics.json`` keys."""
+        return dataclasses.asdict(self)
 
 
 class HybridPlanner:
@@ -58,6 +107,8 @@ class HybridPlanner:
         robot, obstacles, allowed_contacts: The problem.
         config: Planner parameters; ``config.hybrid`` holds this method's own, ``config.field`` the field's.
         checker: The shared collision checker of this robot and scene (default: a new one).
+        field: The VF layer's repulsive field's class (the paper's ellipsoids).
+        method: The method's name, reported in results (default: the class's).
     """
 
     method = "hybrid"
@@ -65,31 +116,29 @@ class HybridPlanner:
     refines = True
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], config: PlannerConfig | None = None,
-                 allowed_contacts: Sequence[tuple[str, str]] = (), *, checker: CollisionChecker | None = None):
+                 allowed_contacts: Sequence[tuple[str, str]] = (), *, checker: CollisionChecker | None = None,
+                 field: type = EllipsoidFieldForce, method: str | None = None):
         self.robot = robot
         self.obstacles = list(obstacles)
-        self.config = config or PlannerConfig(method="hybrid")
+        self.method = method or type(self).method
+        self.config = config or PlannerConfig(method=self.method)
         self.allowed_contacts = tuple(allowed_contacts)
-        # the VF layer's field and kinematics (the paper's, ellipsoids): the engine of a vf planner
-        self.vf = VirtualForcePlanner(robot, self.obstacles, self.config.replace(method="vf"), allowed_contacts,
-                                      checker=checker)
+        # the VF layer's field and kinematics: the engine of a vf planner
+        self.vf = VirtualForcePlanner(robot, self.obstacles, self.config, allowed_contacts, checker=checker,
+                                      field=field, method=self.method)
         self.checker = self.vf.checker  # one collision checker for the VF layer, OMPL and the checks
-        #: what the last plan did (for metrics)
-        self.info: dict = {}
+        self._acc: dict = {}  # what the plan in progress spends (its HybridInfo at the end)
 
     def check_start(self, q, source: str = "<api>", key_path: str = "start") -> None:
         self.vf.check_start(q, source, key_path)
 
     def _new_info(self) -> dict:
         h = self.config.hybrid
-        return {"global_planner": h.global_planner, "ompl_time_s": 0.0, "replans": 0, "ik_time_s": 0.0,
-                "ompl_solves": 0, "ompl_iterations": 0, "ompl_budget_exhausted": 0, "ompl_time_cap_hits": 0,
-                "vf_time_s": 0.0, "vf_refined_fraction": 0.0, "vf_kept_fraction": 1.0,
-                "vf_refined_clearance_at_least_m": None, "vf_global_clearance_below_m": None,
-                "global_length_rad": 0.0, "refined_length_rad": 0.0,
-                # the VF layer's own parameters (HybridParams.band_*), reported as used
-                "vf_band": {"iterations": h.band_iterations, "spacing_rad": h.band_spacing_rad,
-                            "contraction": h.band_contraction, "step_rad": h.band_step_rad, "er": h.band_er}}
+        acc = dataclasses.asdict(HybridInfo(global_planner=h.global_planner, vf_layer=self.refines))
+        # the VF layer's own parameters (HybridParams.band_*), reported as used
+        acc["vf_band"] = {"iterations": h.band_iterations, "spacing_rad": h.band_spacing_rad,
+                          "contraction": h.band_contraction, "step_rad": h.band_step_rad, "er": h.band_er}
+        return acc
 
     def _goal(self, target: Target, q_near: np.ndarray, seed: int) -> np.ndarray | None:
         """The goal configuration: the target's own (joint-space goal), else a collision-free IK solution."""
@@ -100,7 +149,7 @@ class HybridPlanner:
         res = solve_ik(self.robot, target.position, self.checker, seed=seed, n_solutions=h.ik_solutions,
                        restarts=h.ik_restarts, tol=min(1e-4, 0.1 * target.tolerance), q_init=q_near,
                        margin=h.goal_margin_m)
-        self.info["ik_time_s"] = self.info.get("ik_time_s", 0.0) + res.time_s
+        self._acc["ik_time_s"] += res.time_s
         return res.q
 
     def _global(self, q: np.ndarray, goal_q: np.ndarray, seed: int):
@@ -111,7 +160,7 @@ class HybridPlanner:
         gp = plan_global(self.robot, self.obstacles, q, goal_q, planner=h.global_planner, time_limit=h.time_limit_s,
                          seed=seed, allowed_contacts=self.allowed_contacts, margin=h.path_margin_m,
                          iterations=h.ompl_iterations, checker=self.checker)
-        info = self.info
+        info = self._acc
         info["ompl_time_s"] += gp.planning_time_s + gp.simplify_time_s
         info["ompl_solves"] += 1
         info["ompl_iterations"] += gp.iterations_used
@@ -125,7 +174,7 @@ class HybridPlanner:
         t0 = time.perf_counter()
         out, rep = refine_band(self.vf.engine, path, iterations=h.band_iterations, spacing=h.band_spacing_rad,
                                contraction=h.band_contraction, step_rad=h.band_step_rad, er=h.band_er)
-        info = self.info
+        info = self._acc
         info["vf_time_s"] += time.perf_counter() - t0
         info["global_length_rad"] += rep.length_before_rad
         info["refined_length_rad"] += rep.length_after_rad
@@ -143,7 +192,7 @@ class HybridPlanner:
         t_start = time.perf_counter()
         q = np.array(start, float)
         self.vf.check_start(q)
-        self.info = self._new_info()
+        self._acc = self._new_info()
         self._refined_len = 0.0
         trace = self.vf.engine.new_trace()
         trace.start(q)
@@ -157,7 +206,7 @@ class HybridPlanner:
             attempt = 0
             while not gp.success and self.refines and attempt < h.max_replans:
                 attempt += 1
-                self.info["replans"] += 1
+                self._acc["replans"] += 1
                 gp = self._global(q, goal_q, seed + 7919 * attempt + 104729 * ti)
             if not gp.success:
                 status, message = Status.NO_PATH, f"global planner found no path to target {ti + 1}: {gp.message}"
@@ -167,12 +216,13 @@ class HybridPlanner:
             trace.target_steps.append(trace.steps)
             q = gp.path[-1].copy()
             reached += 1
-        g = self.info["global_length_rad"]
-        self.info["vf_refined_fraction"] = self._refined_len / g if g > 0 else 0.0
-        self.info["vf_kept_fraction"] = 1.0 - self.info["vf_refined_fraction"]
+        acc = self._acc
+        g = acc["global_length_rad"]
+        acc["vf_refined_fraction"] = self._refined_len / g if g > 0 else 0.0
+        acc["vf_kept_fraction"] = 1.0 - acc["vf_refined_fraction"]
         if status is Status.REACHED and self.refines:
-            message = (f"reached {reached} target(s): {self.info['vf_refined_fraction'] * 100:.0f} % of the global "
-                       f"path refined by the VF layer ({g:.2f} -> {self.info['refined_length_rad']:.2f} rad)")
+            message = (f"reached {reached} target(s): {acc['vf_refined_fraction'] * 100:.0f} % of the global "
+                       f"path refined by the VF layer ({g:.2f} -> {acc['refined_length_rad']:.2f} rad)")
         elif status is Status.REACHED:
             message = f"reached {reached} target(s): {len(trace.path)} configurations at <= 0.01 rad"
         return self._result(trace, status, message, targets, reached, time.perf_counter() - t_start)
@@ -186,7 +236,8 @@ class HybridPlanner:
                                  targets_reached=reached,
                                  final_error_m=float(np.linalg.norm(np.asarray(last.position) - ee)),
                                  message=message, carrier_joints=tuple(field.carrier_joints),
-                                 carrier_names=tuple(field.carrier_names), compute_time_s=compute_time_s)
+                                 carrier_names=tuple(field.carrier_names), compute_time_s=compute_time_s,
+                                 info=HybridInfo(**self._acc))
 
     def _follow(self, waypoints: np.ndarray, trace: Trace, certified: bool = False) -> bool:
         """Append a joint path followed as it is (densified to 0.01 rad), if every state of it is collision-free.

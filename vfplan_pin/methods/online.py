@@ -38,13 +38,13 @@ import numpy as np
 
 from vfplan_pin.adapters.online_filter import OnlineFilter
 from vfplan_pin.adapters.timing import TimingLimits
-from vfplan_pin.config import PlannerConfig
+from vfplan_pin.config import OnlineOptions, PlannerConfig
 from vfplan_pin.engine.build import build_engine
 from vfplan_pin.engine.online import COST_PARTS, HaltGuard, OnlineStepper
+from vfplan_pin.engine.problem import Problem
 from vfplan_pin.engine.result import PlanResult, Status
-from vfplan_pin.errors import ConfigError
+from vfplan_pin.engine.trace import Trace, result_from_trace
 from vfplan_pin.forces.ellipsoid_force import EllipsoidFieldForce
-from vfplan_pin.io.scenario import Problem
 from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.model.obstacles import build_obstacle
 from vfplan_pin.model.scene_motion import MovingScene
@@ -56,77 +56,6 @@ REPLAN_PROGRESS_M = 0.01
 #: Planning budget of one stall replanning [s] (RRTConnect), and the intermediate targets' tolerance [m].
 REPLAN_BUDGET_S = 0.5
 REPLAN_WAYPOINT_TOLERANCE_M = 0.02
-
-#: Longest run ``vfplan run`` accepts [s] (memory: the trajectory is kept at the check rate).
-MAX_DURATION_S = 600.0
-
-
-@dataclass(frozen=True, kw_only=True)
-class OnlineOptions:
-    """How ``vfplan run`` runs.
-
-    Attributes:
-        rate_hz: Control rate [Hz] (one VF step and one Ruckig update per cycle).
-        duration_s: Simulated time [s]; the arm holds the goal once reached.
-        predict_s: Let the field also see each moving obstacle this far ahead [s], from its known
-            motion (0: only now).
-        extrapolate_s: Let the field also see each moving obstacle where its present twist would take
-            it in this time [s]: a constant-velocity guess from the sensor's view now (0: none).
-            At most one of ``predict_s`` and ``extrapolate_s``.
-        check_rate_hz: Rate of the space-time Coal check [Hz] (a multiple of ``rate_hz``).
-        guard: Scale the desired velocity down to stop 1 cm short of the static scene or the arm
-            itself (:class:`~vfplan_pin.engine.online.HaltGuard`, as MoveIt Servo does).
-        replan_stall_s: When the end-effector has come no closer than :data:`REPLAN_PROGRESS_M` to its
-            target for this long [s], plan globally from the current command (the hybrid's
-            replanning, see :func:`run_online`); 0: never.
-        time_scale: Seconds of eq (15)'s pseudo-time per second of real time: each cycle
-            integrates eq (15) over ``time_scale / rate_hz`` and the arm does that step in
-            one period (V_max of eq (10) is scaled alike).
-        velocity_scale, acceleration_scale: Fractions of the robot's limits, (0, 1].
-    """
-
-    rate_hz: float = 250.0
-    duration_s: float = 10.0
-    predict_s: float = 0.0
-    extrapolate_s: float = 0.0
-    check_rate_hz: float = 1000.0
-    guard: bool = True
-    replan_stall_s: float = 0.0
-    time_scale: float = 3.0
-    velocity_scale: float = 1.0
-    acceleration_scale: float = 1.0
-
-    def __post_init__(self) -> None:
-        def number(name: str, lo: float, hi: float, lo_open: bool = True) -> float:
-            v = getattr(self, name)
-            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-            ok = ok and (v > lo if lo_open else v >= lo) and v <= hi
-            if not ok:
-                raise ConfigError(f"OnlineOptions.{name}", f"a number in {'(' if lo_open else '['}{lo:g}, {hi:g}]", v)
-            object.__setattr__(self, name, float(v))
-            return float(v)
-
-        rate = number("rate_hz", 0.0, 10_000.0)
-        number("duration_s", 0.0, MAX_DURATION_S)
-        number("predict_s", 0.0, 10.0, lo_open=False)
-        number("extrapolate_s", 0.0, 10.0, lo_open=False)
-        if self.predict_s > 0 and self.extrapolate_s > 0:
-            raise ConfigError("OnlineOptions.extrapolate_s", "0 when predict_s is set (one ghost per obstacle)",
-                              self.extrapolate_s)
-        check = number("check_rate_hz", 0.0, 100_000.0)
-        number("time_scale", 0.0, 1000.0)
-        number("replan_stall_s", 0.0, 600.0, lo_open=False)
-        number("velocity_scale", 0.0, 1.0)
-        number("acceleration_scale", 0.0, 1.0)
-        ratio = check / rate
-        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-9:
-            raise ConfigError("OnlineOptions.check_rate_hz", f"a whole multiple of the control rate {rate:g} Hz",
-                              check)
-
-    @property
-    def period_s(self) -> float:
-        return 1.0 / self.rate_hz
-
 
 @dataclass
 class SpaceTime:
@@ -236,14 +165,15 @@ class OnlineResult:
         if len(clr) > 1:  # each control step: the least clearance of the samples up to it
             per_step = np.minimum(per_step, np.concatenate([[clr[0]], clr[1:].reshape(-1, sub).min(axis=1)]))
         hit = self.check.collision_time_s
-        return PlanResult(status=self.status, path=self.q, ee_path=ee, iterations=len(self.q) - 1,
-                          targets_reached=self.targets_reached, n_targets=self.n_targets,
-                          compute_time_s=float(self.cost_s.sum()), step_times_s=self.cycle_s,
-                          final_error_m=self.final_error_m, clearance_m=per_step,
-                          collision_step=None if hit is None else int(math.floor(hit / self.period_s + 1e-9)),
-                          er=np.zeros(len(self.q) - 1), method="vf-online", message=self.message,
-                          target_steps=[] if self.time_to_goal_s is None
-                          else [int(round(self.time_to_goal_s / self.period_s))])
+        trace = Trace(n_carriers=0)
+        trace.follow(self.q, ee)
+        trace.step_times_s = list(self.cycle_s)
+        trace.target_steps = [] if self.time_to_goal_s is None else [int(round(self.time_to_goal_s / self.period_s))]
+        trace.collision_step = None if hit is None else int(math.floor(hit / self.period_s + 1e-9))
+        return result_from_trace(trace, CollisionChecker(robot, []), status=self.status, method="vf-online",
+                                 n_targets=self.n_targets, targets_reached=self.targets_reached,
+                                 final_error_m=self.final_error_m, message=self.message,
+                                 compute_time_s=float(self.cost_s.sum()), clearance_m=per_step)
 
     def metrics(self) -> dict:
         """The ``metrics.json`` content (JSON-safe)."""
@@ -296,24 +226,23 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
     """
     opt = options or OnlineOptions()
     robot = problem.robot
-    scenario = problem.scenario
     period = opt.period_s
-    base = config or scenario.planner
-    cfg = base.replace(method="vf", dynamics=dataclasses.replace(base.dynamics, dt=opt.time_scale * period))
+    base = config or problem.planner
+    cfg = base.replace(dynamics=dataclasses.replace(base.dynamics, dt=opt.time_scale * period))
     obstacles = problem.obstacles
     # the field's scene: the obstacles now, and (predict_s > 0) each moving one predict_s ahead
     ahead = opt.predict_s or opt.extrapolate_s
-    ghosts = [build_obstacle(dataclasses.replace(ob.spec, name=f"{ob.name}@+{ahead:g}s"), scenario.source)
+    ghosts = [build_obstacle(dataclasses.replace(ob.spec, name=f"{ob.name}@+{ahead:g}s"), problem.source)
               for ob in obstacles if ob.spec.motion is not None] if ahead > 0 else []
     field_obs = list(obstacles) + ghosts
     scene_now = MovingScene(obstacles)
     check_scene = MovingScene(obstacles)  # the judge's, made while the obstacles are where they were built
     scene_ahead = (MovingScene(ghosts, lookahead_s=opt.predict_s, extrapolate_s=opt.extrapolate_s)
                    if ghosts else None)
-    checker = problem.checker or CollisionChecker(robot, obstacles, scenario.allowed_contacts)
-    engine = build_engine(robot, field_obs, cfg, scenario.allowed_contacts, checker)
+    checker = problem.checker or CollisionChecker(robot, obstacles, problem.allowed_contacts)
+    engine = build_engine(robot, field_obs, cfg, problem.allowed_contacts, checker, field=EllipsoidFieldForce)
     fieldf = engine.assembly.field
-    assert isinstance(fieldf, EllipsoidFieldForce)  # cfg.method is "vf"
+    assert isinstance(fieldf, EllipsoidFieldForce)  # built with field=EllipsoidFieldForce
     twists = np.zeros((len(field_obs), 9))
     fieldf.enable_relative_velocity(twists, vmax=opt.time_scale * float(robot.vmax))
     prox = fieldf.proximity
@@ -347,7 +276,7 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
     guard = None
     if opt.guard:
         static = [ob for ob in obstacles if ob.spec.motion is None]
-        guard = HaltGuard(CollisionChecker(robot, static, scenario.allowed_contacts))
+        guard = HaltGuard(CollisionChecker(robot, static, problem.allowed_contacts))
     replanner = (_StallReplanner(problem, opt, period) if opt.replan_stall_s > 0 else None)
     n = int(round(opt.duration_s * opt.rate_hz))
     sub = int(round(opt.check_rate_hz / opt.rate_hz))
@@ -452,9 +381,9 @@ class _StallReplanner:
         self.robot = problem.robot
         self.period = period
         self.stall_cycles = max(1, int(round(opt.replan_stall_s / period)))
-        self.obs = [build_obstacle(ob.spec, problem.scenario.source) for ob in problem.obstacles]
+        self.obs = [build_obstacle(ob.spec, problem.source) for ob in problem.obstacles]
         self.scene = MovingScene(self.obs)
-        self.checker = CollisionChecker(self.robot, self.obs, problem.scenario.allowed_contacts)
+        self.checker = CollisionChecker(self.robot, self.obs, problem.allowed_contacts)
         self.scene.attach(self.checker)
         self.goal = problem.targets[-1]
         self.data = self.robot.model.createData()
@@ -493,7 +422,7 @@ class _StallReplanner:
         ok = False
         if ik.q is not None:
             g = plan_global(self.robot, self.obs, q, ik.q, time_limit=REPLAN_BUDGET_S, seed=k,
-                            allowed_contacts=self.problem.scenario.allowed_contacts, checker=self.checker)
+                            allowed_contacts=self.problem.allowed_contacts, checker=self.checker)
             if g.status == Status.REACHED and len(g.path) >= 2:
                 ok = True
                 path = np.asarray(g.path, float)[1:]

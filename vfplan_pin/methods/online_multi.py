@@ -42,16 +42,16 @@ import numpy as np
 
 from vfplan_pin.adapters.online_filter import OnlineFilter
 from vfplan_pin.adapters.timing import TimingLimits
-from vfplan_pin.config import PlannerConfig
+from vfplan_pin.config import OnlineOptions, PlannerConfig
 from vfplan_pin.engine.build import build_engine
 from vfplan_pin.engine.online import COST_PARTS, OnlineStepper
+from vfplan_pin.engine.problem import Problem
 from vfplan_pin.engine.result import Status, Target
 from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces.ellipsoid_force import EllipsoidFieldForce
 from vfplan_pin.forces.proximity import ObstacleProximity
 from vfplan_pin.io.multi_arm import MultiProblem
-from vfplan_pin.io.scenario import Problem
-from vfplan_pin.methods.online import OnlineOptions, SpaceTime, space_time, space_time_check
+from vfplan_pin.methods.online import SpaceTime, space_time, space_time_check
 from vfplan_pin.model.arms import ArmArmChecker, ArmCapsules
 from vfplan_pin.model.scene_motion import MovingScene
 
@@ -226,7 +226,7 @@ def run_online_multi(problem: MultiProblem, options: OnlineOptions | None = None
     scenario = problem.scenario
     period = opt.period_s
     base = config or scenario.planner
-    cfg = base.replace(method="vf", dynamics=dataclasses.replace(base.dynamics, dt=opt.time_scale * period))
+    cfg = base.replace(dynamics=dataclasses.replace(base.dynamics, dt=opt.time_scale * period))
     obstacles = problem.obstacles
     n_scene = len(obstacles)
     arms = [_Arm(name, p, ArmCapsules(name, p.robot, p.start)) for name, p in zip(problem.names, problem.arms)]
@@ -241,9 +241,10 @@ def run_online_multi(problem: MultiProblem, options: OnlineOptions | None = None
         for b in others:
             a.offsets.append(len(field_obs))
             field_obs.extend(b.capsules.obstacles)
-        engine = build_engine(a.robot, field_obs, cfg, scenario.allowed_contacts, a.problem.checker)
+        engine = build_engine(a.robot, field_obs, cfg, scenario.allowed_contacts, a.problem.checker,
+                              field=EllipsoidFieldForce)
         fieldf = engine.assembly.field
-        assert isinstance(fieldf, EllipsoidFieldForce)  # cfg.method is "vf"
+        assert isinstance(fieldf, EllipsoidFieldForce)  # built with field=EllipsoidFieldForce
         a.twists = np.zeros((len(field_obs), 9))
         a.twists[:n_scene] = scene.twists
         fieldf.enable_relative_velocity(a.twists, vmax=opt.time_scale * float(a.robot.vmax))

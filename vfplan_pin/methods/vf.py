@@ -28,6 +28,7 @@ from vfplan_pin.engine.result import PlanResult, Status, Target
 from vfplan_pin.engine.trace import Trace, result_from_trace
 from vfplan_pin.errors import InputError
 from vfplan_pin.forces.assemble import StepForces
+from vfplan_pin.forces.ellipsoid_force import EllipsoidFieldForce
 from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.robot import Robot
@@ -36,7 +37,7 @@ __all__ = ["VirtualForcePlanner", "StepForces", "CAPTURE_RADIUS_M", "STEP_CHECK_
 
 
 class VirtualForcePlanner:
-    """The paper's planner for one robot in one static scene.
+    """The paper's planner for one robot in one static scene (a :class:`~vfplan_pin.engine.planner.Planner`).
 
     Args:
         robot: The manipulator.
@@ -44,15 +45,20 @@ class VirtualForcePlanner:
         config: Planner parameters (``None``: the paper preset).
         allowed_contacts: (link, obstacle) pairs allowed to touch, beyond the robot's own.
         checker: The shared collision checker of this robot and scene (default: a new one).
+        field: The repulsive field's class: the paper's ellipsoids (``vf``) by default,
+            :class:`~vfplan_pin.forces.exact_field.ExactDistanceForce` for ``vf-exact``.
+        method: The method's name, reported in results (default: ``config.method``).
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], config: PlannerConfig | None = None,
-                 allowed_contacts: Sequence[tuple[str, str]] = (), *, checker: CollisionChecker | None = None):
+                 allowed_contacts: Sequence[tuple[str, str]] = (), *, checker: CollisionChecker | None = None,
+                 field: type = EllipsoidFieldForce, method: str | None = None):
         self.robot = robot
         self.obstacles = list(obstacles)
         self.config = config or PlannerConfig()
+        self.method = method or self.config.method
         self.checker = checker if checker is not None else CollisionChecker(robot, self.obstacles, allowed_contacts)
-        self.engine = build_engine(robot, self.obstacles, self.config, allowed_contacts, self.checker)
+        self.engine = build_engine(robot, self.obstacles, self.config, allowed_contacts, self.checker, field=field)
         self.field = self.engine.assembly.field
         self.attraction = self.engine.assembly.attraction
         self.data = robot.model.createData()
@@ -117,7 +123,6 @@ class VirtualForcePlanner:
                 the run turns to target ``i`` the rest moves to ``rests[i]``
                 (the hybrid method puts it at each waypoint's configuration).
         """
-        cfg = self.config
         robot = self.robot
         q = np.array(start, dtype=float)
         self.check_start(q)
@@ -143,6 +148,6 @@ class VirtualForcePlanner:
             Status.TIME_LIMIT: f"stopped at the time limit, {final_err * 1000:.1f} mm from target {ti + 1}",
         }[out.status]
         field = self.field
-        return result_from_trace(trace, self.checker, status=out.status, method=cfg.method, n_targets=len(targets),
+        return result_from_trace(trace, self.checker, status=out.status, method=self.method, n_targets=len(targets),
                                  targets_reached=len(trace.target_steps), final_error_m=final_err, message=msg,
                                  carrier_joints=tuple(field.carrier_joints), carrier_names=tuple(field.carrier_names))

@@ -24,6 +24,7 @@ from vfplan_pin.engine.result import Status, Target
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.paths import CHECK_RESOLUTION
 from vfplan_pin.model.robot import Robot
+from vfplan_pin.registry import METHODS
 
 __all__ = ["VirtualForceOMPLPlanner"]
 
@@ -61,7 +62,8 @@ class VirtualForceOMPLPlanner(ob.Planner):
     Args:
         si: The space information (from :func:`space_information`).
         robot, obstacles, allowed_contacts: The problem (the same as ``si``'s checker).
-        config: VF parameters (``None``: the paper preset).
+        config: VF parameters (``None``: the paper preset); ``config.method`` picks the field
+            (:data:`vfplan_pin.registry.METHODS`).
         ee_tolerance: End-effector tolerance of the VF phase [m].
         joint_tolerance: Goal-phase convergence [rad].
         connect_distance: Largest joint distance [rad] bridged by a straight segment to the goal.
@@ -80,7 +82,8 @@ class VirtualForceOMPLPlanner(ob.Planner):
         self.resolution = si.getStateSpace().getLongestValidSegmentLength() if si.isSetup() else CHECK_RESOLUTION
         self.resolution = min(self.resolution, CHECK_RESOLUTION)
         self.config = config or PlannerConfig()
-        self.engine = build_engine(robot, obstacles, self.config, allowed_contacts, step_check_rad=self.resolution)
+        self.engine = build_engine(robot, obstacles, self.config, allowed_contacts, step_check_rad=self.resolution,
+                                   field=METHODS[self.config.method].field_class())
         self._data = robot.model.createData()
         self.ee_tolerance = float(ee_tolerance)
         self.joint_tolerance = float(joint_tolerance)

@@ -12,6 +12,7 @@ from vfplan_pin.adapters.ompl.space import _as_array
 from vfplan_pin.config import PlannerConfig
 from vfplan_pin.engine.band import refine_band
 from vfplan_pin.engine.build import build_engine
+from vfplan_pin.forces.ellipsoid_force import EllipsoidFieldForce
 from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.paths import CHECK_RESOLUTION, certify_path, densify
@@ -54,7 +55,7 @@ class RefinedPath:
 
 def refine_path(robot: Robot, obstacles: Sequence[Obstacle], path, *, config: PlannerConfig | None = None,
                 allowed_contacts=(), resolution: float = CHECK_RESOLUTION, iterations: int | None = None,
-                checker: CollisionChecker | None = None) -> RefinedPath:
+                checker: CollisionChecker | None = None, field: type = EllipsoidFieldForce) -> RefinedPath:
     """Refine any joint path with the 3D-F2 field: more clearance, no longer than 1.1x, no less smooth, valid.
 
     The hybrid method's VF layer (:func:`vfplan_pin.engine.band.refine_band`,
@@ -72,6 +73,7 @@ def refine_path(robot: Robot, obstacles: Sequence[Obstacle], path, *, config: Pl
         resolution: Certification spacing [rad] (at most 0.01).
         iterations: Band iterations (default ``config.hybrid.band_iterations``).
         checker: The shared collision checker of this robot and scene (default: a new one).
+        field: The band's repulsive field's class (the paper's ellipsoids).
     """
     t0 = time.perf_counter()
     n = robot.nq
@@ -79,7 +81,7 @@ def refine_path(robot: Robot, obstacles: Sequence[Obstacle], path, *, config: Pl
     resolution = min(float(resolution), CHECK_RESOLUTION)
     cfg = config or PlannerConfig()
     h = cfg.hybrid
-    engine = build_engine(robot, obstacles, cfg.replace(method="vf"), allowed_contacts, checker)
+    engine = build_engine(robot, obstacles, cfg, allowed_contacts, checker, field=field)
     chk = engine.checker
     out, rep = refine_band(engine, p_in, iterations=h.band_iterations if iterations is None else iterations,
                            spacing=h.band_spacing_rad, contraction=h.band_contraction, step_rad=h.band_step_rad,
