@@ -19,7 +19,7 @@ obstacles:
       - {center: [0, -0.20], size: [0.22, 0.22]}   # lower hole, z = 0.09..0.31
 targets:
   # Behind the lower hole, but 20 mm behind the plate's back face (x = 0.47),
-  # not the paper's 0.1 m (x = 0.57, as in Task 1).  Aimed at x = 0.57 the
+  # not 0.1 m (x = 0.57, Task 1's depth; the paper gives none for Task 2).  Aimed at x = 0.57 the
   # method stalls: the J2 axis is 0.335 m high, so to reach down to z = 0.2
   # the forearm slopes steeply down to the hole and its D_min meets the plate
   # face above it; the arm stops with the flange at (0.50, 0, 0.22), 75 mm
@@ -27,8 +27,8 @@ targets:
   # with the flange at (0.57, 0, 0.20), up to 32 mm from everything, so the
   # stall is a local minimum of the method.  Every such pose we found has J2
   # near its 135 deg limit, far from where the method takes the arm, and
-  # `hybrid` finds no path to one either (paper_task2_paper_depth.yaml keeps
-  # the paper's depth and says what each method does there).
+  # `hybrid` finds no path to one either (paper_task2_deep.yaml keeps
+  # that depth and says what each method does there).
   # The shallower target of paper_task2.yaml, so that the two files differ
   # only in the missing intermediate goal.
   - {position: [0.49, 0, 0.20], tolerance: 0.005}

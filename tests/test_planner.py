@@ -77,9 +77,9 @@ def test_task2_reaches_every_target_in_order(task2_result):
     _assert_clean(res)
 
 
-def test_task2_at_the_paper_depth_stalls_in_front_of_the_first_target():
-    """scenarios/paper_task2_paper_depth.yaml says so: a local minimum, no collision, about 75 mm short."""
-    res = plan(SCENARIOS / "paper_task2_paper_depth.yaml")
+def test_task2_deep_stalls_in_front_of_the_first_target():
+    """scenarios/paper_task2_deep.yaml says so: a local minimum, no collision, about 75 mm short."""
+    res = plan(SCENARIOS / "paper_task2_deep.yaml")
     assert res.status is Status.STALLED and not res.success and res.targets_reached == 0
     assert res.collision_free and res.min_clearance_m > 0.0
     assert 0.05 < np.linalg.norm(res.ee_path[-1] - np.array([0.57, 0.0, 0.20])) < 0.10

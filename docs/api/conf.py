@@ -48,6 +48,16 @@ napoleon_google_docstring = True
 napoleon_numpy_docstring = False
 napoleon_use_ivar = True
 
+# Every cross-reference must resolve (``make docs`` runs with -n): a docstring that names a module,
+# class or function that moved fails the build.  Nothing is fetched (no intersphinx), so the types of
+# other libraries cannot resolve; they are the only ones let through, by their packages.
+nitpick_ignore_regex = [
+    (r"py:.*", r"(numpy|np|collections\.abc|pathlib|argparse|typing|types|enum|dataclasses|concurrent"
+               r"|multiprocessing|ompl|pinocchio|pin|coal|hppfcl|ruckig|meshcat|matplotlib|scipy|numba|yaml"
+               r"|roboticstoolbox|spatialmath|qpsolvers|ray|toppra|daqp|proxsuite|og|ob)(\..*)?"),
+    (r"py:class", r"(Path|Sequence|Mapping|Iterable|Iterator|Callable|Any|NamedTuple|ndarray)"),
+]
+
 try:
     import furo  # noqa: F401
 

@@ -88,7 +88,7 @@ def soak_one(robot_name: str, seed: int, method: str) -> dict:
         if a.size and not np.all(np.isfinite(a)):
             bad.append(f"non-finite {name}")
     budget = pb.scenario.planner.termination.max_iterations
-    if method in ("vf", "vf-exact") and res.iterations > budget:
+    if res.time_per_iteration_us is not None and res.iterations > budget:  # a VF loop ran
         bad.append(f"{res.iterations} iterations > budget {budget}")
     if res.collision_free:
         chk = CollisionChecker(pb.robot, pb.obstacles, pb.scenario.allowed_contacts)

@@ -1,7 +1,7 @@
-# Paper Task 2 (Section IV-B, Figs. 6-7) at the paper's depth: as
+# Paper Task 2 (Section IV-B, Figs. 6-7) with a deep first target: as
 # paper_task2.yaml, but the first target 0.1 m behind the lower hole
-# (x = 0.57 m, the depth of Task 1's target; the paper's text gives no number)
-# instead of 20 mm behind the plate (x = 0.49 m).
+# (x = 0.57 m, the depth of Task 1's target; the paper gives no depth for
+# Task 2's targets) instead of 20 mm behind the plate (x = 0.49 m).
 #
 # What happens here (measured, RRTConnect, seed 0):
 # - `--method vf` (the paper's method) stalls: the forearm's D_min meets the
@@ -14,11 +14,11 @@
 #   RRTConnect finds no path to the one it picks in its 2 s (nor in 10 s,
 #   nor with seeds 1 and 2, nor RRT; `--method ompl` not in 60 s).  Status
 #   no_path, 0 iterations.  Exit 1.
-# So this file does not succeed; it is here to show the paper's depth honestly.
-name: paper_task2_paper_depth
+# So this file does not succeed; it is here to show that depth honestly.
+name: paper_task2_deep
 description: >
-  Paper Task 2 with the first target at the paper's depth, 0.1 m behind the
-  lower hole: the method stalls in front of it (a local minimum).
+  Paper Task 2 with the first target at Task 1's depth, 0.1 m behind the
+  lower hole (the paper gives no depth for Task 2): the method stalls in front of it (a local minimum).
 robot: denso_vs6556
 start_deg: [120, 0, 90, 0, 90, 0]   # as Task 2 (see paper_task2.yaml)
 obstacles:
