@@ -70,6 +70,7 @@ from vfplan_pin.config import (
     TerminationParams,
 )
 from vfplan_pin.errors import ConfigError, InputError
+from vfplan_pin.params import Rule, rules_of
 
 __all__ = [
     "SECTIONS",
@@ -181,8 +182,8 @@ class SweepSpec:
 
 # ----------------------------------------------------------------------
 # config paths and points
-def _fields(cls: type) -> dict[str, dataclasses.Field]:
-    return {f.name: f for f in dataclasses.fields(cls)}
+def _fields(cls: type) -> dict[str, Rule]:
+    return rules_of(cls)
 
 
 def resolve_path(path: str) -> str:
@@ -216,16 +217,7 @@ def apply_point(config: PlannerConfig, point: dict) -> PlannerConfig:
             continue
         section, name = path.split(".")
         changes.setdefault(section, {})[name] = value
-    parts = {}
-    for section, kw in changes.items():
-        try:
-            parts[section] = dataclasses.replace(getattr(config, section), **kw)
-        except (TypeError, ValueError) as exc:
-            if isinstance(exc, ConfigError):
-                raise
-            name = next(iter(kw))
-            raise ConfigError(f"{SECTIONS[section].__name__}.{name}", "a value of the field's type",
-                              kw[name]) from None
+    parts = {section: dataclasses.replace(getattr(config, section), **kw) for section, kw in changes.items()}
     return config.replace(**parts) if parts else config
 
 
@@ -248,8 +240,7 @@ def _axis(node, path: str) -> Axis:
     integer = False
     if path not in ROBOT_PATHS:
         section, name = path.split(".")
-        integer = isinstance(getattr(SECTIONS[section](), name), int) and \
-            not isinstance(getattr(SECTIONS[section](), name), bool)
+        integer = rules_of(SECTIONS[section])[name].kind == "integer"
     if isinstance(node.value, list):
         items = node.sequence(min_len=1, max_len=1000)
         values = tuple(it.value for it in items)

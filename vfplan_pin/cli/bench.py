@@ -3,15 +3,23 @@
 from __future__ import annotations
 
 import argparse
-import math
+import dataclasses
 import sys
 from pathlib import Path
 
 from vfplan_pin.bench.executors import EXECUTORS
-from vfplan_pin.bench.mbm.problems import METHODS
+from vfplan_pin.bench.mbm.problems import METHODS, BenchSettings
+from vfplan_pin.cli.common import options_from_flags
 from vfplan_pin.errors import InputError
+from vfplan_pin.params import describe
 
-__all__ = ["add_parser", "cmd_bench", "main"]
+__all__ = ["add_parser", "cmd_bench", "main", "BENCH_FLAGS"]
+
+#: ``vfplan bench mbm``'s budget flags, by the :class:`~vfplan_pin.bench.mbm.BenchSettings` field they set.
+BENCH_FLAGS = {"seed": ("seed", "--seed"), "max_iterations": ("max_iterations", "--max-iterations"),
+               "ompl_iterations": ("ompl_iterations", "--ompl-iterations"),
+               "peer_iterations": ("peer_iterations", "--peer-iterations"),
+               "time_limit_s": ("time_limit", "--time-limit"), "max_replans": ("max_replans", "--max-replans")}
 
 def _csv(text: str, choices: tuple[str, ...] | None, flag: str) -> list[str]:
     items = [x.strip() for x in text.split(",") if x.strip()]
@@ -40,20 +48,23 @@ def _add_mbm_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--address", default=None,
                    help="--executor ray: a running Ray cluster (HOST:PORT, ray://HOST:PORT, auto); default: "
                         "start a local one")
-    p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    p.add_argument("--seed", type=int, default=None, help=f"base seed: {describe(BenchSettings, 'seed')}")
     p.add_argument("--out", type=Path, default=None, help="output folder (default results/mbm-<robot>/)")
     p.add_argument("--data", default=None,
                    help=f"MotionBenchMaker data folder (default ${DATA_ENV} or ../shared/data/motionbenchmaker)")
-    p.add_argument("--max-iterations", type=int, default=2000, help="VF iteration cap (default 2000)")
-    p.add_argument("--ompl-iterations", type=int, default=20_000,
-                   help="RRTConnect iterations per OMPL solve (ompl, plain, hybrid); default 20000, about 2 s "
-                        "here when nothing is found; 0: no cap")
-    p.add_argument("--peer-iterations", type=int, default=1000,
-                   help="pyroboplan RRT iterations; 1000 = 1.4-2.1 s here (default); 0: no cap")
-    p.add_argument("--time-limit", type=float, default=30.0,
-                   help="wall-clock cap per OMPL solve / pyroboplan plan [s] (default 30); the budget itself "
-                        "when the iteration budgets are 0")
-    p.add_argument("--max-replans", type=int, default=3, help="hybrid: OMPL replans when VF stalls (default 3)")
+    p.add_argument("--max-iterations", type=int, default=None,
+                   help=f"VF iteration cap: {describe(BenchSettings, 'max_iterations')}")
+    p.add_argument("--ompl-iterations", type=int, default=None,
+                   help="RRTConnect iterations per OMPL solve (ompl, plain, hybrid), about 2 s here at the default "
+                        f"when nothing is found; 0: no cap: {describe(BenchSettings, 'ompl_iterations')}")
+    p.add_argument("--peer-iterations", type=int, default=None,
+                   help="pyroboplan RRT iterations, 1000 = 1.4-2.1 s here; 0: no cap: "
+                        f"{describe(BenchSettings, 'peer_iterations')}")
+    p.add_argument("--time-limit", type=float, default=None,
+                   help="wall-clock cap per OMPL solve / pyroboplan plan, the budget itself when the iteration "
+                        f"budgets are 0: {describe(BenchSettings, 'time_limit_s')}")
+    p.add_argument("--max-replans", type=int, default=None,
+                   help=f"hybrid: OMPL replans when VF stalls: {describe(BenchSettings, 'max_replans')}")
     p.add_argument("--quiet", action="store_true", help="print only the table")
     p.add_argument("--resume", action="store_true",
                    help="continue an interrupted run into the same --out (its .partial.jsonl checkpoint)")
@@ -77,7 +88,6 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from vfplan_pin.bench.executors import make_executor
     from vfplan_pin.bench.mbm import (
         PYROBOPLAN_MISSING,
-        BenchSettings,
         check_counts,
         check_out_dir,
         fmt_time,
@@ -95,26 +105,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     methods = _csv(args.methods, METHODS, "--methods")
     families = _csv(args.families, None, "--families") if args.families else None
-    if args.max_iterations < 1:
-        raise InputError("<command line>", "--max-iterations", "an integer >= 1", args.max_iterations)
-    if not (args.time_limit > 0 and math.isfinite(args.time_limit)):
-        raise InputError("<command line>", "--time-limit", "a number of seconds > 0", args.time_limit)
-    for flag, v in (("--ompl-iterations", args.ompl_iterations), ("--peer-iterations", args.peer_iterations)):
-        if v < 0:
-            raise InputError("<command line>", flag, "an integer >= 0 (0: no iteration cap)", v)
-    if not 0 <= args.max_replans <= 100:
-        raise InputError("<command line>", "--max-replans", "an integer in [0, 100]", args.max_replans)
-    if args.seed < 0:
-        raise InputError("<command line>", "--seed", "an integer >= 0", args.seed)
+    settings = options_from_flags(BenchSettings, args, BENCH_FLAGS,
+                                  base=BenchSettings(robot=args.robot, data_dir="", methods=tuple(methods)))
     check_counts(args.limit, args.workers)
     executor = make_executor(args.executor, args.workers, address=args.address, initializer=init_worker)
     out = args.out or Path("results") / f"mbm-{args.robot}"
     check_out_dir(out)
-    data = resolve_data_dir(args.data, args.robot)
-    settings = BenchSettings(robot=args.robot, data_dir=str(data), methods=tuple(methods), seed=int(args.seed),
-                             max_iterations=int(args.max_iterations), ompl_iterations=int(args.ompl_iterations),
-                             peer_iterations=int(args.peer_iterations), time_limit_s=float(args.time_limit),
-                             max_replans=int(args.max_replans))
+    settings = dataclasses.replace(settings, data_dir=str(resolve_data_dir(args.data, args.robot)))
     if "pyroboplan" in methods and not pyroboplan_available():
         print(f"vfplan bench: {PYROBOPLAN_MISSING}", file=sys.stderr)
 

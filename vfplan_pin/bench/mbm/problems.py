@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vfplan_pin.params import check_params, param
 from vfplan_pin.registry import METHOD_NAMES
 
 __all__ = ["OWN_METHODS", "PEER_METHODS", "FLOOR_METHODS", "METHODS", "RESOLUTION", "GOAL_TOLERANCE", "CRASHED",
@@ -51,13 +52,16 @@ class BenchSettings:
     robot: str
     data_dir: str
     methods: tuple[str, ...]
-    seed: int = 0
-    max_iterations: int = 2000
-    vf_time_s: float = 20.0
-    ompl_iterations: int = 20_000
-    peer_iterations: int = 1000
-    time_limit_s: float = 30.0
-    max_replans: int = 3
+    seed: int = param(0, ge=0, le=2**63 - 1)
+    max_iterations: int = param(2000, ge=1, le=10_000_000)
+    vf_time_s: float = param(20.0, gt=0.0, le=1e6, unit="s")
+    ompl_iterations: int = param(20_000, ge=0, le=1_000_000_000)
+    peer_iterations: int = param(1000, ge=0, le=1_000_000_000)
+    time_limit_s: float = param(30.0, gt=0.0, le=1e6, unit="s")
+    max_replans: int = param(3, ge=0, le=100)
+
+    def __post_init__(self) -> None:
+        check_params(self)
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
