@@ -163,3 +163,20 @@ def test_param_infers_its_kind():
 
     kinds = {n: r.kind for n, r in rules_of(P).items()}
     assert kinds == {"a": "number", "b": "integer", "c": "boolean", "d": "string"}
+
+
+def test_the_schema_example_in_scenarios_readme_is_a_valid_file():
+    """scenarios/README.md's example names only keys the reader knows, with values its rules accept."""
+    import re
+    from pathlib import Path
+
+    import yaml
+
+    text = (Path(__file__).resolve().parent.parent / "scenarios" / "README.md").read_text(encoding="utf-8")
+    block = re.search(r"```yaml\n(.*?)```", text, re.S)
+    assert block, "scenarios/README.md has a yaml example"
+    data = yaml.safe_load(block.group(1))
+    data["obstacles"] = [ob for ob in data["obstacles"] if ob["type"] not in ("mesh", "points")]  # no files here
+    sc = parse_scenario(data, source="scenarios/README.md")
+    assert sc.planner.hybrid.band_iterations == data["planner"]["hybrid"]["band_iterations"]
+    assert sc.online.rate_hz == data["online"]["rate_hz"]

@@ -1,8 +1,12 @@
 """Print each (scenario, method)'s outcome: status, iterations, travel, clearance, a hash of the path."""
-import hashlib, sys
+import hashlib
+import sys
 from pathlib import Path
+
 import numpy as np
+
 from vfplan_pin import build_problem, load_scenario, make_planner
+
 root = Path(sys.argv[1])
 for name in ("paper_task1", "paper_task2", "paper_task2_deep", "ur5_box", "panda_box"):
     pb = build_problem(load_scenario(root / "scenarios" / f"{name}.yaml"))
