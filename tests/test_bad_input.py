@@ -212,7 +212,7 @@ CASES = [
     ("motion-loop-open", _moving({**_WP3, "positions": [[0, 0, 0], [0, 0.1, 0], [0, 0.2, 0]], "loop": True}),
      None, "obstacles[2].motion.positions", r"closed path"),
     ("motion-loop-open-orientation",
-     _moving({**_WP3, "orientations": [[0, 0, 0, 1], [0, 0, 0, 1], [0, 0, 1, 1]], "loop": True}), None,
+     _moving({**_WP3, "orientations": [[0, 0, 0, 1], [0, 0, 0, 1], [0, 0, 0.6, 0.8]], "loop": True}), None,
      "obstacles[2].motion.orientations", r"closed path"),
     ("motion-loop-not-bool", _moving({**_WP3, "loop": "yes"}), None, "obstacles[2].motion.loop", r"true or false"),
     ("motion-period-zero", _moving({"type": "sinusoid", "amplitude": [0, 0.1, 0], "period": 0}), None,

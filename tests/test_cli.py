@@ -212,11 +212,9 @@ def test_method_vf_accepted(tmp_path, capsys):
 
 def test_method_unknown_is_usage_error(tmp_path, capsys):
     out = tmp_path / "out"
-    with pytest.raises(SystemExit) as exc:
-        main(["plan", str(TASK1), "--out", str(out), "--method", "nope"])
-    assert exc.value.code == 2
-    err = capsys.readouterr().err
-    assert "nope" in err and "vf" in err
+    assert main(["plan", str(TASK1), "--out", str(out), "--method", "nope"]) == 2
+    (line,) = capsys.readouterr().err.splitlines()  # one line, not argparse's usage block
+    assert line == "vfplan: error: <command line>: --method: one of: vf, vf-exact, hybrid, ompl (got 'nope')"
     assert not out.exists()
 
 
@@ -224,13 +222,17 @@ def test_result_folder_atomic_and_replaced(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["plan", str(TASK1), "--out", str(out), "--quiet"]) == 0
     assert _dot_entries(tmp_path) == []
-    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "timed_trajectory.csv", "trajectory.csv"]
+    files = [".vfplan-result", "metrics.json", "timed_trajectory.csv", "trajectory.csv"]
+    assert sorted(p.name for p in out.iterdir()) == files
     first = (out / "trajectory.csv").read_bytes()
 
-    (out / "stale.txt").write_text("from an earlier run\n", encoding="utf-8")
-    assert main(["plan", str(TASK1), "--out", str(out), "--quiet"]) == 0
+    (out / "stale.txt").write_text("a file of the user's\n", encoding="utf-8")  # not vfplan's: never deleted
+    assert main(["plan", str(TASK1), "--out", str(out), "--quiet"]) == 2
+    assert sorted(p.name for p in out.iterdir()) == sorted([*files, "stale.txt"])
+    (out / "stale.txt").unlink()
+    assert main(["plan", str(TASK1), "--out", str(out), "--quiet"]) == 0  # vfplan's own folder: replaced
     assert _dot_entries(tmp_path) == []
-    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "timed_trajectory.csv", "trajectory.csv"]
+    assert sorted(p.name for p in out.iterdir()) == files
     # determinism: same scenario, byte-identical trajectory
     assert (out / "trajectory.csv").read_bytes() == first
 

@@ -4,8 +4,8 @@ In-process through :func:`vfplan_pin.cli.main.main`.  Planning is made impossibl
 (``build_problem``, the registry's ``make_planner`` and the benchmark's ``run_bench``
 raise if called), so a case passes only when its value is refused before anything
 is planned; nothing may appear in ``tmp_path`` but what the case put there.  A value
-argparse itself refuses (a choice, a type) exits 2 with argparse's usage message:
-its last line must name the flag.
+argparse itself refuses (a choice, a type, an unknown flag, a missing argument) gets
+the same one line (``vfplan_pin.cli.main._Parser``); ``by_argparse`` marks those cases.
 """
 
 from __future__ import annotations
@@ -125,21 +125,14 @@ def test_bad_flag_exit_2_one_line_nothing_written(tmp_path, monkeypatch, capsys,
     subs = {OUT: str(tmp_path / "out"), OCCUPIED: str(occupied), NOWHERE: str(tmp_path / "nowhere")}
     argv = [subs.get(a, a.replace(OUT, str(tmp_path / "out"))) for a in argv]
     capsys.readouterr()
-    try:
-        rc = cli.main(argv)
-    except SystemExit as exc:  # argparse's own refusal
-        assert by_argparse, f"argparse refused {flag}, expected vfplan's own one-line error"
-        rc = exc.code
+    rc = cli.main(argv)  # argparse's own refusals too: one line, exit 2, no SystemExit
     err = capsys.readouterr().err
     assert rc == 2, err
     assert "Traceback" not in err
     lines = err.splitlines()
-    if by_argparse:
-        assert lines and flag in lines[-1], err
-    else:
-        assert len(lines) == 1, f"expected one line on stderr, got:\n{err}"
-        line = lines[0]
-        assert line.startswith(f"vfplan: error: {cli.COMMAND_LINE}: {flag}: ") and "(got " in line, line
+    assert len(lines) == 1, f"expected one line on stderr, got:\n{err}"
+    line = lines[0]
+    assert line.startswith(f"vfplan: error: {cli.COMMAND_LINE}: {flag}: ") and "(got " in line, line
     assert sorted(p.name for p in tmp_path.iterdir()) == ["occupied"], "something was written"
     assert sorted(p.name for p in occupied.iterdir()) == ["keep.txt"]
 

@@ -38,7 +38,7 @@ def tiny(tmp_path_factory) -> Path:
 
 
 def test_tiny_sweep_writes_csv_summary_html(tiny):
-    assert sorted(p.name for p in tiny.iterdir()) == ["summary.md", "sweep.csv", "sweep.html"]
+    assert sorted(p.name for p in tiny.iterdir()) == [".vfplan-result", "summary.md", "sweep.csv", "sweep.html"]
     rows = _rows(tiny)
     assert len(rows) == 6  # 3 Kf x 2 random Katt, one problem, one method
     assert list(rows[0])[:5] == ["point", "field.k_f", "attraction.k_att", "problem", "method"]

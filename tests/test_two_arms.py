@@ -12,6 +12,7 @@ import yaml
 
 from vfplan_pin.cli.main import main
 from vfplan_pin.config import OnlineOptions
+from vfplan_pin.engine.result import Status
 from vfplan_pin.errors import InputError
 from vfplan_pin.io.multi_arm import build_multi_problem
 from vfplan_pin.io.robot_file import load_robot
@@ -32,13 +33,13 @@ BAD = [
     ("arms[0].base.orientation", lambda d: d["arms"][0]["base"].__setitem__("orientation", [0, 0, 0, 0])),
     ("arms[1].name", lambda d: d["arms"][1].__setitem__("name", "left")),
     ("arms[0].robot", lambda d: d["arms"][0].__setitem__("robot", "no_such_robot")),
-    ("arms[1].start_deg", lambda d: d["arms"][1].__setitem__("start", [0, 0, 0])),
+    ("arms[1].start", lambda d: d["arms"][1].__setitem__("start", [0, 0, 0])),
     ("arms[0].targets[0].position", lambda d: d["arms"][0]["targets"][0].__setitem__("position", [5, 0, 0])),
     ("robot", lambda d: d.__setitem__("robot", "ur5")),
     ("arms[1].speed", lambda d: d["arms"][1].__setitem__("speed", 1)),
     ("arms", lambda d: d.__setitem__("arms", [])),
     # the right arm standing in the left one: the starts touch each other
-    ("arms[1].start_deg", lambda d: d["arms"][1]["base"].__setitem__("position", [0.0, -0.40, 0.0])),
+    ("arms[1].start", lambda d: d["arms"][1]["base"].__setitem__("position", [0.0, -0.40, 0.0])),
 ]
 
 
@@ -183,9 +184,16 @@ def test_space_time_finds_arm_arm_collision_with_pair():
 
 
 def test_shipped_two_arm_scene_reaches():
+    """Both arms reach their goals (at 8.6 s and 8.9 s) and nothing touches; at 10 s they are still settling
+    (they come back within the tolerance later: 20 s holds), which is reported as not held, not a success."""
     mp = build_multi_problem(parse_scenario(_data(), source=str(SCENE)))
     res = run_online_multi(mp, OnlineOptions(duration_s=10.0, time_scale=2.0, check_rate_hz=250.0))
-    assert res.success, res.message
+    assert all(a.time_to_goal_s is not None for a in res.arms), res.message
+    assert res.status in (Status.REACHED, Status.NOT_HELD), res.message
+    assert res.success == all(a.at_goal_at_end for a in res.arms)
+    if not res.success:
+        assert "not held" in res.message
     m = res.metrics()
+    assert all(v["reached_once"] for v in m["arms"].values())
     assert set(m["arms"]) == {"left", "right"}
     assert m["arm_arm"]["min_clearance_m"] > 0.0

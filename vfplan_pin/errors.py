@@ -16,6 +16,8 @@ The CLI prints any of them as one line, ``vfplan: error: ...``, and exits with c
 
 from __future__ import annotations
 
+import reprlib
+
 __all__ = ["VfplanError", "InputError", "ScenarioError", "RobotError", "OutputError", "ConfigError"]
 
 
@@ -49,11 +51,27 @@ class InputError(VfplanError):
     def _message(self) -> str:
         msg = f"{self.file}: {self.key_path}: {self.expected}"
         if self.got is not None:
-            got = repr(self.got)
-            if len(got) > 80:
-                got = got[:77] + "..."
-            msg += f" (got {got})"
+            msg += f" (got {short_repr(self.got)})"
         return _one_line(msg)
+
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxtuple, _REPR.maxdict, _REPR.maxset = 3, 6, 6, 6, 6
+_REPR.maxstring, _REPR.maxother, _REPR.maxlong = 60, 60, 40
+
+
+def short_repr(value: object, width: int = 80) -> str:
+    """A bounded repr of a value for an error message, at most ``width`` characters.
+
+    Bounded while it is built (:mod:`reprlib`: 3 levels, 6 items each), never the whole value
+    first: a value made of aliases (a YAML alias bomb) can be small in memory and astronomically
+    long as text.
+    """
+    try:
+        text = _REPR.repr(value)
+    except Exception:  # noqa: BLE001 - a value whose repr fails still gets its one line
+        text = f"<{type(value).__name__}>"
+    return text[: width - 3] + "..." if len(text) > width else text
 
 
 def _one_line(text: str) -> str:
@@ -100,8 +118,7 @@ class ConfigError(VfplanError, ValueError):
         self._args = (self.key, self.expected) + (() if got is _NOT_GIVEN else (got,))
         msg = f"{self.key}: expected {self.expected}"
         if got is not _NOT_GIVEN:
-            text = repr(got)
-            msg += f", got {text[:77] + '...' if len(text) > 80 else text}"
+            msg += f", got {short_repr(got)}"
         super().__init__(_one_line(msg))
 
     def __reduce__(self):  # picklable (worker processes)

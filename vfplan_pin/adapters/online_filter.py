@@ -17,13 +17,15 @@ service) is never set.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
-from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig
+from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig, Trajectory
 
 from vfplan_pin.adapters.timing import TimingLimits
 from vfplan_pin.errors import ConfigError
 
-__all__ = ["OnlineFilter"]
+__all__ = ["OnlineFilter", "RuckigTrack"]
 
 
 class OnlineFilter:
@@ -82,3 +84,69 @@ class OnlineFilter:
         """The command's position [rad] ``tau`` seconds after the start of the last cycle (0 < tau <= period)."""
         pos, _, _ = self.out.trajectory.at_time(self._t_start + float(tau))
         return np.asarray(pos, dtype=float)
+
+    def within_cycle_state(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        """The command's position [rad] and velocity [rad/s] ``tau`` seconds after the start of the last cycle."""
+        pos, vel, _ = self.out.trajectory.at_time(self._t_start + float(tau))
+        return np.asarray(pos, dtype=float), np.asarray(vel, dtype=float)
+
+
+class RuckigTrack:
+    """An online run's command at any time, for the space-time judge
+    (:class:`~vfplan_pin.model.space_time.Track`).
+
+    At a grid time, the samples the loop recorded; between them, Ruckig's trajectory of that
+    cycle computed again offline (``calculate``) from the cycle's start state and target
+    velocity, which is the trajectory ``update`` followed (the same input; equal to 1e-16 rad
+    here).  Over an interval, ``|qd_j|`` is at most the mean of its ends plus
+    ``a_max,j (b - a) / 2`` (the acceleration limit holds within the cycle).
+
+    Args:
+        limits: The filter's limits.
+        period_s: The control period [s].
+        starts: ``(q, qd, qdd)`` at the start of each cycle, each (n_cycles, nq).
+        targets: The target velocity of each cycle, (n_cycles, nq) [rad/s].
+        grid_q, grid_qd: The samples at the grid times ``k * period_s / sub``.
+    """
+
+    def __init__(self, limits: TimingLimits, period_s: float, starts: tuple[np.ndarray, np.ndarray, np.ndarray],
+                 targets: np.ndarray, grid_q: np.ndarray, grid_qd: np.ndarray):
+        self.limits = limits
+        self.period = float(period_s)
+        self.q0, self.qd0, self.qdd0 = (np.asarray(x, float) for x in starts)
+        self.targets = np.asarray(targets, float)
+        self.grid_q = grid_q
+        self.grid_qd = grid_qd
+        self.amax = np.asarray(limits.acceleration, float)
+        n = limits.nq
+        self._otg = Ruckig(n)
+        self._inp = InputParameter(n)
+        self._traj = Trajectory(n)
+        inp = self._inp
+        inp.control_interface = ControlInterface.Velocity
+        inp.max_velocity = list(limits.velocity)
+        inp.max_acceleration = list(limits.acceleration)
+        inp.max_jerk = list(limits.jerk)
+        inp.target_acceleration = [0.0] * n
+        self._cycle = -1
+
+    def state(self, t: float, i: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        if i is not None:
+            return self.grid_q[i], self.grid_qd[i]
+        n = len(self.targets)
+        k = min(max(int(math.floor(t / self.period + 1e-9)), 0), n - 1)
+        if k != self._cycle:
+            inp = self._inp
+            inp.current_position = self.q0[k].tolist()
+            inp.current_velocity = self.qd0[k].tolist()
+            inp.current_acceleration = self.qdd0[k].tolist()
+            inp.target_velocity = self.targets[k].tolist()
+            res = self._otg.calculate(inp, self._traj)
+            if res not in (Result.Working, Result.Finished):  # pragma: no cover - the loop's update accepted it
+                raise ConfigError("RuckigTrack.targets", f"the cycle's Ruckig input again (Ruckig: {res})", k)
+            self._cycle = k
+        pos, vel, _ = self._traj.at_time(min(max(t - k * self.period, 0.0), self.period))
+        return np.asarray(pos, dtype=float), np.asarray(vel, dtype=float)
+
+    def velocity_bound(self, a: float, b: float, qd_a: np.ndarray, qd_b: np.ndarray) -> np.ndarray:
+        return 0.5 * (np.abs(qd_a) + np.abs(qd_b) + self.amax * (b - a))

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from vfplan_pin.errors import InputError
+from vfplan_pin.io.output import atomic_write_text, check_out_file, out_path_arg
 
 __all__ = ["load_results", "solved_curves", "arena_png", "add_parser", "run"]
 
@@ -90,8 +91,17 @@ def arena_png(by_robot: dict[str, list[dict]], title: str | None = None) -> byte
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png")
+    fig.savefig(buf, format="png", metadata={"Software": PNG_SOFTWARE})
     return buf.getvalue()
+
+
+#: The PNG ``Software`` text of the plot: how ``--out`` recognises a file it may replace.
+PNG_SOFTWARE = "vfplan bench arena"
+
+
+def _ours(head: bytes) -> bool:
+    """A PNG that ``vfplan bench arena`` wrote (its ``tEXt`` chunk ``Software`` is :data:`PNG_SOFTWARE`)."""
+    return head.startswith(b"\x89PNG") and b"tEXtSoftware\x00" + PNG_SOFTWARE.encode() in head
 
 
 def add_parser(sub) -> None:
@@ -99,7 +109,8 @@ def add_parser(sub) -> None:
     pa = sub.add_parser("arena", help="Planner Arena's plot (fraction solved against the time budget, per robot) "
                         "from `vfplan bench mbm` result folders")
     pa.add_argument("results", type=Path, nargs="+", help="bench result folders (their results.json)")
-    pa.add_argument("--out", type=Path, required=True, help="the PNG to write")
+    pa.add_argument("--out", type=out_path_arg, required=True,
+                    help="the PNG to write (a new file, or one this command wrote)")
     pa.add_argument("--title", default=None, help="a title above the panels")
 
 
@@ -107,15 +118,14 @@ def run(args: argparse.Namespace) -> int:
     """Run ``vfplan bench arena``; bad input raises :class:`InputError` (exit 2), nothing written."""
     if args.out.suffix.lower() != ".png":
         raise InputError("<command line>", "--out", "a .png file", str(args.out))
-    if not args.out.parent.is_dir():
+    check_out_file(args.out, "--out", _ours, "a PNG file")
+    if not args.out.resolve().parent.is_dir():
         raise InputError("<command line>", "--out", "a file in an existing folder", str(args.out))
     by_robot = load_results(list(args.results))
     if not any(by_robot.values()):
         raise InputError("<command line>", "RESULTS_DIR", "results with at least one valid problem",
                          [str(p) for p in args.results])
     png = arena_png(by_robot, args.title)
-    tmp = args.out.with_name(f".{args.out.name}.tmp")
-    tmp.write_bytes(png)
-    tmp.replace(args.out)
+    atomic_write_text(args.out, png)  # a temporary file beside it, renamed: never left behind
     print(f"written    {args.out} ({', '.join(f'{r}: {len(v)} problems' for r, v in sorted(by_robot.items()))})")
     return 0

@@ -95,6 +95,8 @@ ROBOT_PATHS = ("ellipsoids.kp",)
 _TOP_KEYS = {"name", "description", "seed", "methods", "scenarios", "mbm", "parameters", "budgets", "data"}
 _BUDGET_KEYS = ("max_iterations", "vf_time_s", "ompl_iterations", "time_limit_s", "max_replans")
 _DISTRIBUTIONS = ("log_uniform", "uniform")
+#: Most runs (points x problems) a sweep may ask for; counted before any point is built.
+MAX_RUNS = 1_000_000
 #: Per-run metrics in ``sweep.csv``, in order.
 METRICS = ("status", "success", "reported_success", "collision_free", "within_limits", "at_goal", "time_s",
            "iterations", "replans", "min_clearance_m", "joint_length_rad", "cartesian_length_m", "jerk",
@@ -292,11 +294,31 @@ def _points(axes: list[Axis], seed: int, node) -> list[dict]:
     return out
 
 
-def _check_point(point: dict, node, keys: dict[str, str]) -> None:
-    """Every value of a point, through the config objects (as a scenario's ``planner:`` would be).
+def _check_point(point: dict, node, keys: dict[str, str], source: str = "<sweep>") -> None:
+    """Every value of a point, read as a scenario's ``planner:`` block is (``vfplan plan``'s checks: types,
+    ranges, OMPL planner names), then through the config objects.
 
     ``node`` is the ``parameters`` mapping, ``keys`` its key of each canonical path.
     """
+    from vfplan_pin.io.config_yaml import planner_config_from_node
+    from vfplan_pin.io.schema import Node
+
+    block: dict[str, dict] = {}
+    for path, value in point.items():
+        if path in ROBOT_PATHS:
+            continue
+        section, name = path.split(".")
+        if section == "termination":  # the scenario's planner: has these at its top level
+            block[name] = value
+        else:
+            block.setdefault(section, {})[name] = value
+    try:
+        planner_config_from_node(Node(block, source, "", InputError))
+    except InputError as exc:
+        parts = exc.key_path.split(".")
+        path = next((p for p in point if p in (".".join(parts[:2]), f"termination.{parts[0]}")), None)
+        where = node[keys[path]] if path is not None else node
+        raise where.fail(exc.expected, exc.got) from None
     try:
         apply_point(PlannerConfig(), point)
     except ConfigError as exc:
@@ -313,7 +335,7 @@ def load_sweep(path: str | Path, data_dir: str | None = None) -> SweepSpec:
     """Read and check a sweep file (every point included); raises :class:`InputError` naming the key."""
     from vfplan_pin.bench.mbm import OWN_METHODS
     from vfplan_pin.io.moveit import MBM_ROBOTS, problem_archive, resolve_data_dir
-    from vfplan_pin.io.scenario import load_scenario
+    from vfplan_pin.io.scenario import build_problem, load_scenario
     from vfplan_pin.io.schema import Node, load_yaml
 
     p = Path(path)
@@ -335,7 +357,9 @@ def load_sweep(path: str | Path, data_dir: str | None = None) -> SweepSpec:
             f = f if f.is_absolute() else base / f
             if not f.is_file():
                 raise n.fail("a scenario file (relative to the sweep file)", str(f))
-            load_scenario(f)  # its own errors name its own file
+            sc = load_scenario(f)  # its own errors name its own file
+            # robot, geometry, start, targets, a static scene: as vfplan plan checks them, before any run
+            build_problem(sc).require_static("a sweep (every point is planned, as vfplan plan does)")
             scenarios.append(str(f))
     if root.get("data") is not None:
         d = Path(root["data"].string())
@@ -369,11 +393,14 @@ def load_sweep(path: str | Path, data_dir: str | None = None) -> SweepSpec:
         axes.append(dataclasses.replace(_axis(child, canon), path=canon))
     if not axes:
         raise pn.fail("at least one parameter to sweep")
+    n_points = math.prod(len(a.values) for a in axes if a.values is not None)  # counted before anything is built
+    n_points *= max({a.samples for a in axes if a.values is None}, default=1)
+    n_runs = n_points * (len(scenarios) + sum(len(f.indices) for f in fams))
+    if n_runs > MAX_RUNS:
+        raise pn.fail(f"at most {MAX_RUNS:,} runs (points x problems)", f"{n_points:,} points, {n_runs:,} runs")
     points = _points(axes, seed, pn)
-    if len(points) * (len(scenarios) + sum(len(f.indices) for f in fams)) > 1_000_000:
-        raise pn.fail("at most 1,000,000 runs (points x problems)", len(points))
     for pt in points:
-        _check_point(pt, pn, seen)
+        _check_point(pt, pn, seen, src)
     budgets: dict[str, Any] = {}
     if root.get("budgets") is not None:
         bn = root["budgets"].mapping(set(_BUDGET_KEYS))

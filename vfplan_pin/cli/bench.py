@@ -11,6 +11,7 @@ from vfplan_pin.bench.executors import EXECUTORS
 from vfplan_pin.bench.mbm.problems import METHODS, BenchSettings
 from vfplan_pin.cli.common import options_from_flags
 from vfplan_pin.errors import InputError
+from vfplan_pin.io.output import out_path_arg
 from vfplan_pin.params import describe
 
 __all__ = ["add_parser", "cmd_bench", "main", "BENCH_FLAGS"]
@@ -49,7 +50,7 @@ def _add_mbm_args(p: argparse.ArgumentParser) -> None:
                    help="--executor ray: a running Ray cluster (HOST:PORT, ray://HOST:PORT, auto); default: "
                         "start a local one")
     p.add_argument("--seed", type=int, default=None, help=f"base seed: {describe(BenchSettings, 'seed')}")
-    p.add_argument("--out", type=Path, default=None, help="output folder (default results/mbm-<robot>/)")
+    p.add_argument("--out", type=out_path_arg, default=None, help="output folder (default results/mbm-<robot>/)")
     p.add_argument("--data", default=None,
                    help=f"MotionBenchMaker data folder (default ${DATA_ENV} or ../shared/data/motionbenchmaker)")
     p.add_argument("--max-iterations", type=int, default=None,
@@ -103,8 +104,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
         return arena.run(args)
 
+    if args.out is not None:
+        check_out_dir(args.out)  # nothing of the user's replaced: refused before any work
     methods = _csv(args.methods, METHODS, "--methods")
-    families = _csv(args.families, None, "--families") if args.families else None
+    families = _csv(args.families, None, "--families") if args.families is not None else None
     settings = options_from_flags(BenchSettings, args, BENCH_FLAGS,
                                   base=BenchSettings(robot=args.robot, data_dir="", methods=tuple(methods)))
     check_counts(args.limit, args.workers)

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from vfplan_pin.cli.common import COMMAND_LINE
 from vfplan_pin.errors import InputError
+from vfplan_pin.io.output import out_path_arg
 from vfplan_pin.registry import METHOD_NAMES
 
 __all__ = ["add_parser", "cmd_compare"]
@@ -21,7 +22,8 @@ def add_parser(sub) -> None:
     pm.add_argument("scenario", type=Path)
     pm.add_argument("--methods", default="vf,vf-exact",
                     help=f"comma-separated, from: {', '.join(METHODS)} (default vf,vf-exact)")
-    pm.add_argument("--out", type=Path, default=None, help="result folder (default results/<scenario name>-compare/)")
+    pm.add_argument("--out", type=out_path_arg, default=None,
+                    help="result folder (default results/<scenario name>-compare/)")
     pm.add_argument("--quiet", action="store_true", help="print nothing but errors")
     pm.set_defaults(func=cmd_compare)
 
@@ -39,6 +41,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
             raise InputError(COMMAND_LINE, "--methods", f"methods from: {', '.join(METHODS)}", m)
     if not methods or len(set(methods)) != len(methods):
         raise InputError(COMMAND_LINE, "--methods", "a comma-separated list of distinct methods", args.methods)
+    if args.out is not None:
+        check_result_dir(args.out)
     scenario = load_scenario(args.scenario)
     out = args.out or Path("results") / f"{scenario.name}-compare"
     check_result_dir(out)

@@ -9,6 +9,7 @@ from pathlib import Path
 from vfplan_pin.cli.common import COMMAND_LINE, fmt, options_from_flags
 from vfplan_pin.config import TimingOptions
 from vfplan_pin.errors import InputError
+from vfplan_pin.io.output import out_path_arg
 from vfplan_pin.params import describe
 from vfplan_pin.registry import METHOD_NAMES
 
@@ -24,7 +25,7 @@ def add_parser(sub) -> None:
     """Add ``plan`` to the ``vfplan`` sub-command parsers."""
     pp = sub.add_parser("plan", help="plan a scenario file and write DIR/metrics.json and DIR/trajectory.csv")
     pp.add_argument("scenario", type=Path)
-    pp.add_argument("--out", type=Path, default=None, help="result folder (default results/<scenario name>/)")
+    pp.add_argument("--out", type=out_path_arg, default=None, help="result folder (default results/<scenario name>/)")
     pp.add_argument("--method", choices=METHOD_NAMES, default=None, help="override planner.method")
     pp.add_argument("--quiet", action="store_true", help="print nothing but errors")
     pp.add_argument("--global-planner", default=None, help="OMPL planner for hybrid/ompl (default RRTConnect)")
@@ -68,6 +69,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from vfplan_pin.io.output import check_result_dir, metrics_dict, metrics_json, trajectory_csv, write_result_dir
     from vfplan_pin.io.scenario import build_problem, load_scenario
 
+    if args.out is not None:
+        check_result_dir(args.out)  # nothing of the user's replaced: refused before any work
     options_from_flags(TimingOptions, args, TIMING_FLAGS)  # every flag checked before the file is read
     check_global_planner(args.global_planner)
     scenario = load_scenario(args.scenario)

@@ -3,9 +3,9 @@
 Writes ``DIR/timed_trajectory.csv`` (the command at the control rate),
 ``DIR/obstacles.csv`` (each moving obstacle's pose at the same times),
 ``DIR/metrics.json`` and, with ``--html``, ``DIR/report.html`` (the replay,
-obstacles moving in sync with the arm).  Exit 0 on success (the goal reached,
-nothing touched at any checked time), 1 otherwise, 2 on bad input (one line,
-nothing written).
+obstacles moving in sync with the arm).  Exit 0 on success (the goal reached and
+held: at it at the end; nothing touched at any time, the check being sound
+between its samples), 1 otherwise, 2 on bad input (one line, nothing written).
 """
 
 from __future__ import annotations
@@ -15,12 +15,14 @@ from pathlib import Path
 
 import numpy as np
 
-from vfplan_pin.cli.common import options_from_flags
-from vfplan_pin.cli.run_files import obstacles_csv, trajectory_csv
+from vfplan_pin.cli.common import COMMAND_LINE, options_from_flags
+from vfplan_pin.cli.run_files import clearance_text, goal_text, obstacles_csv, trajectory_csv
 from vfplan_pin.cli.run_multi import cmd_run_multi
 from vfplan_pin.config import OnlineOptions
+from vfplan_pin.errors import ConfigError, InputError
+from vfplan_pin.io.output import out_path_arg
 
-__all__ = ["add_parser", "cmd_run", "trajectory_csv", "obstacles_csv", "RUN_FLAGS"]
+__all__ = ["add_parser", "cmd_run", "trajectory_csv", "obstacles_csv", "RUN_FLAGS", "goal_text", "clearance_text"]
 
 #: ``vfplan run``'s flags, by the :class:`~vfplan_pin.methods.online.OnlineOptions` field they set.
 RUN_FLAGS = {"rate_hz": ("rate", "--rate"), "duration_s": ("duration", "--duration"),
@@ -35,7 +37,8 @@ def add_parser(sub) -> None:
     pr = sub.add_parser("run", help="run a (moving) scenario online at the control rate; write DIR/metrics.json, "
                                     "DIR/timed_trajectory.csv, DIR/obstacles.csv")
     pr.add_argument("scenario", type=Path)
-    pr.add_argument("--out", type=Path, default=None, help="result folder (default results/<scenario name>-run/)")
+    pr.add_argument("--out", type=out_path_arg, default=None,
+                    help="result folder (default results/<scenario name>-run/)")
     pr.add_argument("--rate", type=float, default=None, help="control rate [Hz] (default 250)")
     pr.add_argument("--duration", type=float, default=None, help="simulated time [s] (default 10)")
     pr.add_argument("--predict", type=float, default=None, metavar="S",
@@ -61,6 +64,17 @@ def add_parser(sub) -> None:
 def _options(args: argparse.Namespace, base: OnlineOptions | None = None) -> OnlineOptions:
     """The run's options: the scenario's ``online:`` (``base``), with the flags given on top."""
     return options_from_flags(OnlineOptions, args, RUN_FLAGS, base=base)
+
+
+def _check_motions(specs, options) -> None:
+    """The scene's sinusoids against ``--check-rate`` (:func:`~vfplan_pin.methods.online.check_motions`)."""
+    from vfplan_pin.methods.online import check_motions
+
+    try:
+        check_motions(specs, options)
+    except ConfigError as exc:
+        flag = RUN_FLAGS[exc.field][1] if exc.field in RUN_FLAGS else exc.key
+        raise InputError(COMMAND_LINE, flag, exc.expected, exc.got) from None
 
 
 def _report(problem, result, metrics: dict) -> str:
@@ -89,11 +103,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     from vfplan_pin.io.scenario import build_problem, load_scenario
     from vfplan_pin.methods.online import run_online
 
+    if args.out is not None:
+        check_result_dir(args.out)  # nothing of the user's replaced: refused before any work
     _options(args)  # every flag checked before the file is read
     scenario = load_scenario(args.scenario)
     options = _options(args, scenario.online)
     out = args.out or Path("results") / f"{scenario.name}-run"
     check_result_dir(out)
+    _check_motions(scenario.obstacles, options)
     if scenario.arms:
         return cmd_run_multi(args, scenario, options, out)
     problem = build_problem(scenario)
@@ -115,10 +132,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"scenario   {scenario.name} ({problem.robot.name}, vf online at {options.rate_hz:g} Hz, "
             f"{options.duration_s:g} s" + (f", predicting {options.predict_s:g} s" if options.predict_s else "") + ")",
             f"status     {result.status}: {result.message}" + ("" if result.success else "  [not a success]"),
-            "goal       " + (f"reached at {ttg:.2f} s" if ttg is not None else "not reached")
-            + f"; at the end {metrics['final_error_m'] * 1e3:.1f} mm from it",
-            f"clearance  {metrics['min_clearance_m'] * 1e3:.1f} mm minimum, exact (Coal) in space-time at "
-            f"{options.check_rate_hz:g} Hz ({metrics['check_samples']} samples), self-collision included",
+            "goal       " + goal_text(ttg, metrics["at_goal_at_end"], metrics["final_error_m"],
+                                      problem.targets[-1].tolerance),
+            clearance_text(metrics, options.check_rate_hz),
             f"cycle      {cyc['median']:.0f} us median, {cyc['p99']:.0f} us p99, {metrics['missed_cycles']} of "
             f"{metrics['cycles']} over the {1e6 / options.rate_hz:.0f} us period; median split [us]: {parts}",
             f"written    {out}/metrics.json, timed_trajectory.csv, obstacles.csv"

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vfplan_pin.cli.run_files import obstacles_csv
+from vfplan_pin.cli.run_files import goal_text, obstacles_csv
 from vfplan_pin.errors import InputError
 
 __all__ = ["cmd_run_multi", "multi_trajectory_csv"]
@@ -36,7 +36,7 @@ def multi_trajectory_csv(result) -> str:
 
 
 def cmd_run_multi(args: argparse.Namespace, scenario, options, out: Path) -> int:
-    """The multi-arm ``vfplan run``; exit 0 on success (every arm reached, nothing touched), 1 otherwise."""
+    """The multi-arm ``vfplan run``; exit 0 on success (every arm reached and held, nothing touched), 1 otherwise."""
     from vfplan_pin.io.multi_arm import build_multi_problem
     from vfplan_pin.io.output import metrics_json, write_result_dir
     from vfplan_pin.methods.online_multi import run_online_multi
@@ -55,15 +55,16 @@ def cmd_run_multi(args: argparse.Namespace, scenario, options, out: Path) -> int
                  + ", ".join(f"{n} {p.robot.name}" for n, p in zip(problem.names, problem.arms))
                  + f"; vf online at {options.rate_hz:g} Hz, {options.duration_s:g} s)",
                  f"status     {result.status}: {result.message}" + ("" if result.success else "  [not a success]")]
-        for name, m in metrics["arms"].items():
-            ttg = m["time_to_goal_s"]
-            lines.append(f"arm {name:<6} {m['status']}: " + (f"reached at {ttg:.2f} s" if ttg is not None
-                                                              else "not reached")
-                         + f", {m['final_error_m'] * 1e3:.1f} mm from its goal at the end; clearance to the scene "
-                         f"{m['min_clearance_m'] * 1e3:.1f} mm ({' vs '.join(m['min_clearance_pair'])})")
+        for (name, m), arm in zip(metrics["arms"].items(), result.arms):
+            lines.append(f"arm {name:<6} {m['status']}: "
+                         + goal_text(m["time_to_goal_s"], m["at_goal_at_end"], m["final_error_m"], arm.tolerance_m)
+                         + f"; clearance to the scene {m['min_clearance_m'] * 1e3:.1f} mm "
+                         f"({' vs '.join(m['min_clearance_pair'])})")
         aa = metrics["arm_arm"]
-        lines += [f"arm-arm    {aa['min_clearance_m'] * 1e3:.1f} mm minimum at t = {aa['min_clearance_time_s']:.2f} s "
-                  f"({' vs '.join(aa['min_clearance_pair'])}), exact (Coal) at {options.check_rate_hz:g} Hz",
+        lines += [f"arm-arm    {aa['min_clearance_m'] * 1e3:.1f} mm minimum near "
+                  f"t = {aa['min_clearance_time_s']:.2f} s "
+                  f"({' vs '.join(aa['min_clearance_pair'])}); clearances are proven lower bounds over continuous "
+                  f"time (exact Coal samples at {options.check_rate_hz:g} Hz, refined between them)",
                   f"cycle      {cyc['median']:.0f} us median, {cyc['p99']:.0f} us p99 (all arms), "
                   f"{metrics['missed_cycles']} of {metrics['cycles']} over the {1e6 / options.rate_hz:.0f} us period",
                   f"written    {out}/metrics.json, timed_trajectory.csv, obstacles.csv"]

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from vfplan_pin.bench.executors import EXECUTORS
 from vfplan_pin.errors import InputError
+from vfplan_pin.io.output import out_path_arg
 
 __all__ = ["add_parser", "cmd_sweep"]
 
@@ -21,7 +22,7 @@ def add_parser(sub) -> None:
                     help="local: this process or a process pool (default); ray: Ray tasks")
     ps.add_argument("--address", default=None, help="--executor ray: a running Ray cluster (default: a local one)")
     ps.add_argument("--workers", type=int, default=1, help="parallel processes, or num_cpus of a local Ray")
-    ps.add_argument("--out", type=Path, default=None, help="output folder (default results/sweep-<name>/)")
+    ps.add_argument("--out", type=out_path_arg, default=None, help="output folder (default results/sweep-<name>/)")
     ps.add_argument("--data", default=None, help="MotionBenchMaker data folder (default: the file's data:, "
                     "$VFPLAN_MBM_DATA or ../shared/data/motionbenchmaker)")
     ps.add_argument("--quiet", action="store_true", help="print only the summary")
@@ -35,6 +36,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from vfplan_pin.bench.sweep import load_sweep, run_sweep
     from vfplan_pin.io.output import check_result_dir
 
+    if args.out is not None:
+        check_result_dir(args.out)  # nothing of the user's replaced: refused before any work
     if args.workers < 1:
         raise InputError("<command line>", "--workers", "an integer >= 1", args.workers)
     executor = make_executor(args.executor, args.workers, address=args.address, initializer=init_worker)

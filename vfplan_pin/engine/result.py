@@ -28,6 +28,7 @@ class Status(str, enum.Enum):
     NO_PATH = "no_path"  #: the global planner found no collision-free path
     TERMINATED = "terminated"  #: the caller's termination condition stopped it (e.g. OMPL's ptc)
     NOT_REACHED = "not_reached"  #: an online run's duration ended before the goal was reached
+    NOT_HELD = "not_held"  #: an online run reached the goal but was away from it at the end (pushed off, overshot)
 
     def __str__(self) -> str:
         return self.value

@@ -566,6 +566,36 @@ def _read_input(path: str, robot: str | None, data_dir: str | None, what: str) -
                      "problems.tar.bz2, e.g. problems/box_panda/scene0001.yaml)")
 
 
+#: The first line of a scenario file ``vfplan import-moveit`` writes (how ``-o`` recognises one it may replace).
+SCENARIO_HEADER = "# Imported by `vfplan import-moveit`"
+#: What the first line of a robot file it writes contains.
+ROBOT_HEADER_MARK = "(written by `vfplan import-moveit`)"
+
+
+def _ours(head: bytes) -> bool:
+    """A file ``vfplan import-moveit`` wrote: a scenario or robot file whose first line says so."""
+    first = head.split(b"\n", 1)[0].decode("utf-8", "replace")
+    return first.startswith(SCENARIO_HEADER) or (first.startswith("# ") and ROBOT_HEADER_MARK in first)
+
+
+def _same_file(a: Path, b: str | Path) -> bool:
+    try:
+        return Path(b).exists() and a.exists() and os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def _check_outputs(out: Path, robot_file: Path, inputs: list[str]) -> None:
+    """``-o`` and the robot file beside it: new, or files import-moveit wrote, and none of the inputs."""
+    from vfplan_pin.io.output import check_out_file
+
+    for path, what in ((out, "the scenario file to write"), (robot_file, "the robot file written beside it")):
+        if any(_same_file(path, i) for i in inputs) or any(path.resolve() == Path(i).resolve() for i in inputs):
+            raise InputError("<command line>", "-o", f"{what}: not one of the inputs (the scene or the request)",
+                             str(path))
+        check_out_file(path, "-o", _ours, what)
+
+
 def write_import(scene: str | Path, request: str | Path, out: str | Path, robot: str | None = None,
                  data_dir: str | Path | None = None) -> tuple[Path, Path]:
     """Import a scene + request and write ``out`` (the scenario) and the robot file it names.
@@ -574,17 +604,29 @@ def write_import(scene: str | Path, request: str | Path, out: str | Path, robot:
     (its URDF named by absolute path: the data is read in place); the
     scenario's ``robot:`` is that file's absolute path.
 
+    Both files are new or ones this command wrote (their first line says so), never one of the
+    inputs; both are written to temporary files first and renamed into place together, so a
+    failure leaves neither (nor half of the pair); their mode is ``0o666 & ~umask``.
+
     Returns:
         ``(scenario_path, robot_file_path)``.
     """
-    from vfplan_pin.io.output import atomic_write_text
+    from vfplan_pin.io.output import check_out_path, write_temp_beside
     from vfplan_pin.io.scenario import parse_scenario
 
-    out = Path(out)  # the flags first: nothing is read before they are known to be good
+    out = check_out_path(out, "-o")  # the flags first: nothing is read before they are known to be good
     if out.suffix.lower() not in (".yaml", ".yml"):
         raise InputError("<command line>", "-o", "an output file name ending in .yaml", str(out))
     if robot is not None:
         _spec(robot)
+        _check_outputs(out, out.resolve().parent / f"mbm_{robot}.robot.yaml", [str(scene), str(request)])
+    else:
+        from vfplan_pin.io.output import check_out_file
+
+        check_out_file(out, "-o", _ours, "the scenario file to write")
+        if any(_same_file(out, i) or out.resolve() == Path(i).resolve() for i in (str(scene), str(request))):
+            raise InputError("<command line>", "-o", "the scenario file to write: not one of the inputs "
+                             "(the scene or the request)", str(out))
     if data_dir is not None and (robot is not None or not Path(data_dir).is_dir()):
         resolve_data_dir(data_dir, robot)  # raises: --data is not (this robot's) data folder
     sdata, sfile = _read_input(str(scene), robot, None if data_dir is None else str(data_dir), "scene")
@@ -592,12 +634,39 @@ def write_import(scene: str | Path, request: str | Path, out: str | Path, robot:
     robot = robot or infer_robot(sdata, sfile)
     spec = _spec(robot)
     robot_file = out.resolve().parent / f"mbm_{robot}.robot.yaml"
+    _check_outputs(out, robot_file, [str(scene), str(request)])
     mapping = import_moveit(sdata, rdata, spec.joints, name=out.stem, robot_ref=str(robot_file),
                             scene_source=sfile, request_source=rfile,
                             description=f"MotionBenchMaker {robot} problem: {sfile} + {rfile}")
     parse_scenario(mapping, source=str(out))  # what we write must load
-    text = ("# Imported by `vfplan import-moveit` (vfplan_pin/moveit.py); joint values in radians.\n"
+    text = (f"{SCENARIO_HEADER} (vfplan_pin/io/moveit.py); joint values in radians.\n"
             + yaml.safe_dump(mapping, sort_keys=False, default_flow_style=None, width=120))
-    atomic_write_text(robot_file, robot_file_text(robot, data_dir))
-    atomic_write_text(out, text)
+    robot_text = robot_file_text(robot, data_dir)
+    out.resolve().parent.mkdir(parents=True, exist_ok=True)
+    tmp_robot = write_temp_beside(robot_file, robot_text)
+    try:
+        tmp_out = write_temp_beside(out, text)
+    except BaseException:
+        os.unlink(tmp_robot)
+        raise
+    # the pair into place: the robot file first (the scenario names it); if the scenario's rename
+    # fails, the robot file's previous content (or its absence) is restored
+    backup = None
+    try:
+        if robot_file.exists():
+            backup = write_temp_beside(robot_file, robot_file.read_bytes())
+        os.replace(tmp_robot, robot_file)
+        try:
+            os.replace(tmp_out, out)
+        except BaseException:
+            if backup is not None:
+                os.replace(backup, robot_file)
+                backup = None
+            else:
+                os.unlink(robot_file)
+            raise
+    finally:
+        for t in (tmp_robot, tmp_out, backup):
+            if t is not None and os.path.exists(t):
+                os.unlink(t)
     return out, robot_file

@@ -46,7 +46,8 @@ def build_multi_problem(scenario: Scenario) -> MultiProblem:
 
     Raises:
         InputError: what :func:`~vfplan_pin.io.scenario.build_problem` refuses, keyed ``arms[i]...``;
-            two arms' starts touching, keyed ``arms[j].start_deg``; a scenario without ``arms``.
+            two arms' starts touching, keyed ``arms[j].start`` (or ``start_deg``, as the file has it); a
+            scenario without ``arms``.
     """
     src = scenario.source
     if not scenario.arms:
@@ -56,7 +57,8 @@ def build_multi_problem(scenario: Scenario) -> MultiProblem:
     for i, arm in enumerate(scenario.arms):
         kp = f"arms[{i}]."
         robot = place_robot(load_robot(arm.robot, src, f"{kp}robot"), arm.base.se3(), name=arm.robot)
-        one = dataclasses.replace(scenario, arms=(), robot=arm.robot, start=arm.start, targets=arm.targets)
+        one = dataclasses.replace(scenario, arms=(), robot=arm.robot, start=arm.start, targets=arm.targets,
+                                  start_key=arm.start_key)
         arms.append(build_problem(one, robot=robot, key_prefix=kp, obstacles=obstacles))
     names = [a.name for a in scenario.arms]
     for j in range(1, len(arms)):
@@ -64,7 +66,7 @@ def build_multi_problem(scenario: Scenario) -> MultiProblem:
             c = ArmArmChecker([names[i], names[j]], [arms[i].robot, arms[j].robot]).clearance(
                 [arms[i].start, arms[j].start])
             if c.distance <= 0.0:
-                raise ScenarioError(src, f"arms[{j}].start_deg",
+                raise ScenarioError(src, f"arms[{j}].{scenario.arms[j].start_key}",
                                     f"a start free of collision with arm {names[i]!r} at its start",
                                     f"{c.a} touches {c.b}")
     return MultiProblem(scenario=scenario, names=names, arms=arms, obstacles=obstacles)

@@ -44,8 +44,12 @@ _MOTION_KEYS = {
     "waypoints": {"times", "positions", "orientations", "loop"},
     "sinusoid": {"amplitude", "period", "phase"},
 }
-#: Largest speed, amplitude or displacement accepted in a ``motion:`` block [m/s, rad/s, m].
+#: Largest speed, amplitude or displacement accepted in a ``motion:`` block [m/s, rad/s, m] (each number;
+#: the peak speeds of a whole motion are bounded by :data:`vfplan_pin.model.motion.MAX_SPEED_M_S`).
 MAX_MOTION = 100.0
+#: How far a quaternion's norm may be from 1 (it is then normalised): values rounded to 2 decimals pass,
+#: anything else is refused (a typing error, not a rotation).
+QUATERNION_NORM_TOLERANCE = 0.01
 #: Most waypoints in a ``motion:`` block.
 MAX_WAYPOINTS = 100_000
 _OB_KEYS = {
@@ -76,6 +80,7 @@ class ArmSpec:
     base: Pose
     start: tuple[float, ...]
     targets: tuple[Target, ...]
+    start_key: str = "start"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -99,6 +104,8 @@ class Scenario:
             arms, ``robot``, ``start`` and ``targets`` repeat arm 0's, and :func:`build_problem`
             refuses the scenario (``vfplan run`` builds it with
             :func:`vfplan_pin.io.multi_arm.build_multi_problem`).
+        start_key: The key the file gave the start with, ``start`` [rad] or ``start_deg`` [deg]
+            (errors about the start name it, in its unit).
     """
 
     name: str
@@ -114,6 +121,7 @@ class Scenario:
     online: OnlineOptions = field(default_factory=lambda: OnlineOptions())
     source: str = "<api>"
     arms: tuple[ArmSpec, ...] = ()
+    start_key: str = "start"
 
     def moving_obstacles(self) -> list[int]:
         """Indices of the obstacles that carry a ``motion`` (empty: a static scene)."""
@@ -153,9 +161,11 @@ def parse_scenario(data: object, source: str = "<api>", base_dir: Path | None = 
                                      "each arm has its own (arms[i].robot, arms[i].start, arms[i].targets)")
         arms = _parse_arms(arms_node)
         robot, start, targets = arms[0].robot, arms[0].start, list(arms[0].targets)
+        start_key = arms[0].start_key
     else:
         robot = root["robot"].string()
         start = _parse_start(root)
+        start_key = "start_deg" if root.has("start_deg") else "start"
         targets = _parse_targets(root["targets"])
 
     obstacles = []
@@ -183,7 +193,7 @@ def parse_scenario(data: object, source: str = "<api>", base_dir: Path | None = 
     online = config_from_node(OnlineOptions, root.get("online"))
     return Scenario(name=name, robot=robot, start=start, obstacles=tuple(obstacles), targets=tuple(targets),
                     planner=planner, allowed_contacts=tuple(allowed), paper_reference=ref,
-                    description=desc, timing=timing, online=online, source=source, arms=arms)
+                    description=desc, timing=timing, online=online, source=source, arms=arms, start_key=start_key)
 
 
 def _parse_start(node: Node) -> tuple[float, ...]:
@@ -245,11 +255,10 @@ def _parse_arms(node: Node) -> tuple[ArmSpec, ...]:
             if (pn := bn.get("position")) is not None:
                 pos = pn.vector(3, max_abs=MAX_EXTENT)
             if (qn := bn.get("orientation")) is not None:
-                quat = qn.vector(4, max_abs=1e6)
-                if math.sqrt(sum(x * x for x in quat)) < 1e-9:
-                    raise qn.fail("a quaternion [x, y, z, w] that is not all zero")
+                quat = _quaternion(qn)
         arms.append(ArmSpec(name=name, robot=robot, base=Pose(position=pos, quaternion=quat),
-                            start=_parse_start(an), targets=tuple(_parse_targets(an["targets"]))))
+                            start=_parse_start(an), targets=tuple(_parse_targets(an["targets"])),
+                            start_key="start_deg" if an.has("start_deg") else "start"))
     return tuple(arms)
 
 
@@ -266,9 +275,7 @@ def _parse_obstacle(on: Node, base_dir: Path) -> ObstacleSpec:
     pos = on["position"].vector(3, max_abs=MAX_EXTENT) if on.get("position") else (0.0, 0.0, 0.0)
     quat = (0.0, 0.0, 0.0, 1.0)
     if (qn := on.get("orientation")) is not None:
-        quat = qn.vector(4, max_abs=1e6)
-        if math.sqrt(sum(x * x for x in quat)) < 1e-9:
-            raise qn.fail("a quaternion [x, y, z, w] that is not all zero")
+        quat = _quaternion(qn)
     kw: dict = {"name": name, "type": t, "pose": Pose(position=pos, quaternion=quat)}
     if (mn := on.get("motion")) is not None:
         if t == "points":
@@ -316,6 +323,18 @@ def _parse_obstacle(on: Node, base_dir: Path) -> ObstacleSpec:
         raise on.fail(str(exc)) from None
 
 
+def _quaternion(node: Node) -> tuple[float, float, float, float]:
+    """A rotation ``[x, y, z, w]``: a unit quaternion to within :data:`QUATERNION_NORM_TOLERANCE`, normalised."""
+    x, y, z, w = node.vector(4, max_abs=1e6)
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    if norm < 1e-9:
+        raise node.fail("a quaternion [x, y, z, w] that is not all zero")
+    if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
+        raise node.fail(f"a unit quaternion [x, y, z, w] (norm within {QUATERNION_NORM_TOLERANCE:g} of 1; "
+                        "it is then normalised)", f"norm {norm:.6g}")
+    return x / norm, y / norm, z / norm, w / norm
+
+
 def _parse_motion(mn: Node) -> Motion:
     """An obstacle's ``motion:`` block (scenarios/README.md), checked key by key, into a :class:`Motion`."""
     mn.mapping()
@@ -349,16 +368,12 @@ def _parse_motion(mn: Node) -> Motion:
             items = node.sequence()
             if len(items) != n_pts:
                 raise node.fail(f"one item per time ({n_pts})", f"{len(items)} items")
-            return tuple(it.vector(width, max_abs=MAX_MOTION if width == 3 else 1e6) for it in items)
+            return tuple(it.vector(width, max_abs=MAX_MOTION) if width == 3 else _quaternion(it) for it in items)
 
         kw["times"] = times
         kw["positions"] = per_time("positions", 3)
         if mn.get("orientations") is not None:
-            quats = per_time("orientations", 4)
-            for i, q in enumerate(quats):
-                if math.sqrt(sum(x * x for x in q)) < 1e-9:
-                    raise mn["orientations"].sequence()[i].fail("a quaternion [x, y, z, w] that is not all zero")
-            kw["orientations"] = quats
+            kw["orientations"] = per_time("orientations", 4)
         if (n := mn.get("loop")) is not None:
             kw["loop"] = n.boolean()
     try:
@@ -391,7 +406,9 @@ def build_problem(scenario: Scenario, *, robot: Robot | None = None, key_prefix:
     kp = key_prefix
     if robot is None:
         robot = load_robot(scenario.robot, src, f"{kp}robot")
-    key = f"{kp}start_deg"
+    key = f"{kp}{scenario.start_key}"  # the key the file used, and its unit
+    deg = scenario.start_key == "start_deg"
+    unit = (lambda x: f"{math.degrees(x):.2f}") if deg else (lambda x: f"{x:.4f}")  # noqa: E731
     q = np.asarray(scenario.start, float)
     if q.shape != (robot.nq,):
         raise ScenarioError(src, key, f"{robot.nq} joint values for {robot.name} ({', '.join(robot.joint_names)})",
@@ -399,8 +416,8 @@ def build_problem(scenario: Scenario, *, robot: Robot | None = None, key_prefix:
     for i, jn in enumerate(robot.joint_names):
         if not robot.lower[i] - 1e-9 <= q[i] <= robot.upper[i] + 1e-9:
             raise ScenarioError(src, f"{key}[{i}]",
-                                f"{jn} within its limits [{math.degrees(robot.lower[i]):.1f}, "
-                                f"{math.degrees(robot.upper[i]):.1f}] deg", f"{math.degrees(q[i]):.2f} deg")
+                                f"{jn} within its limits [{unit(robot.lower[i])}, {unit(robot.upper[i])}] "
+                                f"{'deg' if deg else 'rad'}", f"{unit(q[i])} {'deg' if deg else 'rad'}")
     # moving obstacles are placed where they are at t = 0 (their spec keeps the motion)
     if obstacles is None:
         obstacles = [build_obstacle(spec, src, f"obstacles[{i}]", t=0.0) for i, spec in enumerate(scenario.obstacles)]

@@ -19,8 +19,71 @@ from vfplan_pin.errors import InputError
 __all__ = ["Node", "load_yaml"]
 
 
+#: Largest YAML file read [bytes]: at most this plus one byte is ever read (a device or a pipe too).
+MAX_FILE_BYTES = 16 * 1024 * 1024
+#: Most nodes of a YAML document once its aliases are expanded (each alias counted as the whole
+#: value it names).  A 16 MB file without aliases has at most about 8 million nodes; a file of
+#: aliases of aliases (an "alias bomb") can stand for billions in a few hundred bytes.
+MAX_YAML_NODES = 4_000_000
+
+
+class _TooLarge(yaml.YAMLError):
+    """A document whose aliases expand to more than :data:`MAX_YAML_NODES` nodes, or refer to themselves."""
+
+    def __init__(self, problem: str, mark=None):
+        super().__init__(problem)
+        self.problem = problem
+        self.problem_mark = mark
+
+
+def expanded_size(root: yaml.Node, limit: int = MAX_YAML_NODES) -> int:
+    """How many nodes ``root`` stands for with every alias expanded (counted once per use), up to ``limit``.
+
+    Linear in the number of distinct nodes (each is sized once); iterative (no recursion limit).
+
+    Raises:
+        _TooLarge: more than ``limit`` nodes, or an alias inside the value it names (a cycle).
+    """
+    size: dict[int, int] = {}
+    on_path: set[int] = set()
+    stack: list[tuple[yaml.Node, bool]] = [(root, False)]
+    while stack:
+        node, done = stack.pop()
+        key = id(node)
+        if isinstance(node, yaml.SequenceNode):
+            children: list = list(node.value)
+        elif isinstance(node, yaml.MappingNode):
+            children = [x for pair in node.value for x in pair]
+        else:
+            children = []
+        if done:
+            on_path.discard(key)
+            n = 1 + sum(size[id(c)] for c in children)
+            if n > limit:
+                raise _TooLarge(f"a document of at most {limit:,} values with its aliases expanded", node.start_mark)
+            size[key] = n
+            continue
+        if key in size:
+            continue
+        on_path.add(key)
+        stack.append((node, True))
+        for c in children:
+            if id(c) in on_path:
+                raise _TooLarge("no alias inside the value it names (a recursive document)", c.start_mark)
+            if id(c) not in size:
+                stack.append((c, False))
+    return size[id(root)]
+
+
 class _UniqueKeyLoader(yaml.SafeLoader):
-    """Safe YAML loader that rejects duplicate keys instead of silently overwriting."""
+    """Safe YAML loader that rejects duplicate keys instead of silently overwriting, and documents
+    whose aliases expand to more than :data:`MAX_YAML_NODES` nodes."""
+
+    def compose_document(self):
+        node = super().compose_document()
+        if node is not None:
+            expanded_size(node)
+        return node
 
 
 def _construct_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False):
@@ -46,20 +109,26 @@ _UniqueKeyLoader.add_constructor(
     yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping
 )
 
-MAX_FILE_BYTES = 16 * 1024 * 1024
-
 
 def load_yaml(path: str | Path, error: type[InputError] = InputError) -> Any:
     """Read a YAML file with safe loading only.
 
+    At most :data:`MAX_FILE_BYTES` + 1 bytes are read, whatever the file is (``/dev/zero``, a pipe).
+
     Raises:
-        InputError: unreadable file, malformed YAML, duplicate keys.
+        InputError: unreadable file, too large a file, malformed YAML, duplicate keys, a document
+            whose aliases expand to more than :data:`MAX_YAML_NODES` nodes.
     """
     p = Path(path)
+    too_big = error(str(p), "", f"a YAML file of at most {MAX_FILE_BYTES} bytes")
     try:
-        if p.stat().st_size > MAX_FILE_BYTES:
-            raise error(str(p), "", f"a YAML file of at most {MAX_FILE_BYTES} bytes")
-        text = p.read_text(encoding="utf-8")
+        if p.is_file() and p.stat().st_size > MAX_FILE_BYTES:
+            raise too_big
+        with open(p, "rb") as fh:
+            raw = fh.read(MAX_FILE_BYTES + 1)
+        if len(raw) > MAX_FILE_BYTES:
+            raise too_big
+        text = raw.decode("utf-8")
     except InputError:
         raise
     except (OSError, UnicodeDecodeError) as exc:
@@ -70,6 +139,8 @@ def load_yaml(path: str | Path, error: type[InputError] = InputError) -> Any:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown position"
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        if isinstance(exc, _TooLarge):
+            raise error(str(p), "", f"{problem} (at {where})") from None
         raise error(str(p), "", f"well-formed YAML; {problem} at {where}") from None
     except RecursionError:
         raise error(str(p), "", "YAML nested less deeply") from None

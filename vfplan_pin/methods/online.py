@@ -31,12 +31,11 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from vfplan_pin.adapters.online_filter import OnlineFilter
+from vfplan_pin.adapters.online_filter import OnlineFilter, RuckigTrack
 from vfplan_pin.adapters.timing import TimingLimits
 from vfplan_pin.config import OnlineOptions, PlannerConfig
 from vfplan_pin.engine.build import build_engine
@@ -44,12 +43,16 @@ from vfplan_pin.engine.online import COST_PARTS, HaltGuard, OnlineStepper
 from vfplan_pin.engine.problem import Problem
 from vfplan_pin.engine.result import PlanResult, Status
 from vfplan_pin.engine.trace import Trace, result_from_trace
+from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces.ellipsoid_force import EllipsoidFieldForce
 from vfplan_pin.model.collision import CollisionChecker
+from vfplan_pin.model.motion import CHECK_SAMPLES_PER_PERIOD, SinusoidMotion
 from vfplan_pin.model.obstacles import build_obstacle
 from vfplan_pin.model.scene_motion import MovingScene
+from vfplan_pin.model.space_time import SpaceTime, space_time, space_time_check
 
-__all__ = ["OnlineOptions", "OnlineResult", "run_online", "space_time", "space_time_check", "SpaceTime"]
+__all__ = ["OnlineOptions", "OnlineResult", "run_online", "space_time", "space_time_check", "SpaceTime",
+           "check_motions", "warm_up", "CHECK_TEXT"]
 
 #: Progress [m] that resets the stall clock of ``replan_stall_s``.
 REPLAN_PROGRESS_M = 0.01
@@ -57,55 +60,11 @@ REPLAN_PROGRESS_M = 0.01
 REPLAN_BUDGET_S = 0.5
 REPLAN_WAYPOINT_TOLERANCE_M = 0.02
 
-@dataclass
-class SpaceTime:
-    """The exact space-time check of a run: the robot at t against the obstacles at t.
-
-    Attributes:
-        samples: How many times were checked.
-        min_clearance_m: Least signed distance over every checked pair and time [m].
-        min_time_s: When [s]; ``min_pair``: between what.
-        collision_time_s: The first time something touched (signed distance <= 0), or ``None``.
-        collision_pair: What touched then.
-    """
-
-    samples: int
-    min_clearance_m: float
-    min_time_s: float
-    min_pair: tuple[str, str]
-    collision_time_s: float | None = None
-    collision_pair: tuple[str, str] | None = None
-    clearance_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
-
-
-def space_time(times: np.ndarray, samples: Iterable[tuple[float, tuple[str, str]]]) -> SpaceTime:
-    """The :class:`SpaceTime` of clearance samples: ``(signed distance [m], (a, b))`` at each ``times[i]`` [s]."""
-    best, best_t, best_pair = math.inf, 0.0, ("", "")
-    hit_t: float | None = None
-    hit_pair: tuple[str, str] | None = None
-    clr = np.empty(len(times))
-    for i, (t, (d, pair)) in enumerate(zip(times, samples, strict=True)):
-        clr[i] = d
-        if d < best:
-            best, best_t, best_pair = d, float(t), pair
-        if d <= 0.0 and hit_t is None:
-            hit_t, hit_pair = float(t), pair
-    return SpaceTime(samples=len(times), min_clearance_m=best, min_time_s=best_t, min_pair=best_pair,
-                     collision_time_s=hit_t, collision_pair=hit_pair, clearance_m=clr)
-
-
-def space_time_check(checker: CollisionChecker, scene: MovingScene, times: np.ndarray, qs: np.ndarray) -> SpaceTime:
-    """Coal's exact clearance of configuration ``qs[i]`` against the scene at ``times[i]``, for every i.
-
-    ``scene`` must move ``checker``'s obstacles (``scene.attach(checker)``) and look no time ahead.
-    """
-    def samples():
-        for t, q in zip(times, qs, strict=True):
-            scene.update(float(t))
-            c = checker.clearance(q)
-            yield c.distance, (c.link, c.obstacle)
-
-    return space_time(times, samples())
+#: What the space-time check is, in ``metrics.json``.
+CHECK_TEXT = ("Coal signed distance, robot at t against the obstacles at t, self-collision included; sound "
+              "between the samples (the distance's rate bounded by the arm's and the obstacles' speeds, intervals "
+              "not proven clear bisected); min_clearance_m is a proven lower bound over continuous time, "
+              "min_clearance_sampled_m the least exact distance measured")
 
 
 @dataclass
@@ -113,15 +72,21 @@ class OnlineResult:
     """What ``vfplan run`` did, with its status (never an exception for an expected outcome).
 
     Attributes:
-        status: ``reached`` (the goal was reached and nothing touched), ``collision`` (something
-            touched at a checked time) or ``not_reached``.
+        status: ``reached`` (the goal was reached, nothing touched, and the arm is at the goal at
+            the end), ``not_held`` (reached, nothing touched, but away from the goal at the end:
+            pushed off it, or overshooting), ``collision`` (something touched, at a time the
+            sound space-time check found) or ``not_reached``.
         times, q, qd, qdd: The command at the control rate, (n,) and (n, nq) [s, rad, rad/s, rad/s^2].
         obstacle_names, obstacle_poses: Each moving obstacle's pose at ``times``, (n, 7):
             position [m] and quaternion (x, y, z, w).
         time_to_goal_s: When the end-effector first came within the last target's tolerance.
-        cost_s: (n - 1, len(COST_PARTS)) wall time of each cycle's parts [s].
-        check: The space-time check.
+        cost_s: (n - 1, len(COST_PARTS)) wall time of each cycle's parts [s] (the warm-up before
+            t = 0 is not in it).
+        check: The space-time check (:func:`~vfplan_pin.model.space_time.space_time_check`: sound
+            between its samples; ``min_clearance_m`` a proven lower bound).
         final_error_m: End-effector distance to the last target at the end [m].
+        at_goal_at_end: The end-effector is within the last target's tolerance at the end.
+        track: The command at any time of the run (what the judge checked between its samples).
     """
 
     status: Status
@@ -141,11 +106,18 @@ class OnlineResult:
     options: OnlineOptions
     targets_reached: int = 0
     n_targets: int = 1
+    at_goal_at_end: bool = False
     extra: dict = field(default_factory=dict)
+    track: RuckigTrack | None = None
+
+    @property
+    def reached_once(self) -> bool:
+        """The end-effector came within the last target's tolerance at least once."""
+        return self.time_to_goal_s is not None
 
     @property
     def success(self) -> bool:
-        """Reached, and never touched anything at a checked time."""
+        """Reached, held (at the goal at the end), and nothing touched at any time of the run."""
         return self.status == Status.REACHED
 
     @property
@@ -194,17 +166,21 @@ class OnlineResult:
             "predict_s": self.options.predict_s,
             "extrapolate_s": self.options.extrapolate_s,
             "time_to_goal_s": fin(self.time_to_goal_s),
+            "reached_once": self.reached_once,
+            "at_goal_at_end": self.at_goal_at_end,
             "targets_reached": self.targets_reached,
             "targets": self.n_targets,
             "final_error_m": fin(self.final_error_m),
             "min_clearance_m": fin(c.min_clearance_m),
+            "min_clearance_sampled_m": fin(c.min_sampled_m),
             "min_clearance_time_s": c.min_time_s,
             "min_clearance_pair": list(c.min_pair),
             "collision": None if c.collision_time_s is None else
             {"time_s": c.collision_time_s, "pair": list(c.collision_pair or ())},
             "check_rate_hz": self.options.check_rate_hz,
             "check_samples": c.samples,
-            "check": "Coal signed distance, robot at t against the obstacles at t, self-collision included",
+            "check_refined_samples": c.refined,
+            "check": CHECK_TEXT,
             "cycle_time_us": {"median": float(np.median(cyc)), "p99": float(np.percentile(cyc, 99)),
                               "max": float(np.max(cyc))},
             "cycle_cost_us": parts,
@@ -226,6 +202,7 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
     """
     opt = options or OnlineOptions()
     robot = problem.robot
+    check_motions([ob.spec for ob in problem.obstacles], opt)
     period = opt.period_s
     base = config or problem.planner
     cfg = base.replace(dynamics=dataclasses.replace(base.dynamics, dt=opt.time_scale * period))
@@ -272,12 +249,15 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
     stepper = OnlineStepper(engine, start, targets, period, np.asarray(limits.velocity),
                             np.asarray(limits.acceleration))
     filt = OnlineFilter(limits, period, start)
-    stepper.warm_up(start)
     guard = None
     if opt.guard:
         static = [ob for ob in obstacles if ob.spec.motion is None]
         guard = HaltGuard(CollisionChecker(robot, static, problem.allowed_contacts))
     replanner = (_StallReplanner(problem, opt, period) if opt.replan_stall_s > 0 else None)
+    w0 = time.perf_counter()
+    warm_up(stepper, filt, guard, [scene_now] + ([scene_ahead] if scene_ahead is not None else []), start, targets,
+            period, limits)
+    warm_s = time.perf_counter() - w0
     n = int(round(opt.duration_s * opt.rate_hz))
     sub = int(round(opt.check_rate_hz / opt.rate_hz))
     nq = robot.nq
@@ -287,6 +267,8 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
     Q[0] = start
     fine = np.empty((n * sub + 1, nq))
     fine[0] = start
+    fine_qd = np.zeros((n * sub + 1, nq))
+    wanted = np.zeros((n, nq))  # each cycle's target velocity (the judge recomputes Ruckig's trajectory from it)
     cost = np.zeros((n, len(COST_PARTS)))
     t_goal: float | None = None
     clock = time.perf_counter
@@ -307,6 +289,7 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
         c2 = clock()
         filt.update(qd_des)
         c3 = clock()
+        wanted[k] = qd_des
         row = cost[k]
         row[0] = c1 - c0
         row[1], row[2], row[3], row[4] = sc.kinematics, sc.distances, sc.forces, sc.dynamics
@@ -319,8 +302,9 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
         Q[k + 1], QD[k + 1], QDD[k + 1] = filt.q, filt.qd, filt.qdd
         at = k * sub
         for j in range(1, sub):
-            fine[at + j] = filt.within_cycle(j * period / sub)
+            fine[at + j], fine_qd[at + j] = filt.within_cycle_state(j * period / sub)
         fine[at + sub] = filt.q
+        fine_qd[at + sub] = filt.qd
     if replanner is not None:
         extra_replan = replanner.summary()
     else:
@@ -329,7 +313,10 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
     # the judge, after the loop: the robot at t against the obstacles at t
     check_scene.attach(checker)
     fine_t = np.arange(n * sub + 1) * (period / sub)
-    check = space_time_check(checker, check_scene, fine_t, fine)
+    track = RuckigTrack(limits, period, (Q[:-1], QD[:-1], QDD[:-1]), wanted, fine, fine_qd)
+    j0 = time.perf_counter()
+    check = space_time_check(checker, check_scene, fine_t, fine, track)
+    judge_s = time.perf_counter() - j0
     check_scene.update(0.0)  # leave the scene as built
     scene_now.update(0.0)
     moving = [ob for ob in obstacles if ob.spec.motion is not None]
@@ -342,14 +329,19 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
     ee_end = robot.ee_position(Q[-1])
     final_err = float(np.linalg.norm(np.asarray(targets[-1].position) - ee_end))
     reached_n = len(stepper.reference.reached_steps) if not stepper.reached else len(targets)
+    at_end = final_err <= float(targets[-1].tolerance)
     if check.collision_time_s is not None:
         a, b = check.collision_pair or ("", "")
         status = Status.COLLISION
         msg = f"collision at t = {check.collision_time_s:.3f} s: {a} touches {b}"
-    elif t_goal is not None:
+    elif t_goal is not None and at_end:
         status = Status.REACHED
-        msg = (f"reached the goal at t = {t_goal:.2f} s, never touching anything (min clearance "
-               f"{check.min_clearance_m * 1000:.1f} mm at t = {check.min_time_s:.2f} s)")
+        msg = (f"reached the goal at t = {t_goal:.2f} s and held it, never touching anything (min clearance "
+               f"{check.min_clearance_m * 1000:.1f} mm, near t = {check.min_time_s:.2f} s)")
+    elif t_goal is not None:
+        status = Status.NOT_HELD
+        msg = (f"reached the goal at t = {t_goal:.2f} s but did not hold it: {final_err * 1000:.1f} mm from it at "
+               f"the end (tolerance {targets[-1].tolerance * 1000:g} mm, pushed off or overshot); nothing touched")
     else:
         status = Status.NOT_REACHED
         msg = (f"not reached in {opt.duration_s:g} s: {final_err * 1000:.1f} mm from target {reached_n + 1} "
@@ -357,11 +349,55 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
     return OnlineResult(status=status, message=msg, robot=robot.name, times=times, q=Q, qd=QD, qdd=QDD,
                         obstacle_names=[ob.name for ob in moving], obstacle_poses=poses, time_to_goal_s=t_goal,
                         cost_s=cost, period_s=period, check=check, final_error_m=final_err, options=opt,
-                        targets_reached=reached_n, n_targets=len(targets),
-                        extra={"at_goal_at_end": final_err <= float(targets[-1].tolerance),
-                               "velocity_limits_rad_s": list(limits.velocity), **extra_replan,
+                        targets_reached=reached_n, n_targets=len(targets), at_goal_at_end=at_end, track=track,
+                        extra={"velocity_limits_rad_s": list(limits.velocity), "warm_up_s": warm_s,
+                               "check_time_s": judge_s, **extra_replan,
                                **({"guard_halts": guard.halts, "guard_slowdowns": guard.slowdowns}
                                   if guard is not None else {})})
+
+
+def check_motions(specs, options: OnlineOptions) -> None:
+    """Refuse a scene whose sinusoids the check would sample fewer than
+    :data:`~vfplan_pin.model.motion.CHECK_SAMPLES_PER_PERIOD` times per period.
+
+    Args:
+        specs: The scene's :class:`~vfplan_pin.model.obstacles.ObstacleSpec` s.
+
+    Raises:
+        ConfigError: on ``OnlineOptions.check_rate_hz``, naming the obstacle.
+    """
+    for ob in specs:
+        m = ob.motion
+        if isinstance(m, SinusoidMotion) and m.period * options.check_rate_hz < CHECK_SAMPLES_PER_PERIOD - 1e-9:
+            raise ConfigError("OnlineOptions.check_rate_hz", f"at least {CHECK_SAMPLES_PER_PERIOD} samples per period "
+                              f"of obstacle {ob.name!r}'s sinusoid ({m.period:g} s): a rate >= "
+                              f"{CHECK_SAMPLES_PER_PERIOD / m.period:g} Hz", options.check_rate_hz)
+
+
+def warm_up(stepper: OnlineStepper, filt: OnlineFilter, guard: HaltGuard | None, scenes: list[MovingScene],
+            start: np.ndarray, targets: list, period: float, limits: TimingLimits) -> None:
+    """Everything cycle 0 would do for the first time, done before t = 0 and left as it was.
+
+    The scenes are placed at t = 0 (where cycle 0 puts them anyway); the kernels, the dynamics
+    and the Ruckig code run once on throwaway copies (a stepper and a filter of their own); the
+    guard builds its Coal queries (its counters are reset).  Nothing of it counts in a cycle's cost.
+    """
+    for scene in scenes:
+        scene.update(0.0)
+    stepper.warm_up(start)
+    spare = OnlineStepper(stepper.engine, start, targets, period, np.asarray(limits.velocity),
+                          np.asarray(limits.acceleration))
+    zero = np.zeros(len(start))
+    qd = spare.step(0, start, zero)
+    if guard is not None:
+        guard.scale(start, qd)
+        guard.scale(start, zero)
+        guard.halts = guard.slowdowns = 0
+    f = OnlineFilter(limits, period, start)
+    f.update(np.clip(qd, -np.asarray(limits.velocity), np.asarray(limits.velocity)) * 0.5)
+    f.within_cycle_state(0.5 * period)
+    for scene in scenes:
+        scene.update(0.0)
 
 
 class _StallReplanner:

@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vfplan_pin.adapters.online_filter import OnlineFilter
+from vfplan_pin.adapters.online_filter import OnlineFilter, RuckigTrack
 from vfplan_pin.adapters.timing import TimingLimits
 from vfplan_pin.config import OnlineOptions, PlannerConfig
 from vfplan_pin.engine.build import build_engine
@@ -51,9 +51,11 @@ from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces.ellipsoid_force import EllipsoidFieldForce
 from vfplan_pin.forces.proximity import ObstacleProximity
 from vfplan_pin.io.multi_arm import MultiProblem
-from vfplan_pin.methods.online import SpaceTime, space_time, space_time_check
+from vfplan_pin.methods.online import check_motions, warm_up
 from vfplan_pin.model.arms import ArmArmChecker, ArmCapsules
+from vfplan_pin.model.collision import geometry_reach
 from vfplan_pin.model.scene_motion import MovingScene
+from vfplan_pin.model.space_time import PiecewiseLinearTrack, SpaceTime, Track, judge, space_time_check
 
 __all__ = ["ArmRun", "MultiOnlineResult", "run_online_multi", "arm_arm_check", "MULTI_COST_PARTS"]
 
@@ -61,14 +63,40 @@ __all__ = ["ArmRun", "MultiOnlineResult", "run_online_multi", "arm_arm_check", "
 MULTI_COST_PARTS = ("scene", "arm_obstacles") + COST_PARTS[1:6]  # no guard for several arms
 
 
-def arm_arm_check(checker: ArmArmChecker, times: np.ndarray, qs: list[np.ndarray]) -> SpaceTime:
-    """Exact arm-arm clearance at every ``times[i]`` [s], arm a at ``qs[a][i]`` [rad] (pairs ``arm:link``)."""
-    def samples():
-        for i in range(len(times)):
-            c = checker.clearance([q[i] for q in qs])
-            yield c.distance, (c.a, c.b)
+def arm_arm_check(checker: ArmArmChecker, times: np.ndarray, qs: list[np.ndarray],
+                  tracks: list[Track] | None = None) -> SpaceTime:
+    """Exact arm-arm clearance at every time of the run, arm a at ``qs[a][i]`` [rad] at ``times[i]`` [s]
+    (pairs ``arm:link``), sound between the samples (:func:`~vfplan_pin.model.space_time.judge`).
 
-    return space_time(times, samples())
+    A point of geometry i of arm a moves at most ``R_a[i] . |qd_a|``
+    (:func:`~vfplan_pin.model.collision.geometry_reach`), so the distance of a pair of two arms'
+    geometries changes at most at the sum of its two geometries' bounds.
+
+    Args:
+        tracks: Each arm's motion between the samples (default: straight between them).
+    """
+    trs: list[Track] = list(tracks) if tracks is not None else [PiecewiseLinearTrack(times, q) for q in qs]
+    reach = [geometry_reach(r) for r in checker.robots]
+    rows = checker.pair_rows
+    n_arms = len(trs)
+
+    def evaluate(t: float, i: int | None, pairs: bool):
+        states = [tr.state(t, i) for tr in trs]
+        q = [s[0] for s in states]
+        qd = [s[1] for s in states]
+        if pairs:
+            c, D = checker.pair_bounds(q)
+            return c.distance, (c.a, c.b), D, qd
+        c = checker.clearance(q)
+        return c.distance, (c.a, c.b), None, qd
+
+    def rates(a: float, xa, b: float, xb) -> np.ndarray:
+        per_geom = [reach[k] @ trs[k].velocity_bound(a, b, xa[k], xb[k]) for k in range(n_arms)]
+        if not len(rows):
+            return np.zeros(0)
+        return np.array([per_geom[ra][gi] + per_geom[rb][gj] for ra, gi, rb, gj in rows.tolist()])
+
+    return judge(times, evaluate, rates)
 
 
 @dataclass
@@ -96,12 +124,17 @@ class ArmRun:
     targets_reached: int
     n_targets: int
     at_goal_at_end: bool
+    tolerance_m: float = 0.0
 
     @property
     def status(self) -> Status:
+        """``collision``, ``reached`` (reached and at the goal at the end), ``not_held`` (reached, away
+        from the goal at the end) or ``not_reached``."""
         if self.check.collision_time_s is not None:
             return Status.COLLISION
-        return Status.REACHED if self.time_to_goal_s is not None else Status.NOT_REACHED
+        if self.time_to_goal_s is None:
+            return Status.NOT_REACHED
+        return Status.REACHED if self.at_goal_at_end else Status.NOT_HELD
 
 
 @dataclass
@@ -109,9 +142,10 @@ class MultiOnlineResult:
     """What ``vfplan run`` did on a multi-arm scenario.
 
     Attributes:
-        status: ``collision`` (something touched at a checked time: an arm and the scene, an arm
-            and itself, two arms), ``reached`` (every arm reached its goal, nothing touched) or
-            ``not_reached``.
+        status: ``collision`` (something touched, at a time the sound space-time check found: an
+            arm and the scene, an arm and itself, two arms), ``reached`` (every arm reached its goal
+            and is at it at the end, nothing touched), ``not_held`` (every arm reached its goal,
+            nothing touched, but one is away from it at the end: pushed off, or overshot) or ``not_reached``.
         times: The control times [s], (n,).
         arms: Each arm's run.
         arm_arm: The space-time arm-arm check.
@@ -151,7 +185,8 @@ class MultiOnlineResult:
                  for i, name in enumerate(MULTI_COST_PARTS)}
 
         def st(c: SpaceTime) -> dict:
-            return {"min_clearance_m": fin(c.min_clearance_m), "min_clearance_time_s": c.min_time_s,
+            return {"min_clearance_m": fin(c.min_clearance_m), "min_clearance_sampled_m": fin(c.min_sampled_m),
+                    "refined_samples": c.refined, "min_clearance_time_s": c.min_time_s,
                     "min_clearance_pair": list(c.min_pair),
                     "collision": None if c.collision_time_s is None else
                     {"time_s": c.collision_time_s, "pair": list(c.collision_pair or ())}}
@@ -164,6 +199,7 @@ class MultiOnlineResult:
             "rate_hz": self.options.rate_hz,
             "duration_s": self.options.duration_s,
             "arms": {a.name: {"robot": a.robot, "status": str(a.status), "time_to_goal_s": fin(a.time_to_goal_s),
+                              "reached_once": a.time_to_goal_s is not None,
                               "targets_reached": a.targets_reached, "targets": a.n_targets,
                               "final_error_m": fin(a.final_error_m), "at_goal_at_end": a.at_goal_at_end,
                               **st(a.check)} for a in self.arms},
@@ -171,7 +207,9 @@ class MultiOnlineResult:
             "check_rate_hz": self.options.check_rate_hz,
             "check_samples": self.arm_arm.samples,
             "check": "Coal signed distance at t: each arm against the scene at t (self-collision included), "
-                     "every arm's collision geometry against every other arm's (meshes as convex hulls)",
+                     "every arm's collision geometry against every other arm's (meshes as convex hulls); sound "
+                     "between the samples (rates bounded, intervals not proven clear bisected); min_clearance_m "
+                     "a proven lower bound over continuous time, min_clearance_sampled_m the least exact distance",
             "cycle_time_us": {"median": float(np.median(cyc)), "p99": float(np.percentile(cyc, 99)),
                               "max": float(np.max(cyc))},
             "cycle_cost_us": parts,
@@ -196,6 +234,9 @@ class _Arm:
     QD: np.ndarray
     QDD: np.ndarray
     fine: np.ndarray
+    fine_qd: np.ndarray
+    wanted: np.ndarray
+    track: RuckigTrack
     t_goal: float | None
     moved: list[int]
 
@@ -220,6 +261,7 @@ def run_online_multi(problem: MultiProblem, options: OnlineOptions | None = None
         ConfigError: ``options.predict_s`` > 0 (not implemented for several arms).
     """
     opt = options or OnlineOptions()
+    check_motions([ob.spec for ob in problem.obstacles], opt)
     if opt.predict_s > 0:
         raise ConfigError("OnlineOptions.predict_s", "0 for a multi-arm scenario (no prediction there yet)",
                           opt.predict_s)
@@ -259,7 +301,6 @@ def run_online_multi(problem: MultiProblem, options: OnlineOptions | None = None
         for b, off in zip(a.others, a.offsets):
             a.twists[off:off + len(b.capsules.obstacles)] = b.capsules.twists
         a.prox.obstacles_moved(list(range(n_scene, len(a.twists))))
-        a.stepper.warm_up(np.asarray(a.problem.start, float))
 
     class _SceneRelay:
         """Passes the scene's moves and twists on to every arm's field."""
@@ -270,6 +311,11 @@ def run_online_multi(problem: MultiProblem, options: OnlineOptions | None = None
                 a.prox.obstacles_moved(indices)
 
     scene.attach(_SceneRelay())
+    w0 = time.perf_counter()
+    for a in arms:  # before t = 0: nothing of it counts in a cycle
+        warm_up(a.stepper, a.filt, None, [scene], np.asarray(a.problem.start, float), a.targets, period, a.limits)
+        a.capsules.update(np.asarray(a.problem.start, float), np.zeros(a.robot.nq))
+    warm_s = time.perf_counter() - w0
 
     n = int(round(opt.duration_s * opt.rate_hz))
     sub = int(round(opt.check_rate_hz / opt.rate_hz))
@@ -279,6 +325,8 @@ def run_online_multi(problem: MultiProblem, options: OnlineOptions | None = None
         a.Q[0] = a.problem.start
         a.fine = np.empty((n * sub + 1, nq))
         a.fine[0] = a.problem.start
+        a.fine_qd = np.zeros((n * sub + 1, nq))
+        a.wanted = np.zeros((n, nq))
         a.t_goal = None
         a.moved = list(range(n_scene, len(a.twists)))
     cost = np.zeros((n, len(MULTI_COST_PARTS)))
@@ -311,13 +359,15 @@ def run_online_multi(problem: MultiProblem, options: OnlineOptions | None = None
             f0 = clock()
             a.filt.update(qdd)
             row[6] += clock() - f0
+            a.wanted[k] = qdd
             if a.stepper.reached and a.t_goal is None:
                 a.t_goal = t
             a.Q[k + 1], a.QD[k + 1], a.QDD[k + 1] = a.filt.q, a.filt.qd, a.filt.qdd
             at = k * sub
             for j in range(1, sub):
-                a.fine[at + j] = a.filt.within_cycle(j * period / sub)
+                a.fine[at + j], a.fine_qd[at + j] = a.filt.within_cycle_state(j * period / sub)
             a.fine[at + sub] = a.filt.q
+            a.fine_qd[at + sub] = a.filt.qd
         wall[k] = clock() - c0
     times = np.arange(n + 1) * period
     fine_t = np.arange(n * sub + 1) * (period / sub)
@@ -328,7 +378,8 @@ def run_online_multi(problem: MultiProblem, options: OnlineOptions | None = None
         assert checker is not None  # build_problem builds it
         check_scene = MovingScene(obstacles)
         check_scene.attach(checker)
-        st = space_time_check(checker, check_scene, fine_t, a.fine)
+        a.track = RuckigTrack(a.limits, period, (a.Q[:-1], a.QD[:-1], a.QDD[:-1]), a.wanted, a.fine, a.fine_qd)
+        st = space_time_check(checker, check_scene, fine_t, a.fine, a.track)
         check_scene.update(0.0)
         st.min_pair = (f"{a.name}:{st.min_pair[0]}", _obstacle_or_link(a.name, st.min_pair[1], obstacles))
         if st.collision_pair is not None:
@@ -340,11 +391,13 @@ def run_online_multi(problem: MultiProblem, options: OnlineOptions | None = None
         runs.append(ArmRun(name=a.name, robot=a.robot.name, joint_names=a.robot.joint_names, q=a.Q, qd=a.QD,
                            qdd=a.QDD, time_to_goal_s=a.t_goal, check=st, final_error_m=final_err,
                            targets_reached=reached_n, n_targets=len(a.targets),
-                           at_goal_at_end=final_err <= float(a.targets[-1].tolerance)))
+                           at_goal_at_end=final_err <= float(a.targets[-1].tolerance),
+                           tolerance_m=float(a.targets[-1].tolerance)))
     scene.update(0.0)
     for a in arms:
         a.capsules.update(np.asarray(a.problem.start, float), np.zeros(a.robot.nq))
-    aa = arm_arm_check(ArmArmChecker(problem.names, [a.robot for a in arms]), fine_t, [a.fine for a in arms])
+    aa = arm_arm_check(ArmArmChecker(problem.names, [a.robot for a in arms]), fine_t, [a.fine for a in arms],
+                       [a.track for a in arms])
     moving = [ob for ob in obstacles if ob.spec.motion is not None]
     poses = np.zeros((len(moving), n + 1, 7))
     for i, ob in enumerate(moving):
@@ -361,11 +414,16 @@ def run_online_multi(problem: MultiProblem, options: OnlineOptions | None = None
         a_name, b_name = pair or ("", "")
         status = Status.COLLISION
         msg = f"collision at t = {t_hit:.3f} s: {a_name} touches {b_name}"
-    elif all(r.time_to_goal_s is not None for r in runs):
+    elif all(r.time_to_goal_s is not None and r.at_goal_at_end for r in runs):
         status = Status.REACHED
-        msg = (f"every arm reached its goal ({', '.join(f'{r.name} at {r.time_to_goal_s:.2f} s' for r in runs)}), "
-               f"never touching anything (min clearance {least * 1000:.1f} mm to the scene, "
+        msg = (f"every arm reached its goal ({', '.join(f'{r.name} at {r.time_to_goal_s:.2f} s' for r in runs)}) "
+               f"and held it, never touching anything (min clearance {least * 1000:.1f} mm to the scene, "
                f"{aa.min_clearance_m * 1000:.1f} mm arm to arm)")
+    elif all(r.time_to_goal_s is not None for r in runs):
+        status = Status.NOT_HELD
+        msg = "every arm reached its goal, but {} at the end: not held; nothing touched".format(
+            ", ".join(f"{r.name} is {r.final_error_m * 1000:.1f} mm from its goal (tolerance "
+                      f"{r.tolerance_m * 1000:g} mm)" for r in runs if not r.at_goal_at_end))
     else:
         missing = [r for r in runs if r.time_to_goal_s is None]
         status = Status.NOT_REACHED
@@ -376,7 +434,7 @@ def run_online_multi(problem: MultiProblem, options: OnlineOptions | None = None
                              obstacle_names=[ob.name for ob in moving], obstacle_poses=poses, cost_s=cost,
                              cycle_wall_s=wall, period_s=period, options=opt,
                              extra={"arm_obstacles": "capsules along each other arm's ellipsoid covers "
-                                                     "(radius the cover's minor semi-axis)"})
+                                                     "(radius the cover's minor semi-axis)", "warm_up_s": warm_s})
 
 
 def _obstacle_or_link(arm: str, name: str, obstacles) -> str:

@@ -195,8 +195,13 @@ class ArmArmChecker:
 
     def clearance(self, qs: Sequence[np.ndarray]) -> ArmArmClearance:
         """The least signed distance [m] between two arms at configurations ``qs`` (one per arm), exact."""
+        return self.pair_bounds(qs)[0]
+
+    def pair_bounds(self, qs: Sequence[np.ndarray]) -> tuple[ArmArmClearance, np.ndarray]:
+        """:meth:`clearance` at ``qs`` and a lower bound [m] of every pair's distance (exact for each pair
+        measured, its bounding spheres' gap for the others, which is no less than the least distance)."""
         if not self._functors:
-            return ArmArmClearance(math.inf, "", "")
+            return ArmArmClearance(math.inf, "", ""), np.zeros(0)
         self._place(qs)
         rows = self._rows
         C = self._centres
@@ -209,12 +214,18 @@ class ArmArmChecker:
             a, i, b, j = rows[n].tolist()
             self._res.clear()
             d = float(self._functors[n](self._tf[a][i], self._tf[b][j], self._req, self._res))
+            lb[n] = d
             count += 1
             if d < best:
                 best, best_n = d, n
         self.exact_queries = count
         na, nb = self.pair_names[best_n]
-        return ArmArmClearance(best, na, nb)
+        return ArmArmClearance(best, na, nb), lb
+
+    @property
+    def pair_rows(self) -> np.ndarray:
+        """(n_pairs, 4): each pair's ``(arm a, geometry i of a, arm b, geometry j of b)``."""
+        return self._rows
 
     def pair_distances(self, qs: Sequence[np.ndarray]) -> list[tuple[str, str, float]]:
         """Every pair's exact signed distance [m] at ``qs`` (for tests and inspection)."""

@@ -40,7 +40,7 @@ from vfplan_pin._jit import njit
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.robot import Robot
 
-__all__ = ["Clearance", "CollisionChecker", "PathDistances"]
+__all__ = ["Clearance", "CollisionChecker", "PathDistances", "geometry_reach", "joint_reach"]
 
 
 def _chain_length(model: pin.Model, ancestor: int, joint: int) -> float:
@@ -51,6 +51,42 @@ def _chain_length(model: pin.Model, ancestor: int, joint: int) -> float:
         total += float(np.linalg.norm(model.jointPlacements[j].translation))
         j = int(model.parents[j])
     return total
+
+
+def geometry_reach(robot: Robot) -> np.ndarray:
+    """(n_geometries, nv): how far [m] any point of each collision geometry of the robot is from each
+    joint's origin at most (0 for a joint that does not carry it; 1 for a prismatic joint that does:
+    a point moves as fast as the joint).
+
+    A point of geometry g then moves at most ``sum_i R[g, i] |qd_i|`` [m/s] (revolute joints: its
+    distance to joint i's axis is at most its distance to joint i's origin).  Each geometry's
+    farthest point from its parent joint is bounded by its local box's centre, placed, plus the
+    box's radius; the distance from an ancestor joint by the chain of joint offsets between them.
+    """
+    model = robot.model
+    geoms = robot.collision_model.geometryObjects
+    reach = np.zeros((len(geoms), model.nv))
+    for k, g in enumerate(geoms):
+        geom = g.geometry
+        geom.computeLocalAABB()
+        j = int(g.parentJoint)
+        centre = g.placement.act(np.asarray(geom.aabb_center, float))  # the box's centre in the joint frame
+        reach_local = float(np.linalg.norm(centre)) + float(geom.aabb_radius)
+        # every joint carrying this body: distance to that joint's origin, bounded by the chain
+        while j > 0:
+            iv = model.joints[j].idx_v
+            reach[k, iv] = 1.0 if "Prismatic" in model.joints[j].shortname() else \
+                reach_local + _chain_length(model, j, int(g.parentJoint))
+            j = int(model.parents[j])
+    return reach
+
+
+def joint_reach(robot: Robot) -> np.ndarray:
+    """Per velocity index: how far [m] any point of the robot's collision geometry is from that joint's
+    origin at most (:func:`geometry_reach`, the largest over the geometries): a point of the robot moves
+    at most ``sum_i r_i |qd_i|`` [m/s]."""
+    reach = geometry_reach(robot)
+    return reach.max(axis=0) if len(reach) else np.zeros(robot.model.nv)
 
 
 @njit
@@ -204,6 +240,27 @@ class CollisionChecker:
         for oi in indices:
             for g, pl in zip(self._obstacle_geoms[oi], self.obstacles[oi].placements, strict=True):
                 objs[g].placement = pl
+
+    def pair_bounds(self, q: np.ndarray) -> tuple[Clearance, np.ndarray]:
+        """:meth:`clearance` at ``q`` and every checked pair's distance [m], a lower bound each (exact for
+        every pair nearer than the least; a mesh-backed self pair may keep its hulls' distance, which is
+        never more than its meshes')."""
+        c = self.clearance(q)
+        if not self._pair_names:
+            return c, np.zeros(0)
+        d = self._distance_array()
+        if self._self_mesh:
+            d = self._refined(d, ~self._is_mesh_pair)
+        return c, d
+
+    def pair_geometries(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per checked pair: the robot geometry index of its first body, and of its second (-1: an obstacle)."""
+        n_robot = len(self._links)
+        first, second = [], []
+        for cp in self.geometry_model.collisionPairs:
+            first.append(int(cp.first))
+            second.append(int(cp.second) if int(cp.second) < n_robot else -1)
+        return np.array(first, dtype=int), np.array(second, dtype=int)
 
     def clearance(self, q: np.ndarray) -> Clearance:
         """Minimum signed distance over all checked pairs at ``q``."""
@@ -377,19 +434,7 @@ class CollisionChecker:
 
     def _build_sweep(self) -> tuple[np.ndarray, object]:
         model = self.robot.model
-        radii = np.zeros(model.nv)
-        gm = self.robot.collision_model
-        for g in gm.geometryObjects:
-            geom = g.geometry
-            geom.computeLocalAABB()
-            j = int(g.parentJoint)
-            reach_local = float(np.linalg.norm(g.placement.translation)) + float(geom.aabb_radius)
-            # every joint carrying this body: distance to that joint's origin, bounded by the chain
-            while j > 0:
-                pass_len = reach_local + _chain_length(model, j, int(g.parentJoint))
-                iv = model.joints[j].idx_v
-                radii[iv] = max(radii[iv], pass_len)
-                j = int(model.parents[j])
+        radii = joint_reach(self.robot)
         gd = pin.GeometryData(self.geometry_model)
         for req in gd.collisionRequests:
             req.security_margin = self.SWEEP_MARGIN

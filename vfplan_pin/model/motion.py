@@ -19,6 +19,14 @@ Three kinds, as a scenario's ``motion:`` block names them:
 * :class:`SinusoidMotion` (``sinusoid``): ``d(t) = A sin(2 pi (t + phase) / T)``.
 
 Quaternions are ``[x, y, z, w]``, as everywhere in the scenario files.
+
+Every motion is checked when it is made against the bounds the judge of
+``vfplan run`` relies on (:meth:`Motion.peak_speeds`): the peak linear speed
+of its centre at most :data:`MAX_SPEED_M_S`, its peak angular speed at most
+:data:`MAX_ANGULAR_SPEED_RAD_S`, a sinusoid's period at least
+:data:`MIN_PERIOD_S` (:data:`CHECK_SAMPLES_PER_PERIOD` samples of the judge at
+its default rate :data:`REFERENCE_CHECK_RATE_HZ`), and waypoints at least
+:data:`MIN_WAYPOINT_INTERVAL_S` apart.
 """
 
 from __future__ import annotations
@@ -35,10 +43,24 @@ import pinocchio as pin
 
 from vfplan_pin.errors import ConfigError
 
-__all__ = ["Motion", "LinearMotion", "WaypointMotion", "SinusoidMotion", "MOTION_TYPES", "MAX_MOTION_TIME_S"]
+__all__ = ["Motion", "LinearMotion", "WaypointMotion", "SinusoidMotion", "MOTION_TYPES", "MAX_MOTION_TIME_S",
+           "MAX_SPEED_M_S", "MAX_ANGULAR_SPEED_RAD_S", "CHECK_SAMPLES_PER_PERIOD", "REFERENCE_CHECK_RATE_HZ",
+           "MIN_PERIOD_S", "MIN_WAYPOINT_INTERVAL_S"]
 
 #: Largest time accepted in a motion (waypoint times, a period, a phase) [s]: about 11.6 days.
 MAX_MOTION_TIME_S = 1.0e6
+#: Largest peak speed of a motion's centre [m/s] (scenarios/README.md: speeds within +-100).
+MAX_SPEED_M_S = 100.0
+#: Largest peak angular speed of a motion [rad/s].
+MAX_ANGULAR_SPEED_RAD_S = 100.0
+#: A sinusoid's period is at least this many samples of the space-time check ...
+CHECK_SAMPLES_PER_PERIOD = 8
+#: ... at its default rate [Hz] (``OnlineOptions.check_rate_hz``; ``vfplan run`` checks the rate it is given).
+REFERENCE_CHECK_RATE_HZ = 1000.0
+#: Shortest sinusoid period accepted [s]: 8 ms.
+MIN_PERIOD_S = CHECK_SAMPLES_PER_PERIOD / REFERENCE_CHECK_RATE_HZ
+#: Shortest time between two waypoints [s] (1 us: times closer than that are a typing error).
+MIN_WAYPOINT_INTERVAL_S = 1e-6
 #: Tolerance of the closure check of a looped waypoint path [m, and |quaternion dot| to 1].
 _CLOSURE_TOL = 1e-9
 
@@ -108,6 +130,14 @@ class Motion(ABC):
             angular velocity [rad/s], both in the world frame, shape (3,).
         """
 
+    @abstractmethod
+    def peak_speeds(self) -> tuple[float, float]:
+        """Upper bounds of the motion's speeds at any time: ``(|v| [m/s], |w| [rad/s])``.
+
+        ``|v|`` bounds the speed of the obstacle's centre, ``|w|`` its angular speed; a point
+        at distance ``r`` [m] from the centre moves at most ``|v| + |w| r``.
+        """
+
     def pose(self, t: float, base_position: Sequence[float] = (0.0, 0.0, 0.0),
              base_rotation: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The obstacle's pose at time ``t``: ``(p0 + d(t), dR(t) @ R0)``.
@@ -142,6 +172,10 @@ class LinearMotion(Motion):
         """Raises: ConfigError: a vector that is not 3 finite numbers."""
         for name in ("velocity", "angular_velocity"):
             object.__setattr__(self, name, _vec(f"LinearMotion.{name}", getattr(self, name), 3))
+        _check_speeds(self, "LinearMotion.velocity", "LinearMotion.angular_velocity")
+
+    def peak_speeds(self) -> tuple[float, float]:
+        return float(np.linalg.norm(self.velocity)), float(np.linalg.norm(self.angular_velocity))
 
     def displacement(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         t = _check_time(t)
@@ -171,14 +205,22 @@ class SinusoidMotion(Motion):
     phase: float = 0.0
 
     def __post_init__(self) -> None:
-        """Raises: ConfigError: a bad amplitude, a period not in (0, MAX_MOTION_TIME_S], a bad phase."""
+        """Raises: ConfigError: a bad amplitude, a period not in [MIN_PERIOD_S, MAX_MOTION_TIME_S], a bad phase,
+        a peak speed ``2 pi |A| / T`` above :data:`MAX_SPEED_M_S`."""
         object.__setattr__(self, "amplitude", _vec("SinusoidMotion.amplitude", self.amplitude, 3))
-        if not (_real(self.period) and 0.0 < float(self.period) <= MAX_MOTION_TIME_S):
-            raise ConfigError("SinusoidMotion.period", f"a period in (0, {MAX_MOTION_TIME_S:g}] [s]", self.period)
+        if not (_real(self.period) and MIN_PERIOD_S <= float(self.period) <= MAX_MOTION_TIME_S):
+            raise ConfigError("SinusoidMotion.period",
+                              f"a period in [{MIN_PERIOD_S:g}, {MAX_MOTION_TIME_S:g}] [s] (at least "
+                              f"{CHECK_SAMPLES_PER_PERIOD} samples of the {REFERENCE_CHECK_RATE_HZ:g} Hz check)",
+                              self.period)
         if not (_real(self.phase) and abs(float(self.phase)) <= MAX_MOTION_TIME_S):
             raise ConfigError("SinusoidMotion.phase", f"a time within +-{MAX_MOTION_TIME_S:g} [s]", self.phase)
         object.__setattr__(self, "period", float(self.period))
         object.__setattr__(self, "phase", float(self.phase))
+        _check_speeds(self, "SinusoidMotion.period", "SinusoidMotion.period")
+
+    def peak_speeds(self) -> tuple[float, float]:
+        return 2.0 * math.pi * float(np.linalg.norm(self.amplitude)) / self.period, 0.0
 
     def _angle(self, t: float) -> float:
         return 2.0 * math.pi * (_check_time(t) + self.phase) / self.period
@@ -233,6 +275,9 @@ class WaypointMotion(Motion):
             if not times[i] > times[i - 1]:
                 raise ConfigError("WaypointMotion.times", "strictly increasing times [s]",
                                   f"{times[i]:g} after {times[i - 1]:g} at index {i}")
+            if not times[i] - times[i - 1] >= MIN_WAYPOINT_INTERVAL_S:
+                raise ConfigError("WaypointMotion.times", f"times at least {MIN_WAYPOINT_INTERVAL_S:g} s apart",
+                                  f"{times[i]:.17g} after {times[i - 1]:.17g} at index {i}")
         n = len(times)
         if not (isinstance(self.positions, Sequence | np.ndarray) and len(self.positions) == n):
             raise ConfigError("WaypointMotion.positions", f"one position per time ({n})",
@@ -270,6 +315,18 @@ class WaypointMotion(Motion):
         logs = np.array([pin.log3(rots[i + 1] @ rots[i].T) for i in range(n - 1)])
         object.__setattr__(self, "_rotations", rots)
         object.__setattr__(self, "_logs", logs)
+        _check_speeds(self, "WaypointMotion.positions", "WaypointMotion.orientations")
+
+    def _segment_speeds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each segment's speed of the centre [m/s] and angular speed [rad/s]."""
+        dt = np.diff(np.asarray(self.times))
+        lin = np.linalg.norm(np.diff(np.asarray(self.positions), axis=0), axis=1) / dt
+        ang = np.linalg.norm(self._logs, axis=1) / dt if len(self._logs) else np.zeros(len(dt))
+        return lin, ang
+
+    def peak_speeds(self) -> tuple[float, float]:
+        lin, ang = self._segment_speeds()
+        return float(lin.max()), float(ang.max())
 
     @property
     def duration(self) -> float:
@@ -303,6 +360,25 @@ class WaypointMotion(Motion):
         dt = self.times[i + 1] - self.times[i]
         v = (np.asarray(self.positions[i + 1]) - np.asarray(self.positions[i])) / dt
         return v, self._logs[i] / dt
+
+
+def _check_speeds(m: Motion, linear_key: str, angular_key: str) -> None:
+    """Refuse a motion faster than :data:`MAX_SPEED_M_S` or :data:`MAX_ANGULAR_SPEED_RAD_S` at its peak."""
+    v, w = m.peak_speeds()
+    where = ""
+    if isinstance(m, WaypointMotion):
+        lin, ang = m._segment_speeds()
+        i = int(np.argmax(lin)) if v > MAX_SPEED_M_S else int(np.argmax(ang))
+        where = f" (segment {i}: {m.times[i]:g} s to {m.times[i + 1]:.17g} s)"
+    if not v <= MAX_SPEED_M_S:
+        how = {"linear": "|velocity|", "sinusoid": "2 pi |amplitude| / period",
+               "waypoints": "segment length / duration"}[m.kind]
+        raise ConfigError(linear_key, f"a peak speed {how} of at most {MAX_SPEED_M_S:g} m/s",
+                          f"{v:.4g} m/s{where}")
+    if not w <= MAX_ANGULAR_SPEED_RAD_S:
+        how = "|angular_velocity|" if m.kind == "linear" else "segment angle / duration"
+        raise ConfigError(angular_key, f"a peak angular speed {how} of at most {MAX_ANGULAR_SPEED_RAD_S:g} rad/s",
+                          f"{w:.4g} rad/s{where}")
 
 
 #: ``motion.type`` -> its class.

@@ -109,6 +109,22 @@ class MovingScene:
                       for i in self.moving}
         self.time = built_at
 
+    def point_speed_bounds(self) -> np.ndarray:
+        """Per obstacle, how fast [m/s] any of its points can move at any time: ``|v| + |w| R`` (its
+        motion's peak speeds, :meth:`~vfplan_pin.model.motion.Motion.peak_speeds`; ``R`` the farthest
+        corner of a part's box from the obstacle's centre); 0 for a static one.  Look-ahead moves the
+        obstacles elsewhere, not faster; extrapolation is not bounded here (the judge's scene has none).
+        """
+        out = np.zeros(len(self.obstacles))
+        for i in self.moving:
+            motion = self.obstacles[i].spec.motion
+            assert motion is not None
+            v, w = motion.peak_speeds()
+            radius = max((float(np.max(np.linalg.norm(corners @ lr.T + lp, axis=1)))
+                          for lr, lp, corners in self._parts[i]), default=0.0)
+            out[i] = v + w * radius
+        return out
+
     def attach(self, consumer: SceneConsumer) -> None:
         """Tell ``consumer`` (``obstacles_moved(indices)``) after every :meth:`update`."""
         self._consumers.append(consumer)

@@ -129,9 +129,10 @@ def init_worker() -> None:
 
 
 def check_out_dir(out: Path) -> None:
-    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / "results.json").is_file())):
-        raise InputError("<command line>", "--out", "a new folder, an empty one, or a previous bench folder "
-                         "(one with results.json); refusing to write into it", str(out))
+    """``--out``: absent, empty or a folder vfplan wrote (:func:`~vfplan_pin.io.output.check_result_dir`)."""
+    from vfplan_pin.io.output import check_result_dir
+
+    check_result_dir(out)
 
 
 def check_counts(limit: int | None, workers: int) -> None:
