@@ -3,8 +3,9 @@
 The rule is the scenario files' (tests/test_fuzz.py): every input ends in exit 0 or 1, or exit 2
 with one line ``vfplan: error: ...`` and nothing written; never a traceback.  Work itself is
 not run here: the first step past the checks (building a problem, planning, running a sweep or a
-benchmark, drawing) raises :class:`Reached`, which counts as "accepted".  ``FUZZ_CLI_EXAMPLES``
-examples per target (default 25; ``VFPLAN_FUZZ_CLI_EXAMPLES=500`` for more).
+benchmark, drawing) raises :class:`Reached`, which counts as "accepted".  Examples per target
+(:data:`EXAMPLES`): 40 command lines per subcommand (10 subcommands), 60 ``motion:`` blocks, 60
+sweep files, about 30 s in all; ``VFPLAN_FUZZ_CLI_SCALE=20`` runs 20 times as many.
 """
 
 from __future__ import annotations
@@ -28,8 +29,13 @@ TASK1 = str(REPO / "scenarios" / "paper_task1.yaml")
 WALKER = str(REPO / "scenarios" / "dynamic_panda_walker.yaml")
 PANDA_BOX = REPO / "scenarios" / "panda_box.yaml"
 BENCH_RESULTS = str(REPO / "benchmarks" / "results" / "mbm10_panda")
-FUZZ_CLI_EXAMPLES = int(os.environ.get("VFPLAN_FUZZ_CLI_EXAMPLES", "25"))
-SETTINGS = settings(max_examples=FUZZ_CLI_EXAMPLES, derandomize=True, deadline=None, database=None,
+_SCALE = float(os.environ.get("VFPLAN_FUZZ_CLI_SCALE", "1"))
+#: Examples per target.
+EXAMPLES = {name: max(1, int(n * _SCALE)) for name, n in (("flags", 40), ("motion", 60), ("sweep", 60))}
+
+
+def _settings(target: str):
+    return settings(max_examples=EXAMPLES[target], derandomize=True, deadline=None, database=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 
 
@@ -111,7 +117,7 @@ def test_fuzzed_flags_never_crash(tmp_path, monkeypatch, capfd, no_work, command
     out = tmp_path / {"import-moveit": "o.yaml", "bench arena": "out.png"}.get(command, "o")
     out_flag = "-o" if command == "import-moveit" else "--out"
 
-    @SETTINGS
+    @_settings("flags")
     @given(spec=_flags(command), drop=st.integers(min_value=0, max_value=12))
     def run(spec, drop):
         words, pos, fs = spec
@@ -169,7 +175,7 @@ def motions(draw):
     return m
 
 
-@SETTINGS
+@_settings("motion")
 @given(motion=motions(), target=st.sampled_from([1, 0]))
 def test_fuzzed_motion_blocks_never_crash(tmp_path_factory, capfd, motion, target):
     tmp = tmp_path_factory.mktemp("motion")
@@ -225,7 +231,7 @@ def sweeps(draw):
     return d
 
 
-@SETTINGS
+@_settings("sweep")
 @given(doc=sweeps())
 def test_fuzzed_sweep_files_never_crash(tmp_path_factory, capfd, monkeypatch, doc):
     from vfplan_pin.bench import sweep

@@ -294,37 +294,28 @@ def _points(axes: list[Axis], seed: int, node) -> list[dict]:
     return out
 
 
-def _check_point(point: dict, node, keys: dict[str, str], source: str = "<sweep>") -> None:
-    """Every value of a point, read as a scenario's ``planner:`` block is (``vfplan plan``'s checks: types,
-    ranges, OMPL planner names), then through the config objects.
+def _check_point(point: dict, node, keys: dict[str, str]) -> None:
+    """Every value of a point, as ``vfplan plan`` checks a scenario's ``planner:``: through the config
+    objects' rules, and an OMPL planner name by what OMPL offers.
 
     ``node`` is the ``parameters`` mapping, ``keys`` its key of each canonical path.
     """
-    from vfplan_pin.io.config_yaml import planner_config_from_node
-    from vfplan_pin.io.schema import Node
-
-    block: dict[str, dict] = {}
-    for path, value in point.items():
-        if path in ROBOT_PATHS:
-            continue
-        section, name = path.split(".")
-        if section == "termination":  # the scenario's planner: has these at its top level
-            block[name] = value
-        else:
-            block.setdefault(section, {})[name] = value
-    try:
-        planner_config_from_node(Node(block, source, "", InputError))
-    except InputError as exc:
-        parts = exc.key_path.split(".")
-        path = next((p for p in point if p in (".".join(parts[:2]), f"termination.{parts[0]}")), None)
-        where = node[keys[path]] if path is not None else node
-        raise where.fail(exc.expected, exc.got) from None
     try:
         apply_point(PlannerConfig(), point)
     except ConfigError as exc:
         path = next((p for p in point if p.split(".")[-1] == exc.field), None)
         where = node[keys[path]] if path is not None else node
         raise where.fail(f"{exc.key}: {exc.expected}", exc.got) from None
+    if "hybrid.global_planner" in point:
+        from vfplan_pin.io.ompl_names import global_planner_problem
+
+        name = point["hybrid.global_planner"]
+        try:
+            why = global_planner_problem(name) if isinstance(name, str) else "an OMPL planner name"
+        except ImportError:  # pragma: no cover - OMPL is a dependency
+            why = None
+        if why is not None:
+            raise node[keys["hybrid.global_planner"]].fail(why, name)
     if "ellipsoids.kp" in point:
         kp = point["ellipsoids.kp"]
         if isinstance(kp, bool) or not isinstance(kp, (int, float)) or not (1.0 < kp < float("inf")):
@@ -400,7 +391,7 @@ def load_sweep(path: str | Path, data_dir: str | None = None) -> SweepSpec:
         raise pn.fail(f"at most {MAX_RUNS:,} runs (points x problems)", f"{n_points:,} points, {n_runs:,} runs")
     points = _points(axes, seed, pn)
     for pt in points:
-        _check_point(pt, pn, seen, src)
+        _check_point(pt, pn, seen)
     budgets: dict[str, Any] = {}
     if root.get("budgets") is not None:
         bn = root["budgets"].mapping(set(_BUDGET_KEYS))
