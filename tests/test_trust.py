@@ -351,6 +351,13 @@ def test_run_shorter_than_one_cycle_is_one_line(tmp_path, capsys, no_work, argv)
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_run_too_long_for_its_check_rate_is_refused(tmp_path, capsys, no_work):
+    """600 s at 100 kHz is 60 million check samples (gigabytes of trajectory): one line, before any work."""
+    assert main(["run", str(WALKER), "--duration", "600", "--check-rate", "100000", "--out", str(tmp_path / "o")]) == 2
+    assert "--check-rate: at most 2,000,000 check samples" in one_line(capsys.readouterr().err)
+    assert list(tmp_path.iterdir()) == []
+
+
 @pytest.mark.parametrize(("quat", "ok"), [([0, 0, 2, 0], False), ([0, 0, 0.6, 0.6], False),
                                           ([0, -0.38, 0, 0.92], True)])
 def test_non_unit_quaternion_refused_near_unit_normalised(tmp_path, capsys, quat, ok):

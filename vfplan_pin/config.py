@@ -49,6 +49,7 @@ __all__ = [
     "TIMING_METHODS",
     "PAPER_DAMPING_TIME",
     "MAX_ONLINE_DURATION_S",
+    "MAX_CHECK_SAMPLES",
     "paper_joint_vector",
 ]
 
@@ -63,6 +64,9 @@ TIMING_METHODS = ("blend", "rest-to-rest", "waypoints")
 
 #: Longest online run [s] (memory: the trajectory is kept at the check rate).
 MAX_ONLINE_DURATION_S = 600.0
+#: Most times the space-time check of a run samples (``duration_s * check_rate_hz``; memory: the trajectory
+#: and its velocities are kept at the check rate).
+MAX_CHECK_SAMPLES = 2_000_000
 
 
 def paper_joint_vector(n: int, arm: float, wrist: float, last: float) -> tuple[float, ...]:
@@ -335,6 +339,11 @@ class OnlineOptions:
             raise ConfigError("OnlineOptions.duration_s",
                               f"at least one control period ({self.period_s:g} s at {self.rate_hz:g} Hz)",
                               self.duration_s)
+        if self.duration_s * self.check_rate_hz > MAX_CHECK_SAMPLES:
+            raise ConfigError("OnlineOptions.check_rate_hz",
+                              f"at most {MAX_CHECK_SAMPLES:,} check samples in a run (the trajectory is kept at "
+                              f"the check rate): <= {MAX_CHECK_SAMPLES / self.duration_s:g} Hz for "
+                              f"{self.duration_s:g} s", self.check_rate_hz)
         if self.time_scale * self.period_s > 10.0:
             raise ConfigError("OnlineOptions.time_scale",
                               f"at most 10 s of eq (15)'s pseudo-time per control period, i.e. <= "
