@@ -1,31 +1,21 @@
-"""Seeded random dynamic problems, and the methods run on them (``python -m benchmarks dynamic``).
+"""The dynamic benchmark (``python -m benchmarks dynamic``): methods run on moving-obstacle problems, judged alike.
 
-**Problems** (:func:`make_problems`, per robot, seeded): the robot on a
-1.2 m bench; a random collision-free start and goal configuration (joints
-within +-pi, the UR5's shoulder lift in [-pi, 0]; the target
-is the goal's end-effector position, 5 mm tolerance), at least 0.3 m apart at
-the end-effector; one moving obstacle, a box (0.08-0.2 m sides) or a capsule
-(radius 0.04-0.1 m, 0.15-0.4 m long) that crosses the straight line between
-the two end-effector positions:
-
-* ``crossing`` (4 in 5): a linear motion at 0.1-1.0 m/s through a point of
-  that line at a time of 0.5-2.5 s, in a random horizontal direction; it comes
-  from at least 0.15 m away from the arm at t = 0 and leaves;
-* ``returning`` (1 in 5): a sinusoid across the same point, amplitude
-  0.25-0.45 m and a period giving a peak speed of 0.1-1.0 m/s: an obstacle that
-  keeps coming back.
+**Problems**: the families of :mod:`vfplan_pin.bench.dynamic_problems` (``random``,
+50 per robot, issue 15; ``ready-crossing``, 40 per robot, issue 23), seeded.
 
 **Methods**, each executed at the same control rate, from the same start:
 
-* ``vf``: :func:`~vfplan_pin.methods.online.run_online` (the planner sees the
-  obstacles only as they are now), with :data:`ONLINE_PLANNER`'s constants at
-  time scale :data:`ONLINE_TIME_SCALE`; ``vf-extrapolate``: the same, the field
-  also seeing each moving obstacle where its present velocity takes it in
+* the ``vf`` methods (:data:`VF_METHODS`, one line each: the
+  :class:`~vfplan_pin.methods.online.OnlineOptions` fields it changes):
+  :func:`~vfplan_pin.methods.online.run_online` with the problems' field
+  constants (Kf 300 N, Katt 100 N) at time scale 4; ``vf``: the planner sees
+  the obstacles only as they are now; ``vf-extrapolate``: the field also sees
+  each moving obstacle where its present velocity takes it in
   :data:`LOOK_AHEAD_S` (sensor data only); ``vf-predict``: the same from the
   known motion (reported apart: it knows the future); ``vf-replan``:
   ``vf-extrapolate`` with the hybrid's global replanning from the current state
-  when it stalls (:data:`REPLAN_STALL_S`); ``vf-paper``: the
-  paper's constants at ``vfplan run``'s default time scale;
+  when it stalls (:data:`REPLAN_STALL_S`); ``vf-paper``: the paper's constants
+  at ``vfplan run``'s default time scale;
 * ``plan-once``: the hybrid planner on the scene frozen at t = 0, timed
   (``blend``) and executed open loop, ignoring the motion;
 * ``ompl-replan``: RRTConnect from the current commanded state to the goal
@@ -39,7 +29,12 @@ the two end-effector positions:
 **Judge**, the same for all: the robot at t against the obstacles at t, Coal's
 exact signed distance with self-collision, at 1 kHz
 (:func:`~vfplan_pin.methods.online.space_time_check`).  Success: the
-end-effector came within the tolerance, and nothing ever touched.
+end-effector came within the tolerance, and nothing ever touched.  A collision's
+kind (the arm moving towards what it touched, or at rest / receding) and its
+pair's class (moving obstacle, static, self) come from
+:func:`~vfplan_pin.bench.dynamic_contact.contact_kind`.  The summary
+(:mod:`vfplan_pin.bench.dynamic_summary`) sets each method against NEO in the
+same records and against issue 23's targets.
 """
 
 from __future__ import annotations
@@ -47,155 +42,54 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from vfplan_pin.bench.dynamic_problems import (BENCH, FAMILIES, FAMILY_SIZE, ONLINE_PLANNER, DynamicProblem,
+                                               _free_configuration, make_family, make_problems,
+                                               make_ready_crossings)
+from vfplan_pin.bench.dynamic_summary import BANDS, speed_band, summarise
 from vfplan_pin.engine.problem import Problem
-from vfplan_pin.io.scenario import build_problem, parse_scenario
+from vfplan_pin.io.scenario import build_problem
 
-__all__ = ["DynamicProblem", "make_problems", "METHODS", "run_method", "speed_band", "summarise"]
+__all__ = ["DynamicProblem", "FAMILIES", "METHODS", "VF_METHODS", "VfMethod", "make_family", "make_problems",
+           "make_ready_crossings", "run_method", "speed_band", "summarise"]
 
-METHODS = ("vf", "vf-extrapolate", "vf-predict", "vf-replan", "vf-paper", "plan-once", "ompl-replan", "neo")
-#: The field constants of the ``vf`` methods here (the problems' ``planner`` block), and the time scale:
-#: a field stronger than the pull (the paper's Kf 100 N < Katt 200 N lets the pull win outside D_min,
-#: so a crossing obstacle meets an arm that is still being pulled at it).  ``vf-paper`` runs the
-#: paper's constants at ``vfplan run``'s default time scale instead.
-ONLINE_PLANNER = {"method": "vf", "field": {"k_f": 300.0}, "attraction": {"k_att": 100.0}}
-ONLINE_TIME_SCALE = 4.0
+_ = (BENCH, BANDS, _free_configuration)  # re-exported for the tests and older callers
+
 #: How far ahead ``vf-extrapolate`` and ``vf-predict`` let the field look [s].
 LOOK_AHEAD_S = 0.5
 #: ``vf-replan``: ``vf-extrapolate`` with the hybrid's global replanning after this long without progress [s].
 REPLAN_STALL_S = 1.5
-#: Speed bands [m/s] of the report.
-BANDS = ((0.1, 0.4), (0.4, 0.7), (0.7, 1.0))
-BENCH = {"name": "bench", "type": "box", "size": [1.2, 1.2, 0.05], "position": [0.0, 0.0, -0.025]}
+#: The benchmark's time scale of the ``vf`` methods (``vf-paper``: ``vfplan run``'s default).
+ONLINE_TIME_SCALE = 4.0
 
 
-@dataclass
-class DynamicProblem:
-    """One seeded random dynamic problem.
+@dataclass(frozen=True)
+class VfMethod:
+    """A ``vf`` method of the benchmark: the :class:`~vfplan_pin.methods.online.OnlineOptions` fields it sets.
 
     Attributes:
-        robot: Robot name.
-        index: Its index in the robot's set (its seed is derived from it).
-        kind: ``crossing`` or ``returning``.
-        speed: The obstacle's (peak) speed [m/s].
-        scenario: The scenario mapping (as a scenario file would hold it).
-        q_goal: The goal configuration the target came from [rad].
+        options: Field name -> value, on top of the benchmark's rate, duration and check rate.
+        paper_constants: Run the paper's field constants (``PlannerConfig()``) instead of the problem's.
     """
 
-    robot: str
-    index: int
-    kind: str
-    speed: float
-    scenario: dict
-    q_goal: list[float]
-
-    def problem(self) -> Problem:
-        return build_problem(parse_scenario(self.scenario, source=f"<dynamic {self.robot} #{self.index}>"))
+    options: dict = field(default_factory=dict)
+    paper_constants: bool = False
 
 
-def speed_band(speed: float) -> str:
-    for lo, hi in BANDS:
-        if speed <= hi + 1e-9:
-            return f"{lo:.1f}-{hi:.1f}"
-    return f">{BANDS[-1][1]:.1f}"
-
-
-#: Sampling ranges [rad] beyond the joint limits clipped to +-pi: the UR5's shoulder lift keeps the upper arm
-#: above the bench (with +-2 pi limits, a goal across the bench is a joint-space component of its own).
-SAMPLE_RANGES = {"ur5": {1: (-math.pi, 0.0)}}
-
-
-def _free_configuration(robot, checker, rng: np.random.Generator, margin: float = 0.0):
-    lo = np.maximum(robot.lower, -math.pi)
-    hi = np.minimum(robot.upper, math.pi)
-    for j, (a, b) in SAMPLE_RANGES.get(robot.name, {}).items():
-        lo[j], hi[j] = max(lo[j], a), min(hi[j], b)
-    for _ in range(2000):
-        q = rng.uniform(lo, hi)
-        ee = robot.ee_position(q)
-        r = math.hypot(ee[0], ee[1])
-        if ee[2] < 0.12 or not 0.3 <= r <= 0.75:
-            continue
-        if checker.in_collision(q, margin=margin):
-            continue
-        return q
-    raise RuntimeError("no free configuration found")  # not reached for the shipped robots
-
-
-def make_problems(robot_name: str, n: int, seed: int = 0) -> list[DynamicProblem]:
-    """``n`` seeded problems for ``robot_name`` (see the module docstring); the same seed, the same problems."""
-    from vfplan_pin.io.robot_file import load_robot
-    from vfplan_pin.model.collision import CollisionChecker
-    from vfplan_pin.model.obstacles import ObstacleSpec, Pose, build_obstacle
-
-    robot = load_robot(robot_name)
-    bench = build_obstacle(ObstacleSpec(name="bench", type="box", size=(1.2, 1.2, 0.05),
-                                        pose=Pose(position=(0.0, 0.0, -0.025))))
-    checker = CollisionChecker(robot, [bench])
-    out: list[DynamicProblem] = []
-    for i in range(n):
-        rng = np.random.default_rng([seed, i, 15])
-        while True:
-            qs = _free_configuration(robot, checker, rng)
-            qg = _free_configuration(robot, checker, rng)
-            a, b = robot.ee_position(qs), robot.ee_position(qg)
-            if np.linalg.norm(a - b) >= 0.3:
-                break
-        kind = "returning" if i % 5 == 4 else "crossing"
-        speed = float(rng.uniform(0.1, 1.0))
-        shape: dict[str, object]
-        if rng.random() < 0.5:
-            size = rng.uniform(0.08, 0.2, 3)
-            shape = {"type": "box", "size": [float(x) for x in size]}
-            half_h = float(size[2]) / 2
-        else:
-            rad, length = float(rng.uniform(0.04, 0.1)), float(rng.uniform(0.15, 0.4))
-            shape = {"type": "capsule", "radius": rad, "length": length}
-            half_h = rad + length / 2
-        cross = a + rng.uniform(0.3, 0.7) * (b - a)
-        cross[2] = max(cross[2], half_h + 0.03)
-        ang = rng.uniform(0, 2 * math.pi)
-        d = np.array([math.cos(ang), math.sin(ang), 0.0])
-        spec: dict = {"name": "mover", **shape}
-        ok = False
-        for _ in range(50):
-            if kind == "crossing":
-                t_c = float(rng.uniform(0.5, 2.5))
-                p0 = cross - d * speed * t_c
-                spec.update(position=[float(x) for x in p0],
-                            motion={"type": "linear", "velocity": [float(x) for x in d * speed]})
-            else:
-                amp = float(rng.uniform(0.25, 0.45))
-                period = 2 * math.pi * amp / speed
-                phase = float(rng.uniform(0, period))
-                spec.update(position=[float(x) for x in cross],
-                            motion={"type": "sinusoid", "amplitude": [float(x) for x in d * amp],
-                                    "period": period, "phase": phase})
-            sc = {"name": f"dyn_{robot_name}_{i}", "robot": robot_name, "start": [float(x) for x in qs],
-                  "obstacles": [BENCH, spec], "targets": [{"position": [float(x) for x in b], "tolerance": 0.005}],
-                  "planner": ONLINE_PLANNER}
-            try:
-                pb = build_problem(parse_scenario(sc, source="<generator>"))
-            except Exception:  # the start touches the obstacle at t = 0: draw another direction
-                ang = rng.uniform(0, 2 * math.pi)
-                d = np.array([math.cos(ang), math.sin(ang), 0.0])
-                continue
-            ch = CollisionChecker(pb.robot, pb.obstacles, pb.scenario.allowed_contacts, self_collision=False)
-            if min(d for _, o, d in ch.pair_distances(qs) if o == "mover") > 0.15:
-                ok = True
-                break
-            ang = rng.uniform(0, 2 * math.pi)
-            d = np.array([math.cos(ang), math.sin(ang), 0.0])
-        if not ok:  # no direction kept the arm clear at t = 0: the problem is left out (and counted)
-            continue
-        out.append(DynamicProblem(robot=robot_name, index=i, kind=kind, speed=speed, scenario=sc,
-                                  q_goal=[float(x) for x in qg]))
-    return out
+_TS = {"time_scale": ONLINE_TIME_SCALE}
+#: The ``vf`` methods, one line each (adding a configuration is one more line here).
+VF_METHODS: dict[str, VfMethod] = {
+    "vf": VfMethod(_TS),
+    "vf-extrapolate": VfMethod({**_TS, "extrapolate_s": LOOK_AHEAD_S}),
+    "vf-predict": VfMethod({**_TS, "predict_s": LOOK_AHEAD_S}),
+    "vf-replan": VfMethod({**_TS, "extrapolate_s": LOOK_AHEAD_S, "replan_stall_s": REPLAN_STALL_S}),
+    "vf-paper": VfMethod({}, paper_constants=True),
+}
+METHODS = (*VF_METHODS, "plan-once", "ompl-replan", "neo")
 
 
 # ----------------------------------------------------------------------
@@ -230,17 +124,24 @@ def _reach_time(pb: Problem, times: np.ndarray, qs: np.ndarray) -> float | None:
     return None
 
 
-def _record(pb: Problem, times, qs, cycle_s, chk, extra=None) -> dict:
+def _record(pb: Problem, times, qs, cycle_s, chk, extra=None, fine=None) -> dict:
+    """The judged run as a JSON-safe record; ``fine``: the judged trajectory ``(times, qs)`` (for the contact)."""
+    from vfplan_pin.bench.dynamic_contact import contact_kind
+
     t_goal = _reach_time(pb, times, qs)
     cyc = np.asarray(cycle_s, float) * 1e6
     period = float(times[1] - times[0]) if len(times) > 1 else 0.0
     collided = chk.collision_time_s is not None
+    contact = None
+    if collided and fine is not None:
+        contact = contact_kind(pb, fine[0], fine[1], chk.collision_time_s, tuple(chk.collision_pair))
     return {
         "success": bool(t_goal is not None and not collided),
         "reached": t_goal is not None,
         "collision": collided,
         "collision_time_s": chk.collision_time_s,
         "collision_pair": list(chk.collision_pair) if chk.collision_pair else None,
+        "contact": contact,
         "time_to_goal_s": t_goal,
         "min_clearance_m": float(chk.min_clearance_m),
         "cycle_median_us": float(np.median(cyc)) if len(cyc) else None,
@@ -256,25 +157,19 @@ def run_method(dp: DynamicProblem, method: str, *, rate_hz: float = 250.0, durat
     pb = dp.problem()
     sub = int(round(check_rate_hz / rate_hz))
     t0 = time.perf_counter()
-    if method.startswith("vf"):
+    if method in VF_METHODS:
         from vfplan_pin.config import OnlineOptions, PlannerConfig
         from vfplan_pin.methods.online import run_online
 
-        kw: dict = {"time_scale": ONLINE_TIME_SCALE}
-        config = None
-        if method in ("vf-extrapolate", "vf-replan"):
-            kw["extrapolate_s"] = LOOK_AHEAD_S
-        if method == "vf-replan":
-            kw["replan_stall_s"] = REPLAN_STALL_S
-        elif method == "vf-predict":
-            kw["predict_s"] = LOOK_AHEAD_S
-        elif method == "vf-paper":
-            kw = {}
-            config = PlannerConfig()
-        r = run_online(pb, OnlineOptions(rate_hz=rate_hz, duration_s=duration_s, check_rate_hz=check_rate_hz, **kw),
-                       config=config)
+        vm = VF_METHODS[method]
+        r = run_online(pb, OnlineOptions(rate_hz=rate_hz, duration_s=duration_s, check_rate_hz=check_rate_hz,
+                                         **vm.options),
+                       config=PlannerConfig() if vm.paper_constants else None)
+        fine_t = np.arange(len(r.check.clearance_m)) * (1.0 / check_rate_hz)
+        fine_q = _fine_of_online(r, sub) if r.check.collision_time_s is not None else None
         rec = _record(pb, r.times, r.q, r.cycle_s, r.check,
-                      {k: r.extra[k] for k in ("replans", "replans_found") if k in r.extra})
+                      {k: r.extra[k] for k in ("replans", "replans_found", "guard_halts") if k in r.extra},
+                      fine=None if fine_q is None else (fine_t, fine_q))
     elif method == "plan-once":
         rec = _plan_once(dp, pb, rate_hz, duration_s, sub)
     elif method == "ompl-replan":
@@ -287,11 +182,32 @@ def run_method(dp: DynamicProblem, method: str, *, rate_hz: float = 250.0, durat
                           allowed_contacts=pb.scenario.allowed_contacts)
         ft, fq = _fine(run.t, run.q, sub)
         rec = _record(pb, run.t, run.q, run.cycle_us * 1e-6, _judge(pb, ft, fq),
-                      {"infeasible_cycles": int(run.infeasible_cycles), "neo_status": run.status})
+                      {"infeasible_cycles": int(run.infeasible_cycles), "elastic_cycles": int(run.elastic_cycles),
+                       "neo_status": run.status}, fine=(ft, fq))
     else:
         raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
-    return {"robot": dp.robot, "index": dp.index, "kind": dp.kind, "speed": dp.speed,
+    return {"family": dp.family, "robot": dp.robot, "index": dp.index, "kind": dp.kind, "speed": dp.speed,
             "band": speed_band(dp.speed), "method": method, "wall_s": time.perf_counter() - t0, **rec}
+
+
+def _fine_of_online(r, sub: int) -> np.ndarray:
+    """The judged trajectory of an online run at the check rate: Ruckig's own between the control states.
+
+    ``run_online`` keeps only the control-rate states; between them the judge saw Ruckig's trajectory, which the
+    cubic Hermite segment per cycle through the states and velocities at its ends approximates (to a fraction of a
+    millimetre at the arm's jerk limits over a 4 ms cycle): enough for the contact's witness points and velocity.
+    """
+    n = len(r.times) - 1
+    T = float(r.times[1] - r.times[0])
+    s = np.arange(sub) / sub
+    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+    out = np.empty((n * sub + 1, r.q.shape[1]))
+    for k in range(n):
+        out[k * sub:(k + 1) * sub] = (np.outer(h00, r.q[k]) + np.outer(h10 * T, r.qd[k])
+                                      + np.outer(h01, r.q[k + 1]) + np.outer(h11 * T, r.qd[k + 1]))
+    out[-1] = r.q[-1]
+    return out
 
 
 def _plan_once(dp: DynamicProblem, pb: Problem, rate_hz: float, duration_s: float, sub: int) -> dict:
@@ -317,7 +233,8 @@ def _plan_once(dp: DynamicProblem, pb: Problem, rate_hz: float, duration_s: floa
         fq = np.array([timed.state_at(min(float(t), timed.duration_s))[0] for t in ft])
     else:
         fq = np.tile(pb.start, (len(ft), 1))
-    return _record(pb, times, qs, [], _judge(pb, ft, fq), {"plan_time_s": plan_s, "planned": bool(res.success)})
+    return _record(pb, times, qs, [], _judge(pb, ft, fq), {"plan_time_s": plan_s, "planned": bool(res.success)},
+                   fine=(ft, fq))
 
 
 def _ompl_replan(dp: DynamicProblem, pb: Problem, rate_hz: float, duration_s: float, sub: int,
@@ -378,7 +295,8 @@ def _ompl_replan(dp: DynamicProblem, pb: Problem, rate_hz: float, duration_s: fl
         fine[at + sub] = filt.q
     times = np.arange(n + 1) * period
     ft = np.arange(n * sub + 1) * (period / sub)
-    return _record(pb, times, Q, cycle, _judge(pb, ft, fine), {"replans": plans, "replan_failures": fails})
+    return _record(pb, times, Q, cycle, _judge(pb, ft, fine), {"replans": plans, "replan_failures": fails},
+                   fine=(ft, fine))
 
 
 def _carrot_velocity(path: np.ndarray, q: np.ndarray, vlim: np.ndarray, lookahead: float = 0.2,
@@ -404,64 +322,8 @@ def _carrot_velocity(path: np.ndarray, q: np.ndarray, vlim: np.ndarray, lookahea
     return v / peak if peak > 1.0 else v
 
 
-# ----------------------------------------------------------------------
-def summarise(records: Sequence[dict]) -> str:
-    """A markdown table per robot: method rows, success / collisions / median time to goal / clearance /
-    cycle p99 / missed cycles, with ratios against NEO measured in the same run, then per speed band."""
-    lines = []
-    robots = sorted({r["robot"] for r in records})
-    for rb in robots:
-        rs = [r for r in records if r["robot"] == rb]
-        methods = [m for m in METHODS if any(r["method"] == m for r in rs)]
-        neo = [r for r in rs if r["method"] == "neo"]
-        neo_p99 = np.median([r["cycle_p99_us"] for r in neo]) if neo else None
-        neo_ttg = _median([r["time_to_goal_s"] for r in neo if r["success"]])
-        n_prob = len({r["index"] for r in rs})
-        lines += [f"### {rb} ({n_prob} problems)", "",
-                  "| method | success | collisions | not reached | median time to goal [s] | vs NEO | "
-                  "median min clearance [mm] | cycle p99 [us] (median over runs) | vs NEO | missed cycles |",
-                  "|---|---|---|---|---|---|---|---|---|---|"]
-        for m in methods:
-            mr = [r for r in rs if r["method"] == m]
-            ok = sum(r["success"] for r in mr)
-            col = sum(r["collision"] for r in mr)
-            nr = sum((not r["reached"]) and not r["collision"] for r in mr)
-            ttg = _median([r["time_to_goal_s"] for r in mr if r["success"]])
-            p99s = [r["cycle_p99_us"] for r in mr if r["cycle_p99_us"] is not None]
-            p99 = float(np.median(p99s)) if p99s else None
-            missed = sum(r["missed_cycles"] or 0 for r in mr) if p99s else None
-            clr = _median([r["min_clearance_m"] * 1e3 for r in mr])
-            lines.append(f"| {m} | {ok}/{len(mr)} | {col} | {nr} | {_f(ttg, 2)} | "
-                         f"{_ratio(ttg, neo_ttg)} | {_f(clr, 1)} | {_f(p99, 0)} | {_ratio(p99, neo_p99)} | "
-                         f"{'n/a' if missed is None else missed} |")
-        lines += ["", "Success by speed band [m/s] and kind:", "",
-                  "| method | " + " | ".join(f"{lo:.1f}-{hi:.1f}" for lo, hi in BANDS) + " | crossing | returning |",
-                  "|---|" + "---|" * (len(BANDS) + 2)]
-        for m in methods:
-            mr = [r for r in rs if r["method"] == m]
-            cells = []
-            for lo, hi in BANDS:
-                b = [r for r in mr if r["band"] == f"{lo:.1f}-{hi:.1f}"]
-                cells.append(f"{sum(r['success'] for r in b)}/{len(b)}")
-            for kind in ("crossing", "returning"):
-                b = [r for r in mr if r["kind"] == kind]
-                cells.append(f"{sum(r['success'] for r in b)}/{len(b)}")
-            lines.append(f"| {m} | " + " | ".join(cells) + " |")
-        lines.append("")
-    return "\n".join(lines)
-
-
-def _median(xs) -> float | None:
-    xs = [x for x in xs if x is not None]
-    return float(np.median(xs)) if xs else None
-
-
-def _f(x: float | None, prec: int) -> str:
-    return "n/a" if x is None else f"{x:.{prec}f}"
-
-
-def _ratio(x: float | None, ref: float | None) -> str:
-    return "n/a" if x is None or not ref else f"{x / ref:.2f}"
+def _key(r: dict) -> tuple[str, str, int, str]:
+    return (r.get("family", "random"), r["robot"], r["index"], r["method"])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -470,7 +332,11 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(prog="python -m benchmarks dynamic", description=main.__doc__)
     ap.add_argument("--robots", default="ur5,panda")
-    ap.add_argument("--problems", type=int, default=50, help="problems per robot (default 50)")
+    ap.add_argument("--families", default=",".join(FAMILIES),
+                    help=f"problem families (default all: {', '.join(FAMILIES)})")
+    ap.add_argument("--problems", type=int, default=None,
+                    help="problems per robot and family (default " +
+                    ", ".join(f"{k} {v}" for k, v in FAMILY_SIZE.items()) + ")")
     ap.add_argument("--methods", default=",".join(METHODS))
     ap.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run (default 20)")
     ap.add_argument("--rate", type=float, default=250.0)
@@ -478,46 +344,60 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results/dynamic"))
     ap.add_argument("--resume", action="store_true", help="skip the runs already in OUT/runs.jsonl")
     args = ap.parse_args(argv)
+    err = "python -m benchmarks dynamic: error: <command line>: "
     methods = [m for m in args.methods.split(",") if m]
     for m in methods:
         if m not in METHODS:
-            print(f"python -m benchmarks dynamic: error: --methods: expected methods from {', '.join(METHODS)} "
-                  f"(got {m!r})")
+            print(f"{err}--methods: expected methods from {', '.join(METHODS)} (got {m!r})")
             return 2
+    families = [f for f in args.families.split(",") if f]
+    for f in families:
+        if f not in FAMILIES:
+            print(f"{err}--families: expected families from {', '.join(FAMILIES)} (got {f!r})")
+            return 2
+    if args.problems is not None and args.problems < 1:
+        print(f"{err}--problems: expected a whole number >= 1 (got {args.problems})")
+        return 2
     if "neo" in methods:
         from vfplan_pin.bench import neo
 
         if not neo.neo_available():
-            print("python -m benchmarks dynamic: error: --methods: neo needs the [neo] extra "
+            print(f"{err}--methods: neo needs the [neo] extra "
                   "(pip install -e '.[neo]'): roboticstoolbox-python and qpsolvers[quadprog]")
             return 2
     args.out.mkdir(parents=True, exist_ok=True)
     runs = args.out / "runs.jsonl"
-    done: set[tuple[str, int, str]] = set()
+    done: set[tuple[str, str, int, str]] = set()
     records: list[dict] = []
     if args.resume and runs.exists():
         for line in runs.read_text().splitlines():
             if line.strip():
                 r = json.loads(line)
                 records.append(r)
-                done.add((r["robot"], r["index"], r["method"]))
+                done.add(_key(r))
     elif runs.exists():
         runs.unlink()
-    for rb in [r for r in args.robots.split(",") if r]:
-        problems = make_problems(rb, args.problems, args.seed)
-        for dp in problems:
-            for m in methods:
-                if (rb, dp.index, m) in done:
-                    continue
-                rec = run_method(dp, m, rate_hz=args.rate, duration_s=args.duration)
-                records.append(rec)
-                with runs.open("a") as fh:
-                    fh.write(json.dumps(rec) + "\n")
-                print(f"{rb} #{dp.index:<3} {dp.kind:<9} {dp.speed:4.2f} m/s {m:<12} "
-                      f"{'ok ' if rec['success'] else 'COL' if rec['collision'] else 'nr '} "
-                      f"ttg {_f(rec['time_to_goal_s'], 2):>5} clr {rec['min_clearance_m'] * 1e3:6.1f} mm "
-                      f"p99 {_f(rec['cycle_p99_us'], 0):>6} us  ({rec['wall_s']:.1f} s)", flush=True)
+    for fam in families:
+        for rb in [r for r in args.robots.split(",") if r]:
+            for dp in make_family(fam, rb, args.problems, args.seed):
+                for m in methods:
+                    if (fam, rb, dp.index, m) in done:
+                        continue
+                    rec = run_method(dp, m, rate_hz=args.rate, duration_s=args.duration)
+                    records.append(rec)
+                    with runs.open("a") as fh:
+                        fh.write(json.dumps(rec) + "\n")
+                    c = rec["contact"] or {}
+                    print(f"{fam:<14} {rb} #{dp.index:<3} {dp.kind:<9} {dp.speed:4.2f} m/s {m:<14} "
+                          f"{'ok ' if rec['success'] else 'COL' if rec['collision'] else 'nr '} "
+                          f"{(c.get('kind') or '') + '/' + (c.get('with') or '') if c else '':<24} "
+                          f"ttg {_f(rec['time_to_goal_s'], 2):>5} clr {rec['min_clearance_m'] * 1e3:6.1f} mm "
+                          f"p99 {_f(rec['cycle_p99_us'], 0):>6} us  ({rec['wall_s']:.1f} s)", flush=True)
     text = summarise(records)
     (args.out / "summary.md").write_text(text + "\n")
     print(text)
     return 0
+
+
+def _f(x: float | None, prec: int) -> str:
+    return "n/a" if x is None else f"{x:.{prec}f}"

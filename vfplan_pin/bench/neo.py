@@ -97,8 +97,21 @@ __all__ = ["NeoParams", "NeoRun", "NeoStep", "NeoController", "neo_available", "
 
 #: Bound on each slack component [m/s] (rtb's NEO example: 10).
 SLACK_BOUND = 10.0
+#: Weight of the squared violation of the obstacle dampers in the elastic fallback (see the module docstring).
+ELASTIC_WEIGHT = 1e6
+#: Bound on each damper's violation there [m/s].
+ELASTIC_BOUND = 100.0
 #: Damper rows whose distance the joints can change by less than this [m/s] at full speed are left out.
 _MIN_RATE = 1e-6
+
+
+def _joint_depth(model: pin.Model, joint: int) -> int:
+    """How many joints from the world down to ``joint`` (1 for the first joint of the chain)."""
+    depth = 0
+    while joint > 0:
+        depth += 1
+        joint = int(model.parents[joint])
+    return depth
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -142,6 +155,10 @@ class NeoParams:
         joint_ds_rad: Stopping angle ``p_s`` of the joint-limit dampers [rad] (rtb examples: 0.05).
         max_ee_speed: Cap on ``|nu|`` [m/s]; ``None``: no cap.
         manipulability: Include the manipulability term ``c = [-J_m, 0]``.
+        mount_exempt_joints: The bodies of the first this many joints (the shoulder) are not paired with
+            the robot's mounting surface, the obstacle its base may touch (``allowed_contacts``): their
+            height over it is fixed by the mount, as the authors' examples start the dampers at the
+            first moving link (0: pair every moving body with it).
     """
 
     lambda_q: float = 0.01
@@ -154,6 +171,7 @@ class NeoParams:
     joint_ds_rad: float = 0.05
     max_ee_speed: float | None = 0.7
     manipulability: bool = True
+    mount_exempt_joints: int = 2
 
     def __post_init__(self) -> None:
         if not (self.di > self.ds >= 0.0):
@@ -196,6 +214,7 @@ class NeoRun:
     stopped_cycles: int = 0
     min_distance: np.ndarray | None = None
     unsatisfiable_pairs: dict[str, int] = field(default_factory=dict)
+    elastic_cycles: int = 0
 
 
 def neo_available() -> bool:
@@ -334,11 +353,17 @@ class NeoController:
         self.pairs: list[tuple[int, int]] = []  # (index into _geom_ids, part index)
         self.pair_names: list[tuple[str, str]] = []
         self._functors = []
+        # the mounting surface: what a link fixed to the world (the base) may touch; the bodies of the
+        # first params.mount_exempt_joints joints do not see it (their place over it is the mount's)
+        base_links = {robot.geometry_link[i] for i, g in enumerate(geoms) if int(g.parentJoint) == 0}
+        self.mounts = sorted({ob for (lk, ob) in allowed if lk in base_links})
+        self.exempt_links = sorted({robot.geometry_link[gi] for gi, j in zip(self._geom_ids, self._geom_joint)
+                                    if _joint_depth(robot.model, j) <= params.mount_exempt_joints})
         for gk, gi in enumerate(self._geom_ids):
             link = robot.geometry_link[gi]
             for pk, oi in enumerate(self._part_of):
                 name = self.specs[oi].name
-                if (link, name) in allowed:
+                if (link, name) in allowed or (name in self.mounts and link in self.exempt_links):
                     continue
                 self.pairs.append((gk, pk))
                 self.pair_names.append((link, name))
@@ -386,23 +411,29 @@ class NeoController:
         out[self.perm] = m * np.tensordot(H, B, axes=([1, 2], [0, 1]))
         return out
 
-    def joint_damper(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Joint-limit dampers as rows ``A qd <= b`` (rtb's ``joint_velocity_damper``, both limits)."""
+    def joint_damper(self, q: np.ndarray, stop_rad: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Joint-limit dampers as rows ``A qd <= b`` (rtb's ``joint_velocity_damper``, both limits).
+
+        Args:
+            stop_rad: The stopping angle ``p_s`` [rad]; ``None``: ``params.joint_ds_rad``.  The rows
+                (the joints within ``p_i`` of a limit) do not depend on it.
+        """
         p = self.params
+        ps = p.joint_ds_rad if stop_rad is None else float(stop_rad)
         q = np.asarray(q, float)
         lo_gap, hi_gap = q - self.lower, self.upper - q
-        scale = 1.0 / (p.joint_di_rad - p.joint_ds_rad)
+        scale = 1.0 / (p.joint_di_rad - ps)
         rows, b = [], []
         for i in np.flatnonzero(lo_gap <= p.joint_di_rad).tolist():
             r = np.zeros(self.n)
             r[i] = -1.0
             rows.append(r)
-            b.append((lo_gap[i] - p.joint_ds_rad) * scale)
+            b.append((lo_gap[i] - ps) * scale)
         for i in np.flatnonzero(hi_gap <= p.joint_di_rad).tolist():
             r = np.zeros(self.n)
             r[i] = 1.0
             rows.append(r)
-            b.append((hi_gap[i] - p.joint_ds_rad) * scale)
+            b.append((hi_gap[i] - ps) * scale)
         if not rows:
             return np.zeros((0, self.n)), np.zeros(0)
         return np.array(rows), np.array(b)
@@ -528,37 +559,47 @@ class NeoController:
         Aj, bj = self.joint_damper(q)
         d, Jd, vn, idx = self.damper_rows(q, t)
         bo = p.xi * (d - p.ds) / (p.di - p.ds) - vn
-        # a damper the joints cannot meet on their own within their speed limits makes the QP
-        # infeasible by construction (e.g. a link resting closer than ds to the bench): relax it to a
-        # stopping distance of 0 (approach slowed down towards contact), or to 0 if that is unmet too
-        capacity = np.abs(Jd) @ self.qd_max  # the fastest this distance can grow [m/s]
-        bad = (bo < 0.0) & (capacity < -bo)
-        unsat = [idx[i] for i in np.flatnonzero(bad).tolist()]
-        if unsat:
-            relaxed = p.xi * d / (p.di - p.ds) - vn
-            relaxed = np.where((relaxed < 0.0) & (capacity < -relaxed), 0.0, relaxed)
-            bo = np.where(bad, relaxed, bo)
-        keep = capacity >= _MIN_RATE  # rows the joints cannot change measurably: left out
-        Jd, bo = Jd[keep], bo[keep]
-        G = np.zeros((len(bj) + len(bo), n + 3))
-        G[:len(bj), :n] = Aj
-        G[len(bj):, :n] = -Jd
-        h = np.concatenate([bj, bo])
+        keep = np.abs(Jd) @ self.qd_max >= _MIN_RATE  # rows the joints cannot change measurably: left out
+        Jd, bo, kept = Jd[keep], bo[keep], [idx[i] for i in np.flatnonzero(keep).tolist()]
         ub = np.concatenate([self.qd_max, np.full(3, SLACK_BOUND)])
-        lb = -ub
         dmin = float(d.min()) if len(d) else math.inf
-        Gq = G if len(h) else None
-        hq = h if len(h) else None
-        x = solve_qp(Q, c, Gq, hq, Aeq, nu, lb=lb, ub=ub, solver="quadprog")
-        outcome = 1 if unsat else 0
+        m, mj = len(bo), len(bj)
+
+        def solve(bj_: np.ndarray) -> np.ndarray | None:
+            G = np.zeros((mj + m, n + 3))
+            G[:mj, :n] = Aj
+            G[mj:, :n] = -Jd
+            h = np.concatenate([bj_, bo])
+            return solve_qp(Q, c, G if len(h) else None, h if len(h) else None, Aeq, nu, lb=-ub, ub=ub,
+                            solver="quadprog")
+
+        # 0: NEO's QP as published
+        x = solve(bj)
+        if x is not None:
+            return NeoStep(np.clip(x[:n], -self.qd_max, self.qd_max), 0, dmin, ee, [])
+        # 1: the joint-limit dampers with a stopping angle of 0 (a joint still stops at its limit)
+        x = solve(self.joint_damper(q, stop_rad=0.0)[1]) if mj else None
+        if x is not None:
+            return NeoStep(np.clip(x[:n], -self.qd_max, self.qd_max), 1, dmin, ee, [])
+        # 2: the obstacle dampers elastic (least squares violation, weight ELASTIC_WEIGHT), same rows
+        bj0 = self.joint_damper(q, stop_rad=0.0)[1]
+        N = n + 3 + m
+        Qe = np.zeros((N, N))
+        Qe[:n + 3, :n + 3] = Q
+        Qe[n + 3:, n + 3:] = ELASTIC_WEIGHT * np.eye(m)
+        ce = np.concatenate([c, np.zeros(m)])
+        G = np.zeros((mj + m, N))
+        G[:mj, :n] = Aj
+        G[mj:, :n] = -Jd
+        G[mj:, n + 3:] = -np.eye(m)
+        h = np.concatenate([bj0, bo])
+        lbe = np.concatenate([-ub, np.zeros(m)])
+        ube = np.concatenate([ub, np.full(m, ELASTIC_BOUND)])
+        x = solve_qp(Qe, ce, G, h, np.hstack([Aeq, np.zeros((3, m))]), nu, lb=lbe, ub=ube, solver="quadprog")
         if x is None:
-            outcome = 1
-            x = solve_qp(Q, c, Gq, None if hq is None else np.maximum(hq, 0.0), Aeq, nu, lb=lb, ub=ub,
-                         solver="quadprog")
-            if x is None:
-                return NeoStep(np.zeros(n), 2, dmin, ee, unsat)
-        qd = np.clip(x[:n], -self.qd_max, self.qd_max)  # quadprog's bounds hold to ~1e-15
-        return NeoStep(qd, outcome, dmin, ee, unsat)
+            return NeoStep(np.zeros(n), 3, dmin, ee, kept)
+        violated = [kept[i] for i in np.flatnonzero(x[n + 3:] > 1e-6).tolist()]
+        return NeoStep(np.clip(x[:n], -self.qd_max, self.qd_max), 2, dmin, ee, violated)
 
 
 def run_neo(robot: Robot, obstacles: Sequence[ObstacleSpec], start: np.ndarray, target: np.ndarray, *,
@@ -605,7 +646,7 @@ def run_neo(robot: Robot, obstacles: Sequence[ObstacleSpec], start: np.ndarray, 
     cyc = np.zeros(n_cycles)
     dmin = np.full(n_cycles, math.inf)
     qs[0] = q0
-    infeasible = stopped = 0
+    infeasible = elastic = stopped = 0
     unsat_pairs: dict[str, int] = {}
     reached: float | None = None
     status = "completed"
@@ -632,7 +673,8 @@ def run_neo(robot: Robot, obstacles: Sequence[ObstacleSpec], start: np.ndarray, 
                 if stop_at_goal:
                     break
             infeasible += outcome >= 1
-            stopped += outcome == 2
+            elastic += outcome >= 2
+            stopped += outcome == 3
             dmin[k] = dm
             qds[k] = qd
             qs[k + 1] = qs[k] + qd * dt
@@ -644,4 +686,5 @@ def run_neo(robot: Robot, obstacles: Sequence[ObstacleSpec], start: np.ndarray, 
         status = f"error at t={k * dt:.3f} s: {type(exc).__name__}: {str(exc)[:200]}"
     return NeoRun(t=np.arange(k + 1) * dt, q=qs[:k + 1].copy(), qd=qds[:k].copy(), cycle_us=cyc[:k].copy(),
                   infeasible_cycles=int(infeasible), reached_time_s=reached, status=status,
-                  stopped_cycles=int(stopped), min_distance=dmin[:k].copy(), unsatisfiable_pairs=unsat_pairs)
+                  stopped_cycles=int(stopped), min_distance=dmin[:k].copy(), unsatisfiable_pairs=unsat_pairs,
+                  elastic_cycles=int(elastic))

@@ -1,0 +1,12 @@
+#!/bin/sh
+# Issue 23, item 6: the ready-crossing family (40 per robot) and the random family (the 50 + 50 of RUN9, the same
+# seeds) after the NEO peer's fixes (elastic fallback keeping the obstacle's velocity term; the shoulder's bodies not
+# paired with the mounting bench).  250 Hz, 20 s per run, under the bench lock, resumable.
+# Run from the repository root, with the [neo] extra installed (pip install -e '.[neo]').
+flock /tmp/vfplan-bench.lock .venv/bin/python -m benchmarks dynamic --families ready-crossing --robots ur5,panda \
+    --methods neo,vf-extrapolate,vf --duration 20 --out benchmarks/results/dynamic_v2 --resume \
+    > benchmarks/results/dynamic_v2/log_ready.txt 2>&1
+# The random family: NEO again (its changes alter it) and vf-extrapolate beside it, so that the ratios are same-run.
+flock /tmp/vfplan-bench.lock .venv/bin/python -m benchmarks dynamic --families random --robots ur5,panda \
+    --methods neo,vf-extrapolate --duration 20 --out benchmarks/results/dynamic_v2 --resume \
+    > benchmarks/results/dynamic_v2/log_random.txt 2>&1
