@@ -157,9 +157,9 @@ def test_box_scene_reaches_without_touching():
                   stop_at_goal=True)
     assert run.status == "completed", run.status
     assert run.reached_time_s is not None and run.reached_time_s < 20.0
-    assert run.stopped_cycles == 0
-    # the shoulder and upper-arm hulls sit 2-3 cm above the bench (inside ds) by construction
-    assert set(run.unsatisfiable_pairs) <= {"shoulder_link/bench", "upper_arm_link/bench"}
+    assert run.stopped_cycles == 0 and run.elastic_cycles == 0
+    # the shoulder's bodies are not paired with the bench they are mounted on: no damper is unmet
+    assert run.unsatisfiable_pairs == {}
     checker = CollisionChecker(robot, problem.obstacles, sc.allowed_contacts, self_collision=False)
     clearance = checker.path_clearance(run.q[::5])
     assert clearance.min() > 0.0
@@ -176,3 +176,59 @@ def test_bad_inputs(ur5):
     pts = ObstacleSpec(name="cloud", type="points", file="/nonexistent.npy")
     run = run_neo(ur5, [pts], np.zeros(6), np.array([0.3, 0.0, 0.3]), duration_s=0.1)
     assert run.status.startswith("error") and run.q.shape == (1, 6)
+
+
+def test_the_shoulder_is_not_paired_with_its_mounting_bench(ur5):
+    bench = ObstacleSpec(name="bench", type="box", size=(1.2, 1.2, 0.05), pose=Pose(position=(0.0, 0.0, -0.025)))
+    allowed = [("base_link", "bench")]
+    names = set(NeoController(ur5, [bench], allowed_contacts=allowed).pair_names)
+    assert ("shoulder_link", "bench") not in names and ("upper_arm_link", "bench") not in names
+    assert ("forearm_link", "bench") in names and ("wrist_1_link", "bench") in names
+    every = set(NeoController(ur5, [bench], NeoParams(mount_exempt_joints=0), allowed_contacts=allowed).pair_names)
+    assert ("shoulder_link", "bench") in every and ("upper_arm_link", "bench") in every
+    # a run on the bench: no cycle is infeasible (with every pair, each one was: the shoulder 24 mm over it)
+    q0 = np.array([0, -1.5708, 1.5708, 0, 1.5708, 0])
+    target = ur5.ee_position(q0) + np.array([-0.1, 0.15, -0.05])
+    run = run_neo(ur5, [bench], q0, target, duration_s=1.0, allowed_contacts=allowed)
+    assert run.infeasible_cycles == 0
+    run = run_neo(ur5, [bench], q0, target, duration_s=0.2, allowed_contacts=allowed,
+                  params=NeoParams(mount_exempt_joints=0))
+    assert run.infeasible_cycles == run.qd.shape[0]
+
+
+def test_an_arm_at_rest_steps_aside_from_a_box_coming_at_it(ur5):
+    """The dampers carry the obstacle's velocity along the normal: holding its target, the arm moves away."""
+    q0 = np.array([0, -1.5708, 1.5708, 0, 1.5708, 0])
+    ee = ur5.ee_position(q0)
+    box = ObstacleSpec(name="box", type="box", size=(0.08, 0.08, 0.08),
+                       pose=Pose(position=tuple(ee + [0.0, 0.45, 0.0])), motion=LinearMotion(velocity=(0.0, -0.3, 0.0)))
+    run = run_neo(ur5, [box], q0, ee, duration_s=2.0)
+    assert run.stopped_cycles == 0
+    checker = CollisionChecker(ur5, [build_obstacle(box)], self_collision=False)
+    from vfplan_pin.model.scene_motion import MovingScene
+
+    scene = MovingScene(checker.obstacles)
+    scene.attach(checker)
+    clearance = []
+    for t, q in zip(run.t, run.q):
+        scene.update(float(t))
+        clearance.append(checker.clearance(q).distance)
+    scene.update(0.0)
+    assert min(clearance) > 0.0
+    assert np.linalg.norm(run.q[-1] - q0) > 0.1  # it did move: a box at rest would have been met at the tool
+
+
+def test_infeasible_cycles_keep_the_obstacle_velocity():
+    """Panda problem 0 of the random family: from 1.76 s the dampers and the joint-limit dampers conflict.  The
+    fallback (joint dampers to a stopping angle of 0, then elastic obstacle dampers) keeps each damper's
+    obstacle-velocity term, and the arm keeps clear of the box (clipping every damper at 0 let it be hit at 1.93 s)."""
+    from vfplan_pin.bench import dynamic
+
+    dp = dynamic.make_problems("panda", 1, seed=0)[0]
+    pb = dp.problem()
+    run = run_neo(pb.robot, [ob.spec for ob in pb.obstacles], pb.start, np.asarray(pb.targets[0].position),
+                  duration_s=2.4, allowed_contacts=pb.scenario.allowed_contacts)
+    assert run.infeasible_cycles > 0 and run.elastic_cycles > 0 and run.stopped_cycles == 0
+    ft, fq = dynamic._fine(run.t, run.q, 4)
+    chk = dynamic._judge(pb, ft, fq)
+    assert chk.collision_time_s is None

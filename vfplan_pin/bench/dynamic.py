@@ -47,9 +47,16 @@ from pathlib import Path
 
 import numpy as np
 
-from vfplan_pin.bench.dynamic_problems import (BENCH, FAMILIES, FAMILY_SIZE, ONLINE_PLANNER, DynamicProblem,
-                                               _free_configuration, make_family, make_problems,
-                                               make_ready_crossings)
+from vfplan_pin.bench.dynamic_problems import (
+    BENCH,
+    FAMILIES,
+    FAMILY_SIZE,
+    DynamicProblem,
+    _free_configuration,
+    make_family,
+    make_problems,
+    make_ready_crossings,
+)
 from vfplan_pin.bench.dynamic_summary import BANDS, speed_band, summarise
 from vfplan_pin.engine.problem import Problem
 from vfplan_pin.io.scenario import build_problem

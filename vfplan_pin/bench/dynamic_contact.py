@@ -100,7 +100,8 @@ def contact_kind(pb: Problem, times: np.ndarray, qs: np.ndarray, collision_time_
             with_ = "self"
         req = coal.DistanceRequest()
         req.enable_signed_distance = True
-        best = (math.inf, None, None, None, None)
+        best: tuple[float, np.ndarray | None, np.ndarray | None, int, int] = (math.inf, None, None, 0, 0)
+        normal = np.zeros(3)
         for ga, pa, ja in a_parts:
             for gb, pbl, jb in b_parts:
                 res = coal.DistanceResult()
@@ -109,11 +110,13 @@ def contact_kind(pb: Problem, times: np.ndarray, qs: np.ndarray, collision_time_
                 if d < best[0]:
                     best = (float(d), np.array(res.getNearestPoint1()), np.array(res.getNearestPoint2()), ja, jb)
                     normal = np.array(res.normal, float)  # Coal: from the first shape to the second
-        d, p_a, p_b, ja, jb = best
-        if p_a is None:
+        d, pa_, pb_, ja, jb = best
+        if pa_ is None or pb_ is None:
             return {"kind": None, "with": with_}
+        p_a, p_b = pa_, pb_
         gap = p_b - p_a
-        n = gap / np.linalg.norm(gap) if np.linalg.norm(gap) > 1e-9 else normal / max(np.linalg.norm(normal), 1e-12)
+        size = float(np.linalg.norm(gap))
+        n = gap / size if size > 1e-9 else normal / max(float(np.linalg.norm(normal)), 1e-12)
         v_a = _point_velocity(model, data, ja, p_a, qd)
         if with_ == "self":
             v_b = _point_velocity(model, data, jb, p_b, qd)

@@ -87,7 +87,8 @@ class DynamicProblem:
     info: dict = field(default_factory=dict)
 
     def problem(self) -> Problem:
-        return build_problem(parse_scenario(self.scenario, source=f"<dynamic {self.family} {self.robot} #{self.index}>"))
+        source = f"<dynamic {self.family} {self.robot} #{self.index}>"
+        return build_problem(parse_scenario(self.scenario, source=source))
 
 
 #: Sampling ranges [rad] beyond the joint limits clipped to +-pi: the UR5's shoulder lift keeps the upper arm
@@ -234,7 +235,8 @@ def make_ready_crossings(robot_name: str, n: int, seed: int = 0) -> list[Dynamic
             t_c = servo_time(length, u)
             ang = rng.uniform(0, 2 * math.pi)
             d = np.array([math.cos(ang), math.sin(ang), 0.0])
-            spec = {"name": "mover", "type": "box", "size": size, "position": [float(x) for x in cross - d * speed * t_c],
+            p0 = cross - d * speed * t_c
+            spec = {"name": "mover", "type": "box", "size": size, "position": [float(x) for x in p0],
                     "motion": {"type": "linear", "velocity": [float(x) for x in d * speed]}}
             sc = {"name": f"ready_{robot_name}_{i}", "robot": robot_name, "start": [float(x) for x in qs],
                   "obstacles": [BENCH, spec], "targets": [{"position": [float(x) for x in b], "tolerance": 0.005}],

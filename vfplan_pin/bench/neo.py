@@ -57,22 +57,33 @@ What comes from where:
   Jacobian in the shape's own frame at the shape's origin.
 * qpsolvers (``solve_qp(..., solver="quadprog")``): the QP.
 
-Infeasibility: the slack makes the equality always satisfiable, but a damper
-can ask for more than the joints can give within their speed limits (a link
-closer than ``d_s`` to a static obstacle by construction, such as the UR5's
-shoulder and upper-arm hulls 2-3 cm above the bench it stands on; an obstacle
-faster than the arm), or the dampers can conflict.  Each such cycle is counted
-in :attr:`NeoRun.infeasible_cycles` (per pair in
-:attr:`NeoRun.unsatisfiable_pairs`) and handled so: a damper the joints cannot
-meet on their own is detected before the solve and relaxed to a stopping
-distance of 0, ``-J_d qd <= xi d / (d_i - d_s) - n^T v_o`` (the approach is
-slowed down towards contact, never through it), or clipped at 0 ("do not
-approach any further") when even that cannot be met; if quadprog still reports no
-solution, the QP is solved again with every damper clipped at 0 (feasible with
-``qd = 0``); if that fails as well the controller commands zero velocity
-(:attr:`NeoRun.stopped_cycles`).  Damper rows whose distance the joints cannot
-change measurably (less than 1e-6 m/s at full speed: a geometry fixed to the
-world, a shoulder turning above the bench) are left out of the QP.  Point-cloud
+Collision pairs: every (moving robot geometry, obstacle part) pair, less the allowed
+contacts and the robot's mounting surface (the obstacle its base may touch, e.g. the
+bench) for the bodies of the first :attr:`NeoParams.mount_exempt_joints` joints: the
+UR5's shoulder hull sits 24 mm above its bench, inside ``d_s``, whatever the
+joints do, so its damper made every cycle infeasible (the authors' examples start
+the dampers at the first moving link; a deployment does not treat the plate the arm
+is bolted to as an obstacle of its shoulder).  Damper rows whose distance the
+joints cannot change measurably (less than 1e-6 m/s at full speed) are left out.
+
+Infeasibility: the slack makes the equality always satisfiable, but the
+dampers, the joint-limit dampers and the speed limits can conflict (a box coming
+at two links at once, a joint near its limit in the way of the escape).  The
+published method has no answer then; this peer keeps the obstacle dampers as
+published, velocity term included, and gives way in this order (each such cycle is
+counted in :attr:`NeoRun.infeasible_cycles`):
+
+1. the joint-limit dampers with a stopping angle of 0 (a joint still stops at its limit);
+2. the obstacle dampers elastic: one slack per damper row, its square weighted by
+   :data:`ELASTIC_WEIGHT` (the least violation, in the same escape directions;
+   counted in :attr:`NeoRun.elastic_cycles`, the violated pairs in
+   :attr:`NeoRun.unsatisfiable_pairs`);
+3. if quadprog still reports no solution (not seen), zero velocity
+   (:attr:`NeoRun.stopped_cycles`).
+
+An earlier fallback clipped every damper at 0 ("do not approach any further"):
+that drops the obstacle's velocity term, so the arm held still and was hit (4 of
+the 100 random problems, issue 23).  Point-cloud
 obstacles are not supported.
 """
 
@@ -124,12 +135,12 @@ class NeoStep(NamedTuple):
 
     Attributes:
         qd: Commanded joint velocities [rad/s].
-        outcome: 0: NEO's QP solved; 1: infeasible (a damper the joints cannot meet alone, or the QP
-            reported no solution), solved with the dampers clipped at 0; 2: that failed too, ``qd = 0``.
+        outcome: 0: NEO's QP solved; 1: infeasible, solved with the joint-limit dampers' stopping angle at 0;
+            2: solved with elastic obstacle dampers; 3: that failed too, ``qd = 0`` (see the module docstring).
         min_distance: Least signed distance among the pairs measured [m] (``inf``: none within ``di``).
         ee: End-effector position at ``q`` [m] (rtb).
-        unsatisfiable: The pairs (indices into :attr:`NeoController.pair_names`) whose damper the
-            joints could not meet on their own.
+        unsatisfiable: The pairs (indices into :attr:`NeoController.pair_names`) whose damper the elastic
+            solution violated (outcome 2).
     """
 
     qd: np.ndarray
@@ -192,16 +203,16 @@ class NeoRun:
         qd: (n-1, nq) commanded joint velocities [rad/s].
         cycle_us: (n-1,) wall time of each cycle's controller computation [us]: obstacle transforms,
             kinematics, distances, Jacobians, QP (and its re-solve on infeasibility).
-        infeasible_cycles: Cycles in which NEO's QP as posed had no solution: a damper the joints
-            cannot meet alone (then clipped at 0), or quadprog reporting no solution (then re-solved
-            with every damper clipped at 0); see the module docstring.
+        infeasible_cycles: Cycles in which NEO's QP as posed had no solution (then solved by the
+            fallback of the module docstring).
         reached_time_s: First time the end-effector was within tolerance of the target [s], or ``None``.
         status: ``"completed"`` or a short error text.
-        stopped_cycles: Cycles where even the clipped QP failed and zero velocity was commanded.
+        stopped_cycles: Cycles where even the elastic QP failed and zero velocity was commanded.
         min_distance: (n-1,) least signed distance [m] over the pairs the controller measured each
             cycle (``inf`` when none was within ``di``).
-        unsatisfiable_pairs: ``"link/obstacle"`` -> cycles in which that pair's damper could not be met
-            by the joints alone (counted in ``infeasible_cycles``; e.g. a shoulder within ``ds`` of the bench).
+        unsatisfiable_pairs: ``"link/obstacle"`` -> cycles in which the elastic solution violated that
+            pair's damper (counted in ``elastic_cycles``).
+        elastic_cycles: Cycles solved with elastic obstacle dampers (the fallback's step 2).
     """
 
     t: np.ndarray
