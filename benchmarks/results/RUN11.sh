@@ -3,6 +3,9 @@
 # seeds) after the NEO peer's fixes (elastic fallback keeping the obstacle's velocity term; the shoulder's bodies not
 # paired with the mounting bench).  250 Hz, 20 s per run, under the bench lock, resumable.
 # Run from the repository root, with the [neo] extra installed (pip install -e '.[neo]').
+# One BLAS thread: NEO's and the field's small matrices gain nothing from threads, and on the shared 2-core
+# machine threaded BLAS put 10+ ms spikes into NEO's cycle p99.
+export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 flock /tmp/vfplan-bench.lock .venv/bin/python -m benchmarks dynamic --families ready-crossing --robots ur5,panda \
     --methods neo,vf-extrapolate,vf --duration 20 --out benchmarks/results/dynamic_v2 --resume \
     > benchmarks/results/dynamic_v2/log_ready.txt 2>&1
