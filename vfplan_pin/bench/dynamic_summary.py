@@ -22,6 +22,9 @@ __all__ = ["BANDS", "speed_band", "summarise", "targets_table"]
 #: Speed bands [m/s] of the report.
 BANDS = ((0.1, 0.4), (0.4, 0.7), (0.7, 1.0))
 _ORDER = ("random", "ready-crossing")
+#: Clearances this close [mm] count as equal in the targets (the table's rounding; the UR5's shoulder over its
+#: bench, 24.0 mm, is many runs' minimum, measured to within 1e-6 mm differently).
+CLEARANCE_TIE_MM = 0.05
 
 
 def speed_band(speed: float) -> str:
@@ -153,7 +156,7 @@ def _targets(family: str) -> list[tuple[str, _Check]]:
         ("median min clearance of successes >= NEO's",
          lambda s, n: _cmp(s.clearance_mm, n.clearance_mm,
                            s.clearance_mm is not None and n.clearance_mm is not None
-                           and s.clearance_mm >= n.clearance_mm, f"{_f(s.clearance_mm, 1)} mm")),
+                           and s.clearance_mm >= n.clearance_mm - CLEARANCE_TIE_MM, f"{_f(s.clearance_mm, 1)} mm")),
         ("cycle p99 <= half of NEO's",
          lambda s, n: _cmp(s.p99, n.p99, s.p99 is not None and n.p99 is not None and s.p99 <= 0.5 * n.p99,
                            f"{_f(s.p99, 0)} us ({_ratio(s.p99, n.p99)}x)")),
