@@ -47,6 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vfplan_pin.bench import dynamic_summary
 from vfplan_pin.bench.dynamic_problems import (
     BENCH,
     FAMILIES,
@@ -57,7 +58,7 @@ from vfplan_pin.bench.dynamic_problems import (
     make_problems,
     make_ready_crossings,
 )
-from vfplan_pin.bench.dynamic_summary import BANDS, speed_band, summarise
+from vfplan_pin.bench.dynamic_summary import BANDS, speed_band
 from vfplan_pin.engine.problem import Problem
 from vfplan_pin.io.scenario import build_problem
 
@@ -97,6 +98,11 @@ VF_METHODS: dict[str, VfMethod] = {
     "vf-paper": VfMethod({}, paper_constants=True),
 }
 METHODS = (*VF_METHODS, "plan-once", "ompl-replan", "neo")
+
+
+def summarise(records) -> str:
+    """The summary of ``records`` (:func:`.dynamic_summary.summarise`), methods in :data:`METHODS` order."""
+    return dynamic_summary.summarise(records, METHODS)
 
 
 # ----------------------------------------------------------------------

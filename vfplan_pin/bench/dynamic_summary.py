@@ -89,22 +89,20 @@ def _groups(records: Sequence[dict]):
             yield fam, rb, [r for r in records if _family(r) == fam and r["robot"] == rb]
 
 
-def _methods(rs: Sequence[dict]) -> list[str]:
-    from vfplan_pin.bench.dynamic import METHODS
-
+def _methods(rs: Sequence[dict], order: Sequence[str]) -> list[str]:
     present = {r["method"] for r in rs}
-    return [m for m in METHODS if m in present] + sorted(present - set(METHODS))
+    return [m for m in order if m in present] + sorted(present - set(order))
 
 
-def summarise(records: Sequence[dict]) -> str:
-    """The markdown summary of ``records`` (see the module docstring)."""
+def summarise(records: Sequence[dict], order: Sequence[str] = ()) -> str:
+    """The markdown summary of ``records`` (see the module docstring); methods in ``order`` first, in that order."""
     lines: list[str] = []
     last_fam = None
     for fam, rb, rs in _groups(records):
         if fam != last_fam:
             lines += [f"## Family `{fam}`", ""]
             last_fam = fam
-        methods = _methods(rs)
+        methods = _methods(rs, order)
         st = {m: _Stats([r for r in rs if r["method"] == m]) for m in methods}
         neo = st.get("neo")
         n_prob = len({r["index"] for r in rs})
@@ -139,7 +137,7 @@ def summarise(records: Sequence[dict]) -> str:
                     cells.append(f"{sum(r['success'] for r in b)}/{len(b)}")
             lines.append(f"| {m} | " + " | ".join(cells) + " |")
         lines.append("")
-    lines += targets_table(records)
+    lines += targets_table(records, order)
     return "\n".join(lines)
 
 
@@ -172,12 +170,12 @@ def _targets(family: str) -> list[tuple[str, _Check]]:
                            None if s.unknown else s.towards == 0))] + both
 
 
-def targets_table(records: Sequence[dict]) -> list[str]:
+def targets_table(records: Sequence[dict], order: Sequence[str] = ()) -> list[str]:
     """Issue 23's targets, per family, robot and method other than NEO, each met or missed (NEO's own figure beside)."""
     groups = [(fam, rb, rs) for fam, rb, rs in _groups(records) if any(r["method"] == "neo" for r in rs)]
     if not groups:
         return []
-    methods = [m for m in _methods(records) if m != "neo"]
+    methods = [m for m in _methods(records, order) if m != "neo"]
     lines = ["## Targets (issue 23; against NEO in the same records)", "",
              "| family | robot | target | neo | " + " | ".join(methods) + " |",
              "|---|---|---|---|" + "---|" * len(methods)]
