@@ -60,10 +60,12 @@ def test_carrot_follows_the_path_within_the_limits():
 
 def test_run_method_records(ur5_problems):
     rec = dynamic.run_method(ur5_problems[0], "vf", duration_s=1.0)
-    for key in ("success", "reached", "collision", "time_to_goal_s", "min_clearance_m", "cycle_p99_us",
+    for key in ("success", "reached", "collision", "time_to_goal_s", "min_clearance_m", "min_clearance_moving_m",
+                "cycle_p99_us",
                 "missed_cycles", "band", "kind"):
         assert key in rec
     assert rec["method"] == "vf" and rec["cycle_p99_us"] > 0
+    assert rec["min_clearance_moving_m"] >= rec["min_clearance_m"] - 1e-4  # a subset of the judge's pairs
     with pytest.raises(ValueError, match="method"):
         dynamic.run_method(ur5_problems[0], "nope", duration_s=0.1)
 
@@ -71,7 +73,8 @@ def test_run_method_records(ur5_problems):
 def _rec(m, i, ttg, p99, ok=True, col=False, family="random", contact=None, clr=0.02):
     return {"family": family, "robot": "ur5", "index": i, "kind": "crossing", "speed": 0.5, "band": "0.4-0.7",
             "method": m, "success": ok, "reached": ok or col, "collision": col, "time_to_goal_s": ttg,
-            "min_clearance_m": clr, "cycle_p99_us": p99, "missed_cycles": 0, "contact": contact,
+            "min_clearance_m": clr, "min_clearance_moving_m": 2 * clr, "cycle_p99_us": p99, "missed_cycles": 0,
+            "contact": contact,
             "collision_pair": ["forearm_link", "mover"] if col else None}
 
 
@@ -92,7 +95,8 @@ def test_summary_ratios_are_against_neo_in_the_same_records():
     assert cells[1] == "2/2" and cells[2] == "1.00" and cells[3] == "0"
     assert cells[10] == "2.50" and cells[11] == "0.50"  # 2.5 / median(6, 4)
     assert cells[12] == "30.0" and cells[13] == "1.50"  # median(20, 40) mm / NEO's 20 mm
-    assert cells[14] == "150" and cells[15] == "0.25"  # 150 / median(500, 700)
+    assert cells[14] == "60.0"  # to the moving obstacle: median(40, 80) mm
+    assert cells[15] == "150" and cells[16] == "0.25"  # 150 / median(500, 700)
     om = _row(text, "ompl-replan")
     assert om[3:9] == ["1", "1", "0", "1", "0", "0"]  # one collision: towards, with the moving obstacle
 

@@ -127,6 +127,23 @@ def _judge(pb: Problem, ft: np.ndarray, fq: np.ndarray):
     return chk
 
 
+def _moving_clearance(pb: Problem, ft: np.ndarray, fq: np.ndarray) -> float | None:
+    """The arm's least signed distance to the moving obstacles over the judged trajectory [m] (``None``: none move)."""
+    from vfplan_pin.methods.online import space_time_check
+    from vfplan_pin.model.collision import CollisionChecker
+    from vfplan_pin.model.scene_motion import MovingScene
+
+    moving = [ob for ob in pb.obstacles if ob.spec.motion is not None]
+    if not moving:
+        return None
+    checker = CollisionChecker(pb.robot, moving, pb.scenario.allowed_contacts, self_collision=False)
+    scene = MovingScene(moving)
+    scene.attach(checker)
+    chk = space_time_check(checker, scene, ft, fq)
+    scene.update(0.0)
+    return float(chk.min_clearance_m)
+
+
 def _reach_time(pb: Problem, times: np.ndarray, qs: np.ndarray) -> float | None:
     tgt = np.asarray(pb.targets[-1].position)
     tol = float(pb.targets[-1].tolerance)
@@ -138,7 +155,11 @@ def _reach_time(pb: Problem, times: np.ndarray, qs: np.ndarray) -> float | None:
 
 
 def _record(pb: Problem, times, qs, cycle_s, chk, extra=None, fine=None) -> dict:
-    """The judged run as a JSON-safe record; ``fine``: the judged trajectory ``(times, qs)`` (for the contact)."""
+    """The judged run as a JSON-safe record.
+
+    ``fine``: the judged trajectory ``(times, qs)``, for the contact's kind and the clearance to the moving
+    obstacles (``min_clearance_moving_m``; the ``vf`` methods': Ruckig's reconstructed, see :func:`_fine_of_online`).
+    """
     from vfplan_pin.bench.dynamic_contact import contact_kind
 
     t_goal = _reach_time(pb, times, qs)
@@ -148,6 +169,7 @@ def _record(pb: Problem, times, qs, cycle_s, chk, extra=None, fine=None) -> dict
     contact = None
     if collided and fine is not None:
         contact = contact_kind(pb, fine[0], fine[1], chk.collision_time_s, tuple(chk.collision_pair))
+    moving_clr = _moving_clearance(pb, fine[0], fine[1]) if fine is not None else None
     return {
         "success": bool(t_goal is not None and not collided),
         "reached": t_goal is not None,
@@ -157,6 +179,7 @@ def _record(pb: Problem, times, qs, cycle_s, chk, extra=None, fine=None) -> dict
         "contact": contact,
         "time_to_goal_s": t_goal,
         "min_clearance_m": float(chk.min_clearance_m),
+        "min_clearance_moving_m": moving_clr,
         "cycle_median_us": float(np.median(cyc)) if len(cyc) else None,
         "cycle_p99_us": float(np.percentile(cyc, 99)) if len(cyc) else None,
         "missed_cycles": int(np.sum(cyc > period * 1e6)) if len(cyc) else None,
@@ -179,10 +202,9 @@ def run_method(dp: DynamicProblem, method: str, *, rate_hz: float = 250.0, durat
                                          **vm.options),
                        config=PlannerConfig() if vm.paper_constants else None)
         fine_t = np.arange(len(r.check.clearance_m)) * (1.0 / check_rate_hz)
-        fine_q = _fine_of_online(r, sub) if r.check.collision_time_s is not None else None
         rec = _record(pb, r.times, r.q, r.cycle_s, r.check,
                       {k: r.extra[k] for k in ("replans", "replans_found", "guard_halts") if k in r.extra},
-                      fine=None if fine_q is None else (fine_t, fine_q))
+                      fine=(fine_t, _fine_of_online(r, sub)))
     elif method == "plan-once":
         rec = _plan_once(dp, pb, rate_hz, duration_s, sub)
     elif method == "ompl-replan":

@@ -5,9 +5,10 @@ Per family and robot, one row per method: success; collisions, split by kind
 :mod:`vfplan_pin.bench.dynamic_contact`) and by what was touched (the moving
 obstacle, the static scene, the arm itself); runs that ended neither reached nor
 touching; the median time to goal and the median minimum clearance of the
-successes; the median over runs of each run's cycle-time p99, and the missed
-cycles (compute time over the period) summed over runs; the ``vs NEO`` columns
-divide by NEO's figure from the same records.  Then success per speed band, and
+successes (to anything, and to the moving obstacle alone); the median over
+runs of each run's cycle-time p99, and the missed cycles (compute time over the
+period) summed over runs; the ``vs NEO`` columns divide by NEO's figure from
+the same records.  Then success per speed band, and
 issue 23's targets (:func:`targets_table`), each marked met or missed.
 """
 
@@ -77,6 +78,8 @@ class _Stats:
         self.not_reached = sum((not r["reached"]) and not r["collision"] for r in rs)
         self.ttg = _median([r["time_to_goal_s"] for r in rs if r["success"]])
         self.clearance_mm = _median([r["min_clearance_m"] * 1e3 for r in rs if r["success"]])
+        self.moving_mm = _median([r["min_clearance_moving_m"] * 1e3 for r in rs
+                                  if r["success"] and r.get("min_clearance_moving_m") is not None])
         p99s = [r["cycle_p99_us"] for r in rs if r.get("cycle_p99_us") is not None]
         self.p99 = float(np.median(p99s)) if p99s else None
         self.missed = sum(r["missed_cycles"] or 0 for r in rs) if p99s else None
@@ -109,8 +112,9 @@ def summarise(records: Sequence[dict], order: Sequence[str] = ()) -> str:
         lines += [f"### {fam}: {rb} ({n_prob} problems)", "",
                   "| method | success | vs NEO | collisions | towards | at rest or receding | with the moving "
                   "obstacle | static | self | not reached | median time to goal [s] | vs NEO | median min clearance "
-                  "of successes [mm] | vs NEO | cycle p99 [us] (median over runs) | vs NEO | missed cycles |",
-                  "|---|" + "---|" * 16]
+                  "of successes [mm] | vs NEO | to the moving obstacle [mm] | cycle p99 [us] (median over runs) "
+                  "| vs NEO | missed cycles |",
+                  "|---|" + "---|" * 17]
         for m in methods:
             s = st[m]
             towards = f"{s.towards}" + (f" (+{s.unknown} unknown)" if s.unknown else "")
@@ -118,7 +122,8 @@ def summarise(records: Sequence[dict], order: Sequence[str] = ()) -> str:
                 f"| {m} | {s.ok}/{s.n} | {_ratio(s.ok, neo.ok if neo else None)} | {s.col} | {towards} | {s.rest} | "
                 f"{s.moving} | {s.static} | {s.self_} | {s.not_reached} | {_f(s.ttg, 2)} | "
                 f"{_ratio(s.ttg, neo.ttg if neo else None)} | {_f(s.clearance_mm, 1)} | "
-                f"{_ratio(s.clearance_mm, neo.clearance_mm if neo else None)} | {_f(s.p99, 0)} | "
+                f"{_ratio(s.clearance_mm, neo.clearance_mm if neo else None)} | {_f(s.moving_mm, 1)} | "
+                f"{_f(s.p99, 0)} | "
                 f"{_ratio(s.p99, neo.p99 if neo else None)} | {'n/a' if s.missed is None else s.missed} |")
         kinds = sorted({r["kind"] for r in rs})
         lines += ["", "Success by speed band [m/s]" + (" and kind" if len(kinds) > 1 else "") + ":", "",
