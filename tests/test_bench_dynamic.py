@@ -217,3 +217,17 @@ def test_contact_kind_towards_and_at_rest():
     c = contact_kind(pb, t, qs, chk.collision_time_s, chk.collision_pair)
     assert c["kind"] == "towards" and c["with"] == "static" and c["arm_approach_mps"] > 0.05
     assert np.linalg.norm(c["normal"]) == pytest.approx(1.0)
+
+
+def test_online_trajectory_reconstruction_matches_the_judge():
+    from vfplan_pin.config import OnlineOptions
+    from vfplan_pin.methods.online import run_online
+
+    dp = dynamic.make_ready_crossings("panda", 2, seed=0)[1]
+    pb = dp.problem()
+    r = run_online(pb, OnlineOptions(rate_hz=250, duration_s=1.0, time_scale=4.0))
+    fq = dynamic._fine_of_online(r, 4)
+    assert fq.shape == (len(r.check.clearance_m), pb.robot.nq)
+    chk = dynamic._judge(pb, np.arange(len(fq)) * 1e-3, fq)
+    assert np.abs(chk.clearance_m - r.check.clearance_m).max() < 1e-4
+    assert np.ptp(r.q[:, 0]) > 0.01  # the arm moved: the comparison means something

@@ -228,9 +228,9 @@ def run_method(dp: DynamicProblem, method: str, *, rate_hz: float = 250.0, durat
 def _fine_of_online(r, sub: int) -> np.ndarray:
     """The judged trajectory of an online run at the check rate: Ruckig's own between the control states.
 
-    ``run_online`` keeps only the control-rate states; between them the judge saw Ruckig's trajectory, which the
-    cubic Hermite segment per cycle through the states and velocities at its ends approximates (to a fraction of a
-    millimetre at the arm's jerk limits over a 4 ms cycle): enough for the contact's witness points and velocity.
+    ``run_online`` keeps only the control-rate states; between them the judge saw Ruckig's trajectory, which a
+    cubic Hermite segment per cycle through the states and velocities at its ends reproduces closely (the judge's
+    clearances again within 2 um on a Panda run; tests/test_bench_dynamic.py checks 0.1 mm).
     """
     n = len(r.times) - 1
     T = float(r.times[1] - r.times[0])
