@@ -6,10 +6,11 @@
 # One BLAS thread: NEO's and the field's small matrices gain nothing from threads, and on the shared 2-core
 # machine threaded BLAS put 10+ ms spikes into NEO's cycle p99.
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
-# First pass (the machine was loaded: ~8 s per run): the first 20 problems of each robot, so that both robots have
-# a baseline; the full commands below resume from it (the first 20 of 40 are the same problems, seeded by index).
+# First pass (the shared machine was loaded: 20-50 s per run): the first 15 problems of each robot, so that both
+# robots have a baseline; the commands below resume from it (the first 15 of 40 are the same problems, seeded by
+# index).  The committed runs.jsonl holds this pass.
 flock /tmp/vfplan-bench.lock .venv/bin/python -m benchmarks dynamic --families ready-crossing --robots ur5,panda \
-    --problems 20 --methods neo,vf-extrapolate,vf --duration 20 --out benchmarks/results/dynamic_v2 --resume \
+    --problems 15 --methods neo,vf-extrapolate,vf --duration 20 --out benchmarks/results/dynamic_v2 --resume \
     >> benchmarks/results/dynamic_v2/log_ready.txt 2>&1
 flock /tmp/vfplan-bench.lock .venv/bin/python -m benchmarks dynamic --families ready-crossing --robots ur5,panda \
     --methods neo,vf-extrapolate,vf --duration 20 --out benchmarks/results/dynamic_v2 --resume \
