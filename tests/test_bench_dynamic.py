@@ -150,9 +150,10 @@ def test_bench_refuses_an_unknown_family(capsys):
 
 
 def test_ready_crossings_start_ready_and_meet_the_servoed_end_effector():
-    from vfplan_pin.bench.dynamic_problems import READY, servo_time
+    from vfplan_pin.bench.dynamic_problems import READY, _base_path_clear, servo_time
 
     ps = dynamic.make_ready_crossings("panda", 4, seed=0)
+    assert ps[1].info["fraction"] != pytest.approx(0.48648, abs=1e-5)  # its first draw ran through the column
     assert [p.scenario for p in dynamic.make_ready_crossings("panda", 4, seed=0)] == [p.scenario for p in ps]
     for dp in ps:
         pb = dp.problem()
@@ -169,6 +170,7 @@ def test_ready_crossings_start_ready_and_meet_the_servoed_end_effector():
         np.testing.assert_allclose(centre[:2], on_line[:2], atol=1e-9)
         ch = CollisionChecker(pb.robot, pb.obstacles, pb.scenario.allowed_contacts, self_collision=False)
         assert min(d for _, o, d in ch.pair_distances(pb.start) if o == mover.name) > 0.1
+        assert _base_path_clear(dp.scenario, pb.start)
 
 
 def test_servo_time_is_the_capped_exponential():

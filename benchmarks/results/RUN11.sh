@@ -8,7 +8,10 @@
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 OUT=benchmarks/results/dynamic_v2
 # 1. (run) The first 15 ready-crossing problems of each robot, every method of the baseline (the shared machine
-#    was loaded: 15-50 s per run).  The first 15 of 40 are the same problems (seeded by index).
+#    was loaded: 15-50 s per run).  The first 15 of 40 are the same problems (seeded by index).  After this pass
+#    the generator learnt the base-path rule (the box keeps 5 cm from the base column, which no controller can
+#    move): of the 80 problems only Panda 1, 15, 17, 19 and 31 changed; Panda 1's three runs were dropped from
+#    runs.jsonl and this command run again (it ran only those).
 flock /tmp/vfplan-bench.lock .venv/bin/python -m benchmarks dynamic --families ready-crossing --robots ur5,panda \
     --problems 15 --methods neo,vf-extrapolate,vf --duration 20 --out $OUT --resume >> $OUT/log_ready.txt 2>&1
 # 2. (run) The random family, NEO only: its changes alter it (RUN9's vf-* rows stand; same problems, same seeds).

@@ -28,7 +28,9 @@ effector is a straight-line Cartesian interpolation at the end-effector servo
 speed of the reactive controllers (:func:`servo_time`: ``v = min(K e, 0.7 m/s)``
 with K = 1 /s, the law of NEO and rtb's ``p_servo`` that the NEO peer runs; it
 matches that peer's free runs within 0.1 s, and it does not change when a
-controller's code does).  The box is at least 0.1 m from the arm at t = 0.
+controller's code does).  The box is at least 0.1 m from the arm at t = 0, and
+its path keeps 5 cm from the bodies of the base and the first joint (which no
+controller can move out of its way; :func:`_base_path_clear`).
 """
 
 from __future__ import annotations
@@ -194,6 +196,40 @@ def make_problems(robot_name: str, n: int, seed: int = 0) -> list[DynamicProblem
     return out
 
 
+#: How far the box keeps from the bodies no joint can move out of its way (the base and the first joint's) [m],
+#: over the run (:data:`BASE_PATH_S`, sampled every :data:`BASE_PATH_STEP_S`), the arm at its start.
+BASE_PATH_CLEARANCE_M = 0.05
+BASE_PATH_S = 20.0
+BASE_PATH_STEP_S = 0.02
+
+
+def _base_path_clear(sc: dict, q) -> bool:
+    """Whether the moving box of scenario ``sc`` keeps :data:`BASE_PATH_CLEARANCE_M` from the arm's base bodies.
+
+    The bodies of the base and of the first joint (the Panda's column, the UR5's shoulder) can only turn about
+    the first axis: a box whose path runs through them meets every controller, whatever it does.
+    """
+    from vfplan_pin.model.collision import CollisionChecker
+    from vfplan_pin.model.scene_motion import MovingScene
+
+    pb = build_problem(parse_scenario(sc, source="<generator>"))
+    robot = pb.robot
+    mover = [ob for ob in pb.obstacles if ob.spec.motion is not None]
+    base = {lk for g, lk in zip(robot.collision_model.geometryObjects, robot.geometry_link, strict=True)
+            if int(g.parentJoint) <= 1}
+    checker = CollisionChecker(robot, mover, self_collision=False)
+    scene = MovingScene(mover)
+    scene.attach(checker)
+    try:
+        for t in np.arange(0.0, BASE_PATH_S, BASE_PATH_STEP_S):
+            scene.update(float(t))
+            if any(d < BASE_PATH_CLEARANCE_M for lk, _, d in checker.pair_distances(q) if lk in base):
+                return False
+        return True
+    finally:
+        scene.update(0.0)
+
+
 def servo_time(distance: float, fraction: float, gain: float = SERVO_GAIN,
                max_speed: float = SERVO_MAX_SPEED) -> float:
     """When a straight-line end effector servoed at ``v = min(gain e, max_speed)`` has covered ``fraction`` [s].
@@ -242,7 +278,7 @@ def make_ready_crossings(robot_name: str, n: int, seed: int = 0) -> list[Dynamic
                   "obstacles": [BENCH, spec], "targets": [{"position": [float(x) for x in b], "tolerance": 0.005}],
                   "planner": ONLINE_PLANNER}
             clr = _mover_clearance(sc, qs)
-            if clr is not None and clr > 0.1:
+            if clr is not None and clr > 0.1 and _base_path_clear(sc, qs):
                 break
         else:  # pragma: no cover - not reached for the shipped robots (checked by the tests)
             raise RuntimeError(f"ready-crossing {robot_name} #{i}: no crossing leaves the arm clear at t = 0")
