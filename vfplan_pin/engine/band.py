@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vfplan_pin.engine.loop import Engine
+from vfplan_pin.forces.arguments import count, number, real_array
 from vfplan_pin.model.paths import (
     CHECK_RESOLUTION,
     certify_path,
@@ -116,9 +117,23 @@ def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 10, spaci
 
     Returns:
         ``(path, report)``: the refined path (waypoints; the input's own where it was kept).
+
+    Raises:
+        ConfigError: ``path`` not an (N, nq) array of finite joint positions, or a
+            parameter out of its range (the ranges above; ``near``, ``margins`` >= 0 [m]).
     """
-    near = NEAR_M if near is None else float(near)
-    p = np.asarray(path, float)
+    n = engine.robot.nq
+    p = real_array(path, "refine_band.path", (None, n), f"finite joint positions [rad], shape (N, {n})")
+    iterations = count(iterations, "refine_band.iterations", "an integer >= 0")
+    spacing = number(spacing, "refine_band.spacing", "a finite joint spacing > 0 [rad]", low=0.0, low_open=True)
+    contraction = number(contraction, "refine_band.contraction", "a gain in (0, 0.5]", low=0.0, high=0.5,
+                         low_open=True)
+    step_rad = number(step_rad, "refine_band.step_rad", "a finite step > 0 [rad]", low=0.0, low_open=True)
+    er = number(er, "refine_band.er", "a speed ratio Er in [0, 1] (eq (10))", low=0.0, high=1.0)
+    near = NEAR_M if near is None else number(near, "refine_band.near", "a finite distance >= 0 [m]", low=0.0)
+    margins = tuple(number(m, "refine_band.margins", "finite clearances >= 0 [m]", low=0.0) for m in margins)
+    resolution = number(resolution, "refine_band.resolution", "a finite joint spacing > 0 [rad]", low=0.0,
+                        low_open=True)
     rep = BandReport(length_before_rad=path_length(p), smoothness_before=summed_squared_jerk(p))
     if len(p) < 2:
         rep.length_after_rad, rep.smoothness_after = rep.length_before_rad, rep.smoothness_before
@@ -145,9 +160,9 @@ def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 10, spaci
             # the field only where something is within NEAR_M (one boolean query); beyond, the springs alone
             if checker.in_collision(band[i], near, scene_only=True):
                 close[i] = True
-                state = kin.state(data, band[i], zero)
+                state = kin._state(data, band[i], zero)  # band[i] is finite: the checked input, moved and clipped
                 state.er = er
-                tau[i] = assembly.step(state, None).tau
+                tau[i] = assembly._step(state, None).tau
         lap = np.zeros_like(band)
         lap[1:-1] = band[:-2] - 2.0 * band[1:-1] + band[2:]
         move = contraction * lap + gain * tau

@@ -60,7 +60,9 @@ import numpy as np
 import pinocchio as pin
 
 from vfplan_pin.config import DynamicsParams
+from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces import kernels
+from vfplan_pin.forces.arguments import count, number, real_array, vector
 
 __all__ = ["SpringDamperDynamics", "critical_stiffness"]
 
@@ -72,12 +74,22 @@ class SpringDamperDynamics:
         model: Pinocchio model (``rigid_body`` mode uses its CRBA).
         params: Mode, dt, I, k_sp, beta.
         q_rest: Spring rest configuration [rad].
-        lower, upper: Joint limits [rad].
+        lower, upper: Joint limits [rad] (``-inf``/``inf``: none).
+
+    Raises:
+        ConfigError: ``params`` with per-joint vectors of another length than the model's joints,
+            an inertia <= 0 in ``paper`` mode, or ``q_rest``/``lower``/``upper`` that are not
+            ``nv`` numbers (``q_rest`` finite, ``lower <= upper``).
     """
 
     def __init__(self, model: pin.Model, params: DynamicsParams, q_rest: np.ndarray,
                  lower: np.ndarray, upper: np.ndarray):
+        if not isinstance(params, DynamicsParams):
+            raise ConfigError("SpringDamperDynamics.params", "a DynamicsParams", type(params).__name__)
         n = model.nv
+        if model.nq != n:
+            raise ConfigError("SpringDamperDynamics.model", "a model with nq == nv (revolute and prismatic joints)",
+                              f"nq={model.nq}, nv={n}")
         self.model = model
         self.data = model.createData()
         self.params = params
@@ -86,13 +98,18 @@ class SpringDamperDynamics:
         self.stiffness = np.array(params.stiffness_vector(n), dtype=float)
         self.damping = np.array(params.damping_vector(n), dtype=float)
         for name, v in (("inertia", self.inertia), ("stiffness", self.stiffness), ("damping", self.damping)):
-            if v.shape != (n,):
-                raise ValueError(f"DynamicsParams.{name}: expected {n} values, got {v.size}")
+            if v.shape != (n,) or not np.all(np.isfinite(v)):
+                raise ConfigError(f"DynamicsParams.{name}", f"{n} finite values (one per joint)", v.tolist())
         if params.mode == "paper" and not np.all(self.inertia > 0):
-            raise ValueError("DynamicsParams.inertia: expected values > 0 in paper mode")
-        self.q_rest = np.array(q_rest, dtype=float)
-        self.lower = np.asarray(lower, float)
-        self.upper = np.asarray(upper, float)
+            raise ConfigError("DynamicsParams.inertia", "values > 0 in paper mode", self.inertia.tolist())
+        self._n = n
+        self.q_rest = self._rest(q_rest, "SpringDamperDynamics.q_rest")
+        key = "SpringDamperDynamics"
+        self.lower = real_array(lower, f"{key}.lower", (n,), f"{n} lower joint limits [rad]", finite=False)
+        self.upper = real_array(upper, f"{key}.upper", (n,), f"{n} upper joint limits [rad]", finite=False)
+        if not np.all(self.lower <= self.upper):  # also refuses NaN
+            raise ConfigError(f"{key}.lower", "limits with lower <= upper, not NaN",
+                              [self.lower.tolist(), self.upper.tolist()])
         dt = self.dt
         self._lhs_diag = self.inertia + dt * self.damping + dt * dt * self.stiffness
         self._extra_diag = dt * self.damping + dt * dt * self.stiffness
@@ -101,26 +118,44 @@ class SpringDamperDynamics:
             # the kernel reads only M's upper triangle (some Pinocchio versions fill no more)
             self.inertia_scale = float(np.sum(self.inertia) / np.trace(pin.crba(model, self.data, self.q_rest)))
 
+    def _rest(self, q_rest: np.ndarray, key: str) -> np.ndarray:
+        return vector(q_rest, self._n, key, f"{self._n} finite joint positions [rad]").copy()
+
     def set_rest(self, q_rest: np.ndarray) -> None:
-        self.q_rest = np.array(q_rest, dtype=float)
+        """Move the springs' rest to ``q_rest`` [rad] (``nv`` finite values, or :class:`ConfigError`)."""
+        self.q_rest = self._rest(q_rest, "SpringDamperDynamics.set_rest.q_rest")
 
     def set_stiffness(self, stiffness: np.ndarray) -> None:
-        """Change k_sp [N m/rad] (e.g. to settle on a joint-space goal)."""
-        k = np.asarray(stiffness, float)
-        if k.shape != self.stiffness.shape or not np.all(k >= 0):
-            raise ValueError(f"stiffness: expected {self.stiffness.size} values >= 0")
+        """Change k_sp [N m/rad] (e.g. to settle on a joint-space goal): ``nv`` finite values >= 0."""
+        expected = f"{self._n} finite stiffnesses >= 0 [N m/rad]"
+        k = vector(stiffness, self._n, "SpringDamperDynamics.set_stiffness.stiffness", expected)
+        if not np.all(k >= 0):
+            raise ConfigError("SpringDamperDynamics.set_stiffness.stiffness", expected, k.tolist())
         self.stiffness = k.copy()
         dt = self.dt
         self._lhs_diag = self.inertia + dt * self.damping + dt * dt * self.stiffness
         self._extra_diag = dt * self.damping + dt * dt * self.stiffness
 
     def accelerationless_speed(self, tau: np.ndarray) -> np.ndarray:
-        """Steady joint speed tau / beta [rad/s] (for diagnostics)."""
+        """Steady joint speed tau / beta [rad/s] (for diagnostics; ``inf`` for a joint with no damping)."""
+        tau = vector(tau, self._n, "SpringDamperDynamics.accelerationless_speed.tau", f"{self._n} finite torques [N m]")
         with np.errstate(divide="ignore"):
             return np.where(self.damping > 0, tau / np.where(self.damping > 0, self.damping, 1.0), np.inf)
 
     def step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """One implicit step of eq (15).  Returns ``(q+, qd+)`` [rad, rad/s]."""
+        """One implicit step of eq (15).  Returns ``(q+, qd+)`` [rad, rad/s].
+
+        Raises:
+            ConfigError: ``q``, ``v`` or ``tau`` not ``nv`` finite numbers.
+        """
+        n, key = self._n, "SpringDamperDynamics.step"
+        q = vector(q, n, f"{key}.q", f"{n} finite joint positions [rad]")
+        v = vector(v, n, f"{key}.v", f"{n} finite joint velocities [rad/s]")
+        tau = vector(tau, n, f"{key}.tau", f"{n} finite joint torques [N m]")
+        return self._step(q, v, tau)
+
+    def _step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step` without the argument checks (the loops' per-iteration call)."""
         dt = self.dt
         if self.params.mode == "paper":
             q_new, v_new = np.empty_like(self.q_rest), np.empty_like(self.q_rest)
@@ -140,9 +175,18 @@ def critical_stiffness(params: DynamicsParams, nq: int, time_s: float = 1.0) -> 
     Never softer than ``I / (4 time_s^2)`` (so that a joint with zero damping
     still follows within about ``time_s`` [s]).  Used to track a moving rest
     configuration (path refinement) or settle on a goal configuration.
+
+    Raises:
+        ConfigError: ``time_s`` not a finite time > 0, ``nq`` < 1, or per-joint parameters of
+            another length than ``nq``.
     """
+    time_s = number(time_s, "critical_stiffness.time_s", "a finite time > 0 [s]", low=0.0, low_open=True)
+    nq = count(nq, "critical_stiffness.nq", "a number of joints >= 1", low=1)
     inertia = np.array(params.inertia_vector(nq), float)
     beta = np.array(params.damping_vector(nq), float)
+    for name, vec in (("inertia", inertia), ("damping", beta)):
+        if vec.shape != (nq,):
+            raise ConfigError(f"DynamicsParams.{name}", f"{nq} values (one per joint)", vec.tolist())
     with np.errstate(divide="ignore", invalid="ignore"):
         k = np.where(inertia > 0, beta * beta / (4.0 * np.where(inertia > 0, inertia, 1.0)), 0.0)
     return np.maximum(k, inertia / (4.0 * time_s * time_s))

@@ -30,6 +30,8 @@ from vfplan_pin.engine.eq15_dynamics import SpringDamperDynamics
 from vfplan_pin.engine.references import Reference
 from vfplan_pin.engine.result import Status
 from vfplan_pin.engine.trace import Trace
+from vfplan_pin.errors import ConfigError
+from vfplan_pin.forces.arguments import count, number, vector
 from vfplan_pin.forces.assemble import ForceAssembly
 from vfplan_pin.model.collision import CollisionChecker
 
@@ -62,6 +64,17 @@ class StopRule:
     check_every: int = 10
     keep_colliding_step: bool = True
 
+    def __post_init__(self) -> None:
+        count(self.max_iterations, "StopRule.max_iterations", "an integer >= 0")
+        count(self.stall_window, "StopRule.stall_window", "an integer >= 1", low=1)
+        count(self.check_every, "StopRule.check_every", "an integer >= 1", low=1)
+        number(self.stall_tolerance, "StopRule.stall_tolerance", "a finite number >= 0", low=0.0)
+        if self.max_time_s is not None:
+            number(self.max_time_s, "StopRule.max_time_s", "a finite time > 0 [s] or None", low=0.0, low_open=True)
+        if self.should_stop is not None and not callable(self.should_stop):
+            raise ConfigError("StopRule.should_stop", "a function of no arguments returning a bool, or None",
+                              type(self.should_stop).__name__)
+
 
 @dataclass
 class RunOutcome:
@@ -80,6 +93,11 @@ class RunOutcome:
     steps: int
 
 
+def _target(target: object) -> np.ndarray:
+    """A reference's target: 3 finite coordinates [m] (a custom :class:`Reference` may get it wrong)."""
+    return vector(target, 3, "Engine.run: reference.command(...).target", "3 finite coordinates [m] or None")
+
+
 class Engine:
     """Steps the VF dynamics for one robot in one scene.
 
@@ -88,10 +106,18 @@ class Engine:
         dynamics: Eq (15)'s parameters.
         checker: The exact collision test of each step's motion.
         step_check_rad: Joint spacing [rad] of that test when it samples.
+
+    Raises:
+        ConfigError: ``step_check_rad`` not a finite spacing > 0, or ``dynamics`` not a
+            :class:`~vfplan_pin.config.DynamicsParams`.
     """
 
     def __init__(self, assembly: ForceAssembly, dynamics: DynamicsParams, checker: CollisionChecker,
                  step_check_rad: float = STEP_CHECK_RAD):
+        step_check_rad = number(step_check_rad, "Engine.step_check_rad", "a finite joint spacing > 0 [rad]",
+                                low=0.0, low_open=True)
+        if not isinstance(dynamics, DynamicsParams):
+            raise ConfigError("Engine.dynamics", "a DynamicsParams", type(dynamics).__name__)
         self.assembly = assembly
         self.kinematics = assembly.kinematics
         self.robot = assembly.robot
@@ -102,14 +128,19 @@ class Engine:
         self.n_carriers = len(assembly.field.carrier_joints)
 
     def dynamics(self, rest: np.ndarray, stiffness: np.ndarray | None = None) -> SpringDamperDynamics:
-        """Eq (15) for this robot, the springs at ``rest`` [rad] (and ``stiffness`` [N m/rad], default the params')."""
+        """Eq (15) for this robot, the springs at ``rest`` [rad] (and ``stiffness`` [N m/rad], default the params').
+
+        Raises:
+            ConfigError: ``rest`` or ``stiffness`` not ``nq`` finite values (``stiffness`` >= 0).
+        """
         r = self.robot
         dyn = SpringDamperDynamics(r.model, self.dynamics_params, rest, r.lower, r.upper)
         if stiffness is not None:
-            dyn.set_stiffness(np.asarray(stiffness, float))
+            dyn.set_stiffness(stiffness)
         return dyn
 
     def new_trace(self) -> Trace:
+        """An empty :class:`~vfplan_pin.engine.trace.Trace` with this field's carriers."""
         return Trace(n_carriers=self.n_carriers)
 
     def run(self, q0: np.ndarray, reference: Reference, stop: StopRule, *, rest: np.ndarray | None = None,
@@ -128,11 +159,27 @@ class Engine:
 
         Returns:
             ``(outcome, trace)``.
+
+        Raises:
+            ConfigError: ``q0``, ``v0``, ``rest`` or ``stiffness`` not ``nq`` finite values, a
+                ``stop`` that is not a :class:`StopRule`, a ``reference`` without ``command``, or
+                ``dynamics`` of another robot.  They are checked once, here: the loop then steps
+                the unchecked pieces (``Kinematics._state``, ``ForceAssembly._step``,
+                ``SpringDamperDynamics._step``) on its own finite state.
         """
         kin, assembly, checker = self.kinematics, self.assembly, self.checker
         data = self.data
-        q = np.array(q0, dtype=float)
-        v = np.zeros(self.robot.nq) if v0 is None else np.array(v0, dtype=float)
+        n = self.robot.nq
+        q = vector(q0, n, "Engine.run.q0", f"{n} finite joint positions [rad]").copy()
+        v = np.zeros(n) if v0 is None else vector(v0, n, "Engine.run.v0", f"{n} finite joint velocities [rad/s]").copy()
+        if not isinstance(stop, StopRule):
+            raise ConfigError("Engine.run.stop", "a StopRule", type(stop).__name__)
+        if not callable(getattr(reference, "command", None)):
+            raise ConfigError("Engine.run.reference", "a Reference (with a command(step, q, state) method)",
+                              type(reference).__name__)
+        if dynamics is not None and (not isinstance(dynamics, SpringDamperDynamics) or dynamics.q_rest.shape != (n,)):
+            raise ConfigError("Engine.run.dynamics", f"a SpringDamperDynamics of this robot ({n} joints)",
+                              type(dynamics).__name__)
         dyn = dynamics or self.dynamics(q if rest is None else rest, stiffness)
         trace = trace if trace is not None else self.new_trace()
         trace.start(q)
@@ -143,10 +190,11 @@ class Engine:
         it = 0
         status = Status.MAX_ITERATIONS
         clock = time.perf_counter
+        last_target = None
         t_start = clock()
         while True:
             t0 = clock()
-            state = kin.state(data, q, v)
+            state = kin._state(data, q, v)
             trace.ee.append(state.ee)
             cmd = reference.command(base + it, q, state)
             if cmd is None:
@@ -172,8 +220,11 @@ class Engine:
                 dyn.set_rest(cmd.rest)
             if cmd.stiffness is not None:
                 dyn.set_stiffness(cmd.stiffness)
-            step = assembly.step(state, cmd.target, cmd.field_on)
-            q1, v1 = dyn.step(q, v, step.tau)
+            target = cmd.target
+            if target is not None and target is not last_target:  # a new target array: check it, once
+                target = last_target = _target(target)
+            step = assembly._step(state, target, cmd.field_on)
+            q1, v1 = dyn._step(q, v, step.tau)
             hit = checker.segment_in_collision(q, q1, self.step_check_rad)
             if hit and not stop.keep_colliding_step:
                 status = Status.COLLISION

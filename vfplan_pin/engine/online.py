@@ -36,6 +36,8 @@ import numpy as np
 from vfplan_pin.engine.loop import Engine
 from vfplan_pin.engine.references import Command, TargetSequence
 from vfplan_pin.engine.result import Target
+from vfplan_pin.errors import ConfigError
+from vfplan_pin.forces.arguments import number, vector
 
 __all__ = ["OnlineStepper", "CycleCost", "COST_PARTS", "HaltGuard"]
 
@@ -78,13 +80,20 @@ class HaltGuard:
 
     def __init__(self, checker, lookahead_s: float = 0.3, margin_m: float = 0.01):
         self.checker = checker
-        self.lookahead = float(lookahead_s)
-        self.margin = float(margin_m)
+        self.lookahead = number(lookahead_s, "HaltGuard.lookahead_s", "a finite time >= 0 [s]", low=0.0)
+        self.margin = number(margin_m, "HaltGuard.margin_m", "a finite distance >= 0 [m]", low=0.0)
         self.halts = 0
         self.slowdowns = 0
+        self._n = checker.robot.nq
 
     def scale(self, q: np.ndarray, qd: np.ndarray) -> float:
-        """The factor [0, 1] for the desired joint velocity ``qd`` [rad/s] at ``q`` [rad]."""
+        """The factor [0, 1] for the desired joint velocity ``qd`` [rad/s] at ``q`` [rad].
+
+        Raises :class:`ConfigError` unless ``q`` and ``qd`` are ``nq`` finite values.
+        """
+        n = self._n
+        q = vector(q, n, "HaltGuard.scale.q", f"{n} finite joint positions [rad]")
+        qd = vector(qd, n, "HaltGuard.scale.qd", f"{n} finite joint velocities [rad/s]")
         ch, m = self.checker, self.margin
         if not ch.in_collision(q + self.lookahead * qd, margin=m):
             return 1.0
@@ -110,18 +119,32 @@ class OnlineStepper:
         period_s: The control period T [s].
         velocity_limit, acceleration_limit: Per joint [rad/s], [rad/s^2] (the braking rule).
         velocity_margin: The fraction of the velocity limit ``qd*`` may use (the filter's headroom).
+
+    Raises:
+        ConfigError: a period or limit that is not finite and > 0, a margin outside (0, 1], a
+            ``start`` that is not ``nq`` finite values, or no targets.
     """
 
     def __init__(self, engine: Engine, start: np.ndarray, targets: Sequence[Target], period_s: float,
                  velocity_limit: np.ndarray, acceleration_limit: np.ndarray, velocity_margin: float = 0.95):
-        if not period_s > 0:
-            raise ValueError(f"period_s: expected a period > 0 [s], got {period_s}")
+        key, n = "OnlineStepper", engine.robot.nq
+        self.period = number(period_s, f"{key}.period_s", "a finite period > 0 [s]", low=0.0, low_open=True)
+        margin = number(velocity_margin, f"{key}.velocity_margin", "a fraction in (0, 1]", low=0.0, high=1.0,
+                        low_open=True)
+        vlim = vector(velocity_limit, n, f"{key}.velocity_limit", f"{n} finite joint speed limits > 0 [rad/s]")
+        alim = vector(acceleration_limit, n, f"{key}.acceleration_limit",
+                      f"{n} finite joint acceleration limits > 0 [rad/s^2]")
+        for name, lim in (("velocity_limit", vlim), ("acceleration_limit", alim)):
+            if not np.all(lim > 0):
+                raise ConfigError(f"{key}.{name}", f"{n} finite limits > 0", lim.tolist())
+        if not len(targets):
+            raise ConfigError(f"{key}.targets", "one target or more", 0)
         self.engine = engine
         self.robot = engine.robot
-        self.period = float(period_s)
-        self.vlim = np.asarray(velocity_limit, float) * float(velocity_margin)
-        self.alim = np.asarray(acceleration_limit, float)
-        self.dyn = engine.dynamics(np.asarray(start, float))
+        self._n = n
+        self.vlim = vlim * margin
+        self.alim = alim.copy()
+        self.dyn = engine.dynamics(start)
         self.reference = TargetSequence(targets, None, self.dyn.stiffness.copy(), self.dyn.inertia.copy())
         self.final_goal = np.asarray(targets[-1].position, float)
         self.reached = False
@@ -132,15 +155,18 @@ class OnlineStepper:
 
     def retarget(self, targets: Sequence[Target], rests: Sequence[np.ndarray]) -> None:
         """Drive through ``targets`` from now on, the springs at ``rests[i]`` while heading for target i
-        (the hybrid's reading of intermediate goals; the last target should be the goal)."""
+        (the hybrid's reading of intermediate goals; the last target should be the goal).
+
+        Raises :class:`ConfigError` for no targets, or rests that are not one per target.
+        """
         self.reference = TargetSequence(targets, rests, self.dyn.stiffness.copy(), self.dyn.inertia.copy())
-        self.dyn.set_rest(np.asarray(rests[0], float))
+        self.dyn.set_rest(rests[0])
         self.final_goal = np.asarray(targets[-1].position, float)
         self.reached = False
 
     def warm_up(self, q: np.ndarray) -> None:
         """One force evaluation at ``q`` at rest, with no effect on the run (compiles the kernels first)."""
-        state = self.engine.kinematics.state(self.data, np.asarray(q, float), np.zeros(self.robot.nq))
+        state = self.engine.kinematics.state(self.data, q, np.zeros(self.robot.nq))
         self.engine.assembly.step(state, self.final_goal, True)
 
     def step(self, k: int, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
@@ -148,12 +174,19 @@ class OnlineStepper:
 
         Fills :attr:`cost` (kinematics, distances, forces, dynamics) and sets
         :attr:`reached` once the last target has been reached (it stays set).
+
+        Raises:
+            ConfigError: ``q`` or ``qd`` not ``nq`` finite values (a measured state is checked every
+                cycle: about 2 us of the cycle).
         """
         clock = time.perf_counter
         eng = self.engine
         c = self.cost
         t0 = clock()
-        state = eng.kinematics.state(self.data, q, qd)
+        n = self._n
+        q = vector(q, n, "OnlineStepper.step.q", f"{n} finite measured joint positions [rad]")
+        qd = vector(qd, n, "OnlineStepper.step.qd", f"{n} finite measured joint velocities [rad/s]")
+        state = eng.kinematics._state(self.data, q, qd)
         t1 = clock()
         cmd: Command | None
         if self.reached:
@@ -170,11 +203,11 @@ class OnlineStepper:
         target = self.final_goal if cmd is None else cmd.target
         prox = self._proximity
         d0 = prox.seconds if prox is not None else 0.0
-        step = eng.assembly.step(state, target, True)
+        step = eng.assembly._step(state, target, True)
         t2 = clock()
         dist = (prox.seconds - d0) if prox is not None else 0.0
         v = qd * (self.period / self.dyn.dt)  # the arm's velocity, in eq (15)'s pseudo-time
-        q1, _ = self.dyn.step(q, v, step.tau)
+        q1, _ = self.dyn._step(q, v, step.tau)
         qd_des = (q1 - q) / self.period
         peak = np.max(np.abs(qd_des) / self.vlim) if qd_des.size else 0.0
         if peak > 1.0:

@@ -22,6 +22,8 @@ from typing import Protocol
 import numpy as np
 
 from vfplan_pin.engine.result import Target
+from vfplan_pin.errors import ConfigError
+from vfplan_pin.forces.arguments import number, point, vector
 from vfplan_pin.forces.base import RobotState
 
 __all__ = ["Command", "Reference", "TargetSequence", "GoalConfiguration", "CAPTURE_RADIUS_M"]
@@ -76,11 +78,36 @@ class TargetSequence:
         targets: The targets.
         rests: Optional spring rest configuration per target [rad]: when the run
             turns to target ``i`` the rest moves to ``rests[i]``.
-        base_stiffness, capture_stiffness: k_sp before and after a joint-space capture [N m/rad].
+        base_stiffness, capture_stiffness: k_sp before and after a joint-space capture [N m/rad]
+            (one per joint: their length is the robot's nq).
+
+    Raises:
+        ConfigError: no targets, an item that is not a :class:`Target`, rests or goal
+            configurations of another length than the stiffness vectors, or non-finite values.
     """
 
     def __init__(self, targets: Sequence[Target], rests: Sequence[np.ndarray] | None, base_stiffness: np.ndarray,
                  capture_stiffness: np.ndarray):
+        key = "TargetSequence"
+        if not len(targets) or not all(isinstance(t, Target) for t in targets):
+            raise ConfigError(f"{key}.targets", "one Target or more", [type(t).__name__ for t in targets])
+        k0 = np.asarray(base_stiffness)
+        n = k0.shape[0] if k0.ndim == 1 else -1
+        base_stiffness = vector(base_stiffness, n, f"{key}.base_stiffness", "finite stiffnesses >= 0 [N m/rad]")
+        capture_stiffness = vector(capture_stiffness, n, f"{key}.capture_stiffness",
+                                   f"{n} finite stiffnesses >= 0 [N m/rad]")
+        if np.any(base_stiffness < 0) or np.any(capture_stiffness < 0):
+            raise ConfigError(f"{key}.base_stiffness", "stiffnesses >= 0 [N m/rad]",
+                              [base_stiffness.tolist(), capture_stiffness.tolist()])
+        for i, t in enumerate(targets):
+            if t.configuration is not None and len(t.configuration) != n:
+                raise ConfigError(f"{key}.targets[{i}].configuration", f"{n} joint values", len(t.configuration))
+        if rests is not None:
+            if len(rests) != len(targets):
+                raise ConfigError(f"{key}.rests", f"one rest configuration per target ({len(targets)})", len(rests))
+            rests = [vector(r, n, f"{key}.rests[{i}]", f"{n} finite joint positions [rad]")
+                     for i, r in enumerate(rests)]
+        self._nq = n
         self.goals = [np.asarray(t.position, float) for t in targets]
         self.tols = [float(t.tolerance) for t in targets]
         self.jtols = [float(t.joint_tolerance) for t in targets]
@@ -95,6 +122,7 @@ class TargetSequence:
 
     @property
     def current(self) -> np.ndarray:
+        """The target being driven to (the last one once all are reached) [m]."""
         return self.goals[min(self.index, len(self.goals) - 1)]
 
     def _errors(self, q: np.ndarray, ee: np.ndarray) -> tuple[float, float]:
@@ -105,6 +133,9 @@ class TargetSequence:
         return err, (0.0 if qg is None else float(np.max(np.abs(q - qg))))
 
     def command(self, step: int, q: np.ndarray, state: RobotState) -> Command | None:
+        """This step's :class:`Command` at ``q`` (the state's own ``q``, or ``nq`` finite values), or ``None``."""
+        if q is not state.q:  # the engine passes the state's own (checked) q: nothing to check
+            q = vector(q, self._nq, "TargetSequence.command.q", f"{self._nq} finite joint positions [rad]")
         err, jerr = self._errors(q, state.ee)
         rest = stiffness = None
         switched = False
@@ -134,15 +165,24 @@ class GoalConfiguration:
     """A joint configuration: the springs rest at it, the end-effector is pulled to its FK.
 
     Reached within ``tol`` [rad] (Euclidean); progress is the joint distance [rad].
+
+    Raises:
+        ConfigError: ``q_goal`` not finite joint values, ``target`` not 3 finite coordinates [m],
+            or ``tol`` not a finite number > 0.
     """
 
     def __init__(self, q_goal: np.ndarray, target: np.ndarray, tol: float):
-        self.q_goal = np.asarray(q_goal, float)
-        self.target = np.asarray(target, float)
-        self.tol = float(tol)
+        key = "GoalConfiguration"
+        self.q_goal = vector(q_goal, np.size(q_goal), f"{key}.q_goal", "finite joint positions [rad]").copy()
+        self.target = point(target, f"{key}.target").copy()
+        self.tol = number(tol, f"{key}.tol", "a finite tolerance > 0 [rad]", low=0.0, low_open=True)
         self._first = True
 
     def command(self, step: int, q: np.ndarray, state: RobotState) -> Command | None:
+        """Pull to the goal's FK, springs at the goal; ``None`` once ``q`` is within ``tol`` of it."""
+        if q is not state.q:
+            n = len(self.q_goal)
+            q = vector(q, n, "GoalConfiguration.command.q", f"{n} finite joint positions [rad]")
         err = float(np.linalg.norm(q - self.q_goal))
         if err <= self.tol:
             return None

@@ -8,10 +8,13 @@ from __future__ import annotations
 
 import enum
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
+
+from vfplan_pin.errors import ConfigError
 
 __all__ = ["Status", "Target", "PlanResult", "MethodInfo"]
 
@@ -51,19 +54,30 @@ class Target:
     joint_tolerance: float = 0.01
 
     def __post_init__(self) -> None:
-        p = tuple(float(x) for x in self.position)
+        p = _reals(self.position, "position")
         if len(p) != 3 or not all(math.isfinite(x) for x in p):
-            raise ValueError(f"Target.position: expected 3 finite numbers, got {self.position!r}")
-        if not (self.tolerance > 0 and math.isfinite(self.tolerance)):
-            raise ValueError(f"Target.tolerance: expected a finite number > 0, got {self.tolerance!r}")
-        if not (self.joint_tolerance > 0 and math.isfinite(self.joint_tolerance)):
-            raise ValueError(f"Target.joint_tolerance: expected a finite number > 0, got {self.joint_tolerance!r}")
+            raise ConfigError("Target.position", "3 finite numbers [m]", self.position)
+        for name in ("tolerance", "joint_tolerance"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (float(v) > 0 and math.isfinite(v)):
+                raise ConfigError(f"Target.{name}", "a finite number > 0", v)
         object.__setattr__(self, "position", p)
         if self.configuration is not None:
-            c = tuple(float(x) for x in self.configuration)
+            c = _reals(self.configuration, "configuration")
             if not c or not all(math.isfinite(x) for x in c):
-                raise ValueError(f"Target.configuration: expected finite joint values, got {self.configuration!r}")
+                raise ConfigError("Target.configuration", "finite joint values [rad]", self.configuration)
             object.__setattr__(self, "configuration", c)
+
+
+def _reals(values: object, name: str) -> tuple[float, ...]:
+    """``values`` as a tuple of floats (numbers only: no strings, no nested sequences)."""
+    try:
+        out = tuple(float(x) for x in values)  # type: ignore[attr-defined]
+    except (TypeError, ValueError):
+        raise ConfigError(f"Target.{name}", "a sequence of numbers", values) from None
+    if any(isinstance(x, (str, bytes, bool)) for x in values):  # type: ignore[attr-defined]
+        raise ConfigError(f"Target.{name}", "a sequence of numbers", values)
+    return out
 
 
 class MethodInfo(Protocol):

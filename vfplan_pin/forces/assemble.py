@@ -11,9 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces import kernels
+from vfplan_pin.forces.arguments import point
 from vfplan_pin.forces.base import EllipsoidActivity, Field, FieldActivity, Kinematics, PointForces, RobotState
-from vfplan_pin.forces.eq01_04_attraction import AttractiveForce
+from vfplan_pin.forces.eq01_04_attraction import AttractiveForce, _attractive_force
 from vfplan_pin.forces.eq17_21_torques import PointForce, torques
 from vfplan_pin.forces.eq24_dmin_cancellation import cancellations
 
@@ -71,10 +73,19 @@ class ForceAssembly:
         attraction: The pull on the end-effector.
         field: The repulsive field.
         cancel_attraction: The reading of eq (24) (:attr:`~vfplan_pin.config.FieldParams.cancel_attraction`).
+
+    Raises:
+        ConfigError: an unknown ``cancel_attraction``, or parts made for different robots.
     """
 
     def __init__(self, kinematics: Kinematics, attraction: AttractiveForce, field: Field,
                  cancel_attraction: bool | str = True):
+        if cancel_attraction not in (True, False, "support"):
+            raise ConfigError("ForceAssembly.cancel_attraction", "true, false or 'support'", cancel_attraction)
+        robots = (kinematics.robot, attraction.robot, getattr(field, "robot", kinematics.robot))
+        if any(r.model.nv != kinematics.robot.model.nv for r in robots):
+            raise ConfigError("ForceAssembly", "a kinematics, attraction and field of one robot",
+                              ", ".join(r.name for r in robots))
         self.kinematics = kinematics
         self.robot = kinematics.robot
         self.attraction = attraction
@@ -86,6 +97,13 @@ class ForceAssembly:
         self._no_rep = PointForces.empty("field")
         self._cancel_code = {True: 1, "support": 2}.get(cancel_attraction, 0) if cancel_attraction else 0
         self._mask = np.zeros(self.robot.nq, dtype=np.int8)
+        self._shapes = ((len(kinematics.foci_slot), 2, 3), (6, self.robot.model.nv))
+
+    def _check(self, state: RobotState, target: np.ndarray | None, func: str) -> np.ndarray | None:
+        if not isinstance(state, RobotState) or (state.foci.shape, state.J.shape) != self._shapes:
+            raise ConfigError(f"ForceAssembly.{func}.state", f"a RobotState of {self.robot.name} (from its "
+                              "Kinematics.state)", type(state).__name__)
+        return None if target is None else point(target, f"ForceAssembly.{func}.target")
 
     def _parts(self, state: RobotState, target: np.ndarray | None, field_on: bool):
         att = self.attraction.compute(state, target) if target is not None else PointForces.empty("attraction")
@@ -104,8 +122,16 @@ class ForceAssembly:
 
         One compiled pass (:func:`~vfplan_pin.forces.kernels.step_torques`) over the same forces and
         the same eq (24) rule that :meth:`inspect` lists one by one (tested equal).
+
+        Raises:
+            ConfigError: ``target`` not ``None`` or 3 finite coordinates [m], or ``state`` not a
+                state of this robot.
         """
-        f_att = self.attraction.force(state, target) if target is not None else self._zero3
+        return self._step(state, self._check(state, target, "step"), field_on)
+
+    def _step(self, state: RobotState, target: np.ndarray | None, field_on: bool = True) -> Step:
+        """:meth:`step` without the argument checks (the loops' per-iteration call)."""
+        f_att = _attractive_force(target, state.ee, self.attraction.params) if target is not None else self._zero3
         if field_on:
             rep, act = self.field.repulsion(state)
             mode = self._cancel_code
@@ -118,8 +144,12 @@ class ForceAssembly:
         return Step(tau=tau, attraction=f_att, activity=act)
 
     def inspect(self, state: RobotState, target: np.ndarray) -> StepForces:
-        """Every force of one state as :class:`PointForce` s, with the torque (for inspection and tests)."""
-        att, f_att, rep, act, cancel, mask = self._parts(state, target, True)
+        """Every force of one state as :class:`PointForce` s, with the torque (for inspection and tests).
+
+        Raises:
+            ConfigError: as :meth:`step`.
+        """
+        att, f_att, rep, act, cancel, mask = self._parts(state, self._check(state, target, "inspect"), True)
         tau = torques(state.J, self.kinematics.support, ((att, None), (rep, None), (cancel, mask)), self.robot.nq)
         out = [PointForce(self.robot.ee_joint, state.ee.copy(), f_att.copy(), "attraction")]
         tag = getattr(self.field, "source_tag", "field")

@@ -28,7 +28,9 @@ import numpy as np
 import pinocchio as pin
 
 from vfplan_pin.config import FieldParams
+from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces import kernels
+from vfplan_pin.forces.arguments import check_robot, index, vector
 from vfplan_pin.model.robot import Robot
 
 __all__ = [
@@ -46,6 +48,7 @@ __all__ = [
 
 def support_velocity_indices(model: pin.Model, joint: int) -> tuple[int, ...]:
     """Velocity indices of the joints that carry ``joint``'s body (its support, the base excluded)."""
+    joint = index(joint, model.njoints, "support_velocity_indices.joint", f"a joint id in [0, {model.njoints})")
     return tuple(model.joints[j].idx_v + i for j in model.supports[joint] if j > 0 for i in range(model.joints[j].nv))
 
 
@@ -92,9 +95,14 @@ class Kinematics:
     that carry an ellipsoid or the end-effector; nothing else crosses from
     Pinocchio.  That is also the kinematic floor ``benchmarks/iteration_cost.py``
     compares an iteration with (:meth:`floor`).
+
+    Raises:
+        ConfigError: a robot whose Vmax or covers break eqs (10)-(11)
+            (:func:`~vfplan_pin.forces.arguments.check_robot`: Vmax <= 0, coincident foci, Kp <= 1).
     """
 
     def __init__(self, robot: Robot):
+        check_robot(robot)
         self.robot = robot
         model = robot.model
         self.model = model
@@ -120,14 +128,32 @@ class Kinematics:
         self._R = np.empty_like(self.ell_R_local)
         self._c = np.empty_like(self.ell_c_local)
         self._placements = np.zeros((len(joints), 4, 4))
+        self._nq, self._nv = model.nq, model.nv
+
+    def _check(self, data: pin.Data, q: np.ndarray, v: np.ndarray | None, func: str):
+        if not isinstance(data, pin.Data) or data.J.shape != (6, self._nv):
+            raise ConfigError(f"Kinematics.{func}.data", "a pinocchio.Data of the robot's model "
+                                                          "(robot.model.createData())", type(data).__name__)
+        q = vector(q, self._nq, f"Kinematics.{func}.q", f"{self._nq} finite joint positions [rad]")
+        if v is not None:
+            v = vector(v, self._nv, f"Kinematics.{func}.v", f"{self._nv} finite joint velocities [rad/s]")
+        return q, v
 
     def state(self, data: pin.Data, q: np.ndarray, v: np.ndarray) -> RobotState:
         """Kinematics, Jacobians, foci, end-effector position and velocity, Er at (q, v).
 
         The state's ``foci`` and ellipsoid placements are buffers of this object, overwritten by the
         next call (the engine uses one state per step); ``ee`` and ``ee_velocity`` are its own.
+
+        Raises:
+            ConfigError: ``q`` or ``v`` not ``nq`` finite numbers, or ``data`` not a ``pinocchio.Data``.
         """
-        J = self.floor(data, q)
+        q, v = self._check(data, q, v, "state")
+        return self._state(data, q, v)
+
+    def _state(self, data: pin.Data, q: np.ndarray, v: np.ndarray) -> RobotState:
+        """:meth:`state` without the argument checks (the loops' per-iteration call: q, v are theirs)."""
+        J = self._floor(data, q)
         P = self._placements
         foci, R, c = self._foci, self._R, self._c  # reused: a state is valid until the next one
         ee6 = np.empty(6)
@@ -138,7 +164,16 @@ class Kinematics:
 
     def floor(self, data: pin.Data, q: np.ndarray) -> np.ndarray:
         """The Pinocchio work alone: ``computeJointJacobians``, reading the placements the forces need
-        (into a buffer of this object) and ``data.J``, which it returns."""
+        (into a buffer of this object) and ``data.J``, which it returns.
+
+        Raises:
+            ConfigError: ``q`` not ``nq`` finite numbers, or ``data`` not a ``pinocchio.Data``.
+        """
+        q, _ = self._check(data, q, None, "floor")
+        return self._floor(data, q)
+
+    def _floor(self, data: pin.Data, q: np.ndarray) -> np.ndarray:
+        """:meth:`floor` without the argument checks."""
         pin.computeJointJacobians(self.model, data, q)
         P = self._placements
         oMi = data.oMi
@@ -201,6 +236,7 @@ class FieldActivity:
 
     @classmethod
     def idle(cls, n: int) -> FieldActivity:
+        """``n`` carriers with nothing near (``min_cx`` = inf, no force)."""
         return cls(np.full(n, np.inf), np.zeros(n), np.zeros(n, bool), np.zeros(n, bool), np.zeros((n, 3)))
 
 

@@ -14,7 +14,9 @@ import numpy as np
 import pinocchio as pin
 
 from vfplan_pin.config import FieldParams
+from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces import kernels
+from vfplan_pin.forces.arguments import check_robot, index, number, real_array
 from vfplan_pin.forces.base import FieldActivity, PointForces, RobotState, support_matrix
 from vfplan_pin.forces.proximity import ObstacleProximity
 from vfplan_pin.model.obstacles import Obstacle
@@ -39,10 +41,17 @@ class EllipsoidFieldForce:
         params: Kf, the Er -> 0 threshold.
         allowed_contacts: Accepted for the field contract (every field is built alike); the
             ellipsoids push from every obstacle (allowed contacts concern the collision check).
+
+    Raises:
+        ConfigError: a robot whose Vmax or covers break eqs (10)-(11) (coincident foci, Kp <= 1;
+            :func:`~vfplan_pin.forces.arguments.check_robot`), or ``params`` not a :class:`FieldParams`.
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], params: FieldParams,
                  allowed_contacts: Sequence[tuple[str, str]] = ()):
+        check_robot(robot)
+        if not isinstance(params, FieldParams):
+            raise ConfigError("EllipsoidFieldForce.params", "a FieldParams", type(params).__name__)
         self.robot = robot
         self.params = params
         self.obstacles = list(obstacles)
@@ -65,6 +74,7 @@ class EllipsoidFieldForce:
         self._twists = np.zeros((max(1, len(self.obstacles)), 9))
         self._support = np.zeros((robot.model.njoints, robot.nq), dtype=np.int8)
         self._vmax = float(robot.vmax)
+        self._shapes = ((len(self.carrier_joints), 2, 3), (6, robot.model.nv))
 
     def enable_relative_velocity(self, twists: np.ndarray, vmax: float | None = None) -> None:
         """Er of eq (10) per (link, obstacle): the link's speed relative to the obstacle.
@@ -76,19 +86,22 @@ class EllipsoidFieldForce:
         application point.  The culling reach uses Er = 1 (its bound).  ``vmax``: V_max of eq (10)
         [m/s] in the time the velocities are given in (default the robot file's).
         """
-        tw = np.asarray(twists, float)
-        if tw.shape != (len(self.obstacles), 9):
-            raise ValueError(f"twists: expected shape ({len(self.obstacles)}, 9), got {tw.shape}")
+        n = len(self.obstacles)
+        key = "EllipsoidFieldForce.enable_relative_velocity"
+        # not a copy: the array is the scene's, updated in place (a float64 (n, 9) array is taken as it is)
+        tw = real_array(twists, f"{key}.twists", (n, 9), f"finite twists, shape ({n}, 9) (one row per obstacle)")
+        if vmax is not None:
+            vmax = number(vmax, f"{key}.vmax", "a finite speed > 0 [m/s]", low=0.0, low_open=True)
         self._twists = tw
         self._support = support_matrix(self.robot.model)
         self._relative = True
         if vmax is not None:
-            if not vmax > 0:
-                raise ValueError(f"vmax: expected a speed > 0 [m/s], got {vmax}")
-            self._vmax = float(vmax)
+            self._vmax = vmax
 
     def world_foci(self, data: pin.Data, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Eqs (8)-(9): the foci of ellipsoid ``k`` in the world [m] (frames placed)."""
+        n = len(self.carrier_joints)
+        k = index(k, n, "EllipsoidFieldForce.world_foci.k", f"an ellipsoid index in [0, {n})")
         a, b = self.robot.ellipsoid_frame_ids[k]
         return data.oMf[a].translation.copy(), data.oMf[b].translation.copy()
 
@@ -97,12 +110,17 @@ class EllipsoidFieldForce:
 
         The returned forces are views into buffers that the next call reuses;
         rows whose part lost to another part of the same obstacle have zero force.
+        ``state`` comes from this robot's :meth:`~vfplan_pin.forces.base.Kinematics.state`
+        (checked there); a state of another robot raises :class:`ConfigError`.
         """
+        if (state.foci.shape, state.J.shape) != self._shapes:
+            raise ConfigError("EllipsoidFieldForce.repulsion.state", f"a state of {self.robot.name} (foci "
+                              f"{self._shapes[0]}, J {self._shapes[1]})", f"foci {state.foci.shape}, J {state.J.shape}")
         n = len(self.carrier_joints)
         if n == 0:
             return PointForces.empty("field"), FieldActivity.idle(0)
         reaches = 0.5 * self.lengths * (self.kp + (1.0 if self._relative else state.er))
-        c = self.proximity.candidates(state.foci, reaches, state.ellipsoid_rotation, state.ellipsoid_centre)
+        c = self.proximity._candidates(state.foci, reaches, state.ellipsoid_rotation, state.ellipsoid_centre)
         m = len(c)
         act = FieldActivity(min_cx=np.empty(n), force=np.empty(n), in_dmax=np.empty(n, bool),
                             in_dmin=np.empty(n, bool), deepest_point=np.zeros((n, 3)))
@@ -118,4 +136,5 @@ class EllipsoidFieldForce:
         return PointForces(bodies, points, forces, c.k, c.obstacle, "field"), act
 
     def compute(self, state: RobotState, target: np.ndarray) -> PointForces:
+        """The repulsions of :meth:`repulsion` (``target`` is not used)."""
         return self.repulsion(state)[0]

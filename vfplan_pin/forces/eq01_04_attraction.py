@@ -7,6 +7,10 @@
 
 Units: positions [m], ``k_s`` [1/m], forces [N].  The paper's Ks = 10 is per
 millimetre (see :mod:`vfplan_pin.config`), i.e. ``k_s = 1e4 / m``.
+
+Every public function here returns finite values for finite input and raises
+:class:`~vfplan_pin.errors.ConfigError` for a NaN, an infinity or a wrong shape
+(:mod:`vfplan_pin.forces.arguments`).
 """
 
 from __future__ import annotations
@@ -16,6 +20,8 @@ import math
 import numpy as np
 
 from vfplan_pin.config import AttractionParams
+from vfplan_pin.errors import ConfigError
+from vfplan_pin.forces.arguments import point
 from vfplan_pin.forces.base import PointForces, RobotState
 from vfplan_pin.model.robot import Robot
 
@@ -24,8 +30,8 @@ __all__ = ["target_distance", "attraction_magnitude", "attractive_force", "Attra
 
 def target_distance(p_target: np.ndarray, p_ee: np.ndarray) -> float:
     """Eq (1): distance S_t [m] from the end-effector to the target."""
-    d = np.asarray(p_target, float) - np.asarray(p_ee, float)
-    return math.sqrt(float(d @ d))
+    d = point(p_target, "target_distance.p_target") - point(p_ee, "target_distance.p_ee")
+    return math.hypot(*d.tolist())
 
 
 def attraction_magnitude(s_t: float, params: AttractionParams) -> float:
@@ -34,9 +40,17 @@ def attraction_magnitude(s_t: float, params: AttractionParams) -> float:
     Written as ``K_att * K_zero / (K_zero + exp(-K_s S_t))``, which equals eq (2)
     and never overflows.  It rises from ``K_att K_zero / (1 + K_zero)`` at the
     target to ``K_att`` far away; half of ``K_att`` is reached at
-    ``S_t = ln(1/K_zero) / K_s`` (0.69 mm with the paper preset).
+    ``S_t = ln(1/K_zero) / K_s`` (0.69 mm with the paper preset).  A negative
+    ``s_t`` counts as 0, ``+inf`` gives ``K_att``; NaN raises :class:`ConfigError`.
     """
-    e = math.exp(-params.k_s * max(float(s_t), 0.0))
+    s = float(s_t)
+    if math.isnan(s):
+        raise ConfigError("attraction_magnitude.s_t", "a distance [m] (not NaN)", s)
+    return _magnitude(s, params)
+
+
+def _magnitude(s_t: float, params: AttractionParams) -> float:
+    e = math.exp(-params.k_s * max(s_t, 0.0))
     return params.k_att * params.k_zero / (params.k_zero + e)
 
 
@@ -44,13 +58,25 @@ def attractive_force(p_target: np.ndarray, p_ee: np.ndarray, params: AttractionP
     """Eqs (1), (3), (4): the attractive force vector [N] on the end-effector.
 
     At the target itself (S_t = 0) the direction of eq (3) is undefined; the
-    force is then zero.
+    force is then zero.  Raises :class:`ConfigError` unless both points are 3
+    finite coordinates.
     """
-    tx, ty, tz = p_target[0] - p_ee[0], p_target[1] - p_ee[1], p_target[2] - p_ee[2]
+    return _attractive_force(point(p_target, "attractive_force.p_target"), point(p_ee, "attractive_force.p_ee"),
+                             params)
+
+
+def _attractive_force(p_target: np.ndarray, p_ee: np.ndarray, params: AttractionParams) -> np.ndarray:
+    """:func:`attractive_force` without the argument checks (the VF loop's call: its own finite points)."""
+    (ax, ay, az), (bx, by, bz) = p_target.tolist(), p_ee.tolist()  # Python floats: overflow gives inf, silently
+    tx, ty, tz = ax - bx, ay - by, az - bz
     s_t = math.sqrt(tx * tx + ty * ty + tz * tz)
     if s_t <= 1e-12:
         return np.zeros(3)
-    s = attraction_magnitude(s_t, params) / s_t
+    if not math.isfinite(s_t):  # |P_t - P_e| beyond 1e154 m: the squares (or, past 1e308 m, the difference)
+        tx, ty, tz = 0.5 * ax - 0.5 * bx, 0.5 * ay - 0.5 * by, 0.5 * az - 0.5 * bz
+        h = math.hypot(tx, ty, tz)  # half the distance: finite for finite points; there |F_att| = K_att
+        return np.array([tx / h, ty / h, tz / h]) * params.k_att
+    s = _magnitude(s_t, params) / s_t
     return np.array([tx * s, ty * s, tz * s])
 
 
@@ -68,10 +94,14 @@ class AttractiveForce:
         self._none = np.array([-1], dtype=np.int64)
 
     def force(self, state: RobotState, target: np.ndarray) -> np.ndarray:
-        """F_att [N] at the state's end-effector position (eqs (1)-(4))."""
-        return attractive_force(target, state.ee, self.params)
+        """F_att [N] at the state's end-effector position (eqs (1)-(4)).
+
+        Raises :class:`ConfigError` unless ``target`` is 3 finite coordinates [m].
+        """
+        return _attractive_force(point(target, "AttractiveForce.target"), state.ee, self.params)
 
     def compute(self, state: RobotState, target: np.ndarray) -> PointForces:
+        """The pull as one point force on the end-effector's body (see :meth:`force`)."""
         f = self.force(state, target)
         return PointForces(self._joint, state.ee.reshape(1, 3), f.reshape(1, 3), self._none, self._none,
                            "attraction")

@@ -47,8 +47,8 @@ and ``tests/test_field_corrections.py``):
 
 No function here returns NaN or raises ZeroDivisionError on finite input
 (coordinates below ~1e307 m in magnitude, so that differences do not
-overflow); NaN input raises :class:`~vfplan_pin.errors.ConfigError` (a
-``ValueError``).
+overflow); NaN input, and a point that is not 3 numbers, raises
+:class:`~vfplan_pin.errors.ConfigError` (a ``ValueError``).
 """
 
 from __future__ import annotations
@@ -58,6 +58,7 @@ import math
 import numpy as np
 
 from vfplan_pin.errors import ConfigError
+from vfplan_pin.forces.arguments import real_array
 
 __all__ = [
     "speed_ratio",
@@ -87,11 +88,12 @@ def speed_ratio(speed: float, vmax: float) -> float:
     return min(er, 1.0)
 
 
-def _point(p: np.ndarray, name: str, func: str) -> np.ndarray:
-    a = np.asarray(p, dtype=float)
-    if not np.all(np.isfinite(a)):
-        raise ConfigError(f"{func}.{name}", "finite coordinates [m]", a.tolist())
-    return a
+def _point(p: np.ndarray, name: str, func: str, many: bool = False) -> np.ndarray:
+    """3 finite coordinates [m] (``many``: also an (N, 3) array of points)."""
+    if many and np.ndim(p) == 2:
+        return real_array(p, f"{func}.{name}", (None, 3), "finite coordinates [m]: 3 numbers or an (N, 3) array")
+    return real_array(p, f"{func}.{name}", (3,), "finite coordinates [m]: 3 numbers" +
+                      (" or an (N, 3) array" if many else ""))
 
 
 def _axis(p1: np.ndarray, p2: np.ndarray, func: str) -> tuple[float, np.ndarray | None]:
@@ -128,7 +130,7 @@ def distance_ratio(p_ob: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> np.ndarr
     field) and 1.0 for P_ob == P1.  Raises :class:`ConfigError` for non-finite
     coordinates.
     """
-    p_ob = _point(p_ob, "p_ob", "distance_ratio")
+    p_ob = _point(p_ob, "p_ob", "distance_ratio", many=True)
     p1 = _point(p1, "p1", "distance_ratio")
     p2 = _point(p2, "p2", "distance_ratio")
     length, _ = _axis(p1, p2, "distance_ratio")

@@ -23,7 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces import kernels
+from vfplan_pin.forces.arguments import index, int_array, point, real_array
 from vfplan_pin.forces.base import PointForces
 
 __all__ = ["PointForce", "point_jacobian", "joint_torques", "torques"]
@@ -49,20 +51,45 @@ class PointForce:
     only: tuple[int, ...] | None = None
 
 
+def _joint(model: pin.Model, joint: object, key: str) -> int:
+    return index(joint, model.njoints, key, f"a joint id of the model, in [0, {model.njoints})")
+
+
 def point_jacobian(model: pin.Model, data: pin.Data, joint: int, point: np.ndarray) -> np.ndarray:
-    """Translational Jacobian (3, nv) of a world point fixed to ``joint``'s body."""
+    """Translational Jacobian (3, nv) of a world point fixed to ``joint``'s body.
+
+    Raises :class:`ConfigError` for a joint id outside the model (Pinocchio would read out of
+    bounds) or a point that is not 3 finite coordinates [m].
+    """
+    joint = _joint(model, joint, "point_jacobian.joint")
+    p = _point(point, "point_jacobian.point")
     J = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-    r = np.asarray(point, float) - data.oMi[joint].translation
+    r = p - data.oMi[joint].translation
     skew = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
     return J[:3] - skew @ J[3:]
 
 
+_point = point  # the module-level name: ``point`` is also an argument of point_jacobian
+
+
 def joint_torques(model: pin.Model, data: pin.Data, forces: Iterable[PointForce]) -> np.ndarray:
-    """Eq (20)/(21): ``tau = sum_k J_k(q)^T F_k`` [N m] over point forces."""
+    """Eq (20)/(21): ``tau = sum_k J_k(q)^T F_k`` [N m] over point forces.
+
+    Raises :class:`ConfigError` for a force on a joint outside the model, a point or force that is
+    not 3 finite numbers, or ``only`` indices outside ``[0, nv)``.
+    """
     # plain floats: for a handful of 3-vectors this is several times faster than numpy
     wrenches: dict[int, list[float]] = {}
     tau = np.zeros(model.nv)
-    for pf in forces:
+    checked = []
+    for k, pf in enumerate(forces):
+        key = f"joint_torques.forces[{k}]"
+        j = _joint(model, pf.joint, f"{key}.joint")
+        p, f = _point(pf.point, f"{key}.point"), _point(pf.force, f"{key}.force")
+        if pf.only is not None and not all(isinstance(i, int) and 0 <= i < model.nv for i in pf.only):
+            raise ConfigError(f"{key}.only", f"velocity indices in [0, {model.nv})", pf.only)
+        checked.append(PointForce(j, p, f, pf.source, pf.only))
+    for pf in checked:
         if pf.joint <= 0:
             continue  # a force on the fixed base produces no joint torque
         if pf.only is not None:
@@ -104,10 +131,25 @@ def torques(J: np.ndarray, support: np.ndarray, groups: Iterable[tuple[PointForc
         groups: ``(forces, mask)`` pairs; ``mask`` (nv,) 0/1 limits the joints
             that group may move (eq (24), ``support`` reading), ``None`` for all.
         nv: Number of joint velocities.
+
+    Raises:
+        ConfigError: arrays of other shapes (the kernel reads them unchecked), a body outside
+            ``support``, or a point or force that is not finite.
     """
+    J = real_array(J, "torques.J", (6, nv), f"a finite Jacobian of shape (6, {nv})")
+    support = int_array(support, "torques.support", (None, nv), f"a 0/1 support matrix of shape (njoints, {nv})",
+                        np.int8)
     tau = np.zeros(nv)
-    for pf, mask in groups:
-        if len(pf):
-            kernels.accumulate_torques(J, support, pf.joint, pf.point, pf.force, _NO_MASK if mask is None else mask,
-                                       tau)
+    for g, (pf, mask) in enumerate(groups):
+        if not len(pf):
+            continue
+        key, m = f"torques.groups[{g}]", len(pf)
+        joint = int_array(pf.joint, f"{key}.joint", (m,), f"{m} body ids", np.int64)
+        if joint.size and (joint.min() < 0 or joint.max() >= support.shape[0]):
+            raise ConfigError(f"{key}.joint", f"body ids in [0, {support.shape[0]})", joint.tolist())
+        pts = real_array(pf.point, f"{key}.point", (m, 3), f"finite points [m], shape ({m}, 3)")
+        fs = real_array(pf.force, f"{key}.force", (m, 3), f"finite forces [N], shape ({m}, 3)")
+        mask = _NO_MASK if mask is None else int_array(mask, f"{key}.mask", (nv,), f"{nv} 0/1 joint flags", np.int8)
+        kernels.accumulate_torques(J, support, joint, pts, fs, mask, tau)
     return tau
+

@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from vfplan_pin.errors import ConfigError
+from vfplan_pin.forces.arguments import int_array, point, real_array
 from vfplan_pin.forces.base import FieldActivity, PointForces
 
 __all__ = ["cancellations"]
@@ -51,7 +53,25 @@ def cancellations(mode: bool | str, f_att: np.ndarray, activity: FieldActivity, 
     Returns:
         ``(forces, mask)``: ``mask`` is ``None`` (literal mode) or the (nv,)
         0/1 joints the cancellation may move (``support`` mode).
+
+    Raises:
+        ConfigError: an unknown ``mode``, ``f_att`` or ``ee`` not 3 finite numbers, or arrays whose
+            shapes disagree (one carrier per row of ``activity``, bodies within ``support``).
     """
+    if mode not in (True, False, "support"):
+        raise ConfigError("cancellations.mode", "true, false or 'support' (FieldParams.cancel_attraction)", mode)
+    f_att, ee = point(f_att, "cancellations.f_att"), point(ee, "cancellations.ee")
+    n = len(activity.in_dmin)
+    carrier_joints = int_array(carrier_joints, "cancellations.carrier_joints", (n,),
+                               f"{n} body ids (one per carrier of the activity)", np.int64)
+    support = int_array(support, "cancellations.support", (None, None), "a 0/1 support matrix of shape (njoints, nv)",
+                        np.int8)
+    if n and (carrier_joints.min() < 0 or carrier_joints.max() >= support.shape[0] or
+              not 0 <= ee_joint < support.shape[0]):
+        raise ConfigError("cancellations.carrier_joints", f"body ids in [0, {support.shape[0]})",
+                          carrier_joints.tolist() + [ee_joint])
+    real_array(activity.deepest_point, "cancellations.activity.deepest_point", (n, 3),
+               f"finite points [m], shape ({n}, 3)")
     if not mode or not activity.in_dmin.any() or not (f_att[0] or f_att[1] or f_att[2]):
         return _NONE, None
     hit = np.flatnonzero(activity.in_dmin)

@@ -36,6 +36,8 @@ import numpy as np
 import pinocchio as pin
 
 from vfplan_pin.config import FieldParams
+from vfplan_pin.errors import ConfigError
+from vfplan_pin.forces.arguments import check_robot, count
 from vfplan_pin.forces.base import FieldActivity, PointForces, RobotState
 from vfplan_pin.forces.eq10_14_ellipsoid_field import repulsion_magnitude
 from vfplan_pin.model.collision import CollisionChecker
@@ -47,7 +49,14 @@ __all__ = ["ExactDistanceForce", "link_margins"]
 
 
 def link_margins(robot: Robot, n: int = 2000) -> dict[int, tuple[float, float, float]]:
-    """``{joint: (kp, s, l)}`` for every moving link with geometry (see the module docstring)."""
+    """``{joint: (kp, s, l)}`` for every moving link with geometry (see the module docstring).
+
+    ``n`` (>= 1) surface points are sampled per link.  Raises :class:`ConfigError` for a robot whose
+    covers break eqs (10)-(11) (:func:`~vfplan_pin.forces.arguments.check_robot`: ``l`` divides by
+    ``sqrt(Kp^2 - 1)`` and by ``|L|``).
+    """
+    check_robot(robot)
+    n = count(n, "link_margins.n", "a whole number of surface points >= 1", low=1)
     per_joint: dict[int, tuple[float, float, float]] = {}
     for k, e in enumerate(robot.ellipsoids):
         j = robot.ellipsoid_joint[k]
@@ -87,6 +96,8 @@ class ExactDistanceForce:
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], params: FieldParams,
                  allowed_contacts: Sequence[tuple[str, str]] = ()):
+        if not isinstance(params, FieldParams):
+            raise ConfigError("ExactDistanceForce.params", "a FieldParams", type(params).__name__)
         self.robot = robot
         self.params = params
         self.obstacles = list(obstacles)
@@ -107,9 +118,17 @@ class ExactDistanceForce:
                 if len(idx):
                     groups.append((oi, idx))
             self._groups.append(groups)
+        self._nv = robot.model.nv
 
     def repulsion(self, state: RobotState) -> tuple[PointForces, FieldActivity]:
-        """One force per (link, obstacle) at the closest pair's witness point, and each link's activity."""
+        """One force per (link, obstacle) at the closest pair's witness point, and each link's activity.
+
+        ``state`` comes from this robot's :meth:`~vfplan_pin.forces.base.Kinematics.state` (checked
+        there); a state of another robot raises :class:`ConfigError`.
+        """
+        if state.J.shape != (6, self._nv):
+            raise ConfigError("ExactDistanceForce.repulsion.state", f"a state of {self.robot.name} (J (6, {self._nv}))",
+                              f"J {state.J.shape}")
         chk = self.checker
         gm, gd = chk.geometry_model, chk.geometry_data
         pin.updateGeometryPlacements(self.robot.model, state.data, gm, gd)
@@ -158,4 +177,5 @@ class ExactDistanceForce:
                            np.array(obstacles, np.int64), "exact"), act
 
     def compute(self, state: RobotState, target: np.ndarray) -> PointForces:
+        """The repulsions of :meth:`repulsion` (``target`` is not used)."""
         return self.repulsion(state)[0]

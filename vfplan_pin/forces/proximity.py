@@ -36,7 +36,9 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces import kernels
+from vfplan_pin.forces.arguments import MIN_FOCAL_DISTANCE_M, index, number, point, real_array
 from vfplan_pin.model.obstacles import Obstacle
 
 __all__ = ["ObstacleProximity", "Candidates"]
@@ -73,12 +75,24 @@ class ObstacleProximity:
 
     Args:
         obstacles: The scene's obstacles (their Coal shapes stay referenced here).
-        segment_lengths: |L| of each ellipsoid [m].
-        kps: Kp of each ellipsoid [-].
+        segment_lengths: |L| of each ellipsoid [m], each at least
+            :data:`~vfplan_pin.forces.arguments.MIN_FOCAL_DISTANCE_M`.
+        kps: Kp of each ellipsoid [-], each > 1.
+
+    Raises:
+        ConfigError: lengths or Kps of another count, not finite, or out of range.
     """
 
     def __init__(self, obstacles: Sequence[Obstacle], segment_lengths: Sequence[float] | np.ndarray,
                  kps: Sequence[float] | np.ndarray):
+        lengths = real_array(segment_lengths, "ObstacleProximity.segment_lengths", (None,),
+                             "finite focal distances |L| [m], one per ellipsoid")
+        kps = real_array(kps, "ObstacleProximity.kps", (len(lengths),), f"{len(lengths)} finite Kp (one per length)")
+        if np.any(lengths < MIN_FOCAL_DISTANCE_M):
+            raise ConfigError("ObstacleProximity.segment_lengths", f"focal distances >= {MIN_FOCAL_DISTANCE_M:g} m "
+                              "(a zero-length cover repels nothing)", lengths.tolist())
+        if np.any(kps <= 1.0):
+            raise ConfigError("ObstacleProximity.kps", "Kp > 1 for every ellipsoid", kps.tolist())
         self.obstacles = list(obstacles)
         parts: list[tuple[int, object, coal.Transform3s]] = []
         lo, hi = [], []
@@ -104,11 +118,11 @@ class ObstacleProximity:
         #: each obstacle's centre (where eq (13) looks from when P_ob lies on the link segment) [m]
         self.centres = np.array([np.mean([pl.translation for pl in ob.placements], axis=0) if ob.points is None
                                   else ob.points.mean(axis=0) for ob in self.obstacles]).reshape(-1, 3)
-        self.n_ell = n_ell = len(segment_lengths)
-        self.lengths = np.asarray(segment_lengths, float)
+        self.n_ell = n_ell = len(lengths)
+        self.lengths = lengths
         # D_min as a Coal ellipsoid, major axis along local z: a = Kp L / 2, b = sqrt(a^2 - (L/2)^2)
         self._ellipsoids = []
-        for L, kp in zip(segment_lengths, kps, strict=True):
+        for L, kp in zip(lengths, kps, strict=True):
             a = 0.5 * float(kp) * float(L)
             b = math.sqrt(max(a * a - 0.25 * float(L) ** 2, 1e-12))
             self._ellipsoids.append(coal.Ellipsoid(b, b, a))
@@ -135,6 +149,9 @@ class ObstacleProximity:
         :class:`~vfplan_pin.model.scene_motion.MovingScene`); the culling boxes and the centres
         are copies, refreshed here.
         """
+        n = len(self.obstacles)
+        indices = [index(oi, n, "ObstacleProximity.obstacles_moved.indices", f"obstacle indices in [0, {n})")
+                   for oi in indices]
         for oi in indices:
             ob = self.obstacles[oi]
             rows = self._obstacle_rows.get(oi)
@@ -157,7 +174,20 @@ class ObstacleProximity:
             foci: World foci, shape (n_ell, 2, 3) [m].
             reaches: Bounding radius of each D_max about its centre, shape (n_ell,) [m].
             rotations, centres: Each D_min's world placement, (n_ell, 3, 3) and (n_ell, 3).
+
+        Raises:
+            ConfigError: an argument of another shape, or not finite.
         """
+        n, key = self.n_ell, "ObstacleProximity.candidates"
+        foci = real_array(foci, f"{key}.foci", (n, 2, 3), f"finite foci [m], shape ({n}, 2, 3)")
+        reaches = real_array(reaches, f"{key}.reaches", (n,), f"{n} finite radii [m]")
+        rotations = real_array(rotations, f"{key}.rotations", (n, 3, 3), f"finite rotations, shape ({n}, 3, 3)")
+        centres = real_array(centres, f"{key}.centres", (n, 3), f"finite centres [m], shape ({n}, 3)")
+        return self._candidates(foci, reaches, rotations, centres)
+
+    def _candidates(self, foci: np.ndarray, reaches: np.ndarray, rotations: np.ndarray,
+                    centres: np.ndarray) -> Candidates:
+        """:meth:`candidates` without the argument checks (the field's per-iteration call)."""
         t_start = time.perf_counter()
         m = 0
         if self._part_tf:
@@ -206,7 +236,17 @@ class ObstacleProximity:
         """``(obstacle, P_ob, Cx)`` of every obstacle near ellipsoid ``k`` at foci (p1, p2): its part of smallest Cx.
 
         For inspection and tests (the field kernel makes the same choice).
+
+        Raises:
+            ConfigError: ``k`` out of range, a focus not 3 finite coordinates, foci closer than
+                :data:`~vfplan_pin.forces.arguments.MIN_FOCAL_DISTANCE_M`, or ``reach`` not finite >= 0.
         """
+        key = "ObstacleProximity.nearest"
+        k = index(k, self.n_ell, f"{key}.k", f"an ellipsoid index in [0, {self.n_ell})")
+        p1, p2 = point(p1, f"{key}.p1"), point(p2, f"{key}.p2")
+        if not float(np.linalg.norm(p2 - p1)) >= MIN_FOCAL_DISTANCE_M:
+            raise ConfigError(f"{key}.p2", f"a focus at least {MIN_FOCAL_DISTANCE_M:g} m from p1", p2.tolist())
+        reach = number(reach, f"{key}.reach", "a finite radius >= 0 [m]", low=0.0)
         foci = np.full((self.n_ell, 2, 3), 1e9)  # far away: nothing near the other ellipsoids
         foci[:, 1, 0] += 1.0
         foci[k, 0], foci[k, 1] = p1, p2
@@ -217,7 +257,7 @@ class ObstacleProximity:
         R[k] = pin.Quaternion.FromTwoVectors(_EZ, u).matrix()
         c = np.zeros((self.n_ell, 3))
         c[k] = 0.5 * (p1 + p2)
-        cand = self.candidates(foci, reaches, R, c)
+        cand = self._candidates(foci, reaches, R, c)
         L = float(np.linalg.norm(p2 - p1))
         best: dict[int, tuple[int, np.ndarray, float]] = {}
         for j in range(len(cand)):

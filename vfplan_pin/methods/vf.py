@@ -27,6 +27,7 @@ from vfplan_pin.engine.references import CAPTURE_RADIUS_M, TargetSequence
 from vfplan_pin.engine.result import PlanResult, Status, Target
 from vfplan_pin.engine.trace import Trace, result_from_trace
 from vfplan_pin.errors import InputError
+from vfplan_pin.forces.arguments import real_array, vector
 from vfplan_pin.forces.assemble import StepForces
 from vfplan_pin.forces.ellipsoid_force import EllipsoidFieldForce
 from vfplan_pin.model.collision import CollisionChecker
@@ -34,6 +35,10 @@ from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.robot import Robot
 
 __all__ = ["VirtualForcePlanner", "StepForces", "CAPTURE_RADIUS_M", "STEP_CHECK_RAD"]
+
+
+def _api_error(key: str, expected: str, got: object) -> InputError:
+    return InputError("<api>", key, expected, got)
 
 
 class VirtualForcePlanner:
@@ -65,11 +70,18 @@ class VirtualForcePlanner:
 
     # ------------------------------------------------------------------
     def step_forces(self, q: np.ndarray, v: np.ndarray, target: np.ndarray) -> StepForces:
-        """Build step: every force and the joint torque at state (q, v)."""
-        q = np.asarray(q, float)
-        state = self.engine.kinematics.state(self.data, q, np.asarray(v, float))
+        """Build step: every force and the joint torque at state (q [rad], v [rad/s]) towards ``target`` [m].
+
+        Raises:
+            InputError: ``q`` or ``v`` not ``nq`` finite numbers, or ``target`` not 3 (naming the argument).
+        """
+        n, err = self.robot.nq, _api_error
+        q = vector(q, n, "q", f"{n} finite joint positions [rad] for {self.robot.name}", error=err)
+        v = vector(v, n, "v", f"{n} finite joint velocities [rad/s] for {self.robot.name}", error=err)
+        target = vector(target, 3, "target", "3 finite coordinates [m]", error=err)
+        state = self.engine.kinematics.state(self.data, q, v)
         pin.updateFramePlacements(self.robot.model, self.data)  # for inspecting frames (world_foci)
-        return self.engine.assembly.inspect(state, np.asarray(target, float))
+        return self.engine.assembly.inspect(state, target)
 
     def check_start(self, q: np.ndarray, source: str = "<api>", key_path: str = "start") -> None:
         """Raise :class:`InputError` for a start outside the limits or in collision."""
@@ -124,10 +136,12 @@ class VirtualForcePlanner:
                 (the hybrid method puts it at each waypoint's configuration).
         """
         robot = self.robot
-        q = np.array(start, dtype=float)
+        q = real_array(start, "start", (None,), "joint values [rad]", finite=False, error=_api_error).copy()
         self.check_start(q)
         if not targets:
             raise InputError("<api>", "targets", "at least one target")
+        if not all(isinstance(t, Target) for t in targets):
+            raise InputError("<api>", "targets", "Target objects", [type(t).__name__ for t in targets])
         if rests is not None and len(rests) != len(targets):
             raise InputError("<api>", "rests", f"one rest configuration per target ({len(targets)})", f"{len(rests)}")
         for i, t in enumerate(targets):

@@ -24,6 +24,7 @@ not an exception.
 
 from __future__ import annotations
 
+import enum
 import math
 import time
 from dataclasses import dataclass, field
@@ -31,15 +32,32 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from vfplan_pin.errors import ConfigError
 from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.model.robot import Robot, reach_bound
 
-__all__ = ["IKResult", "solve_ik", "IK_STATUSES"]
+__all__ = ["IKResult", "IKStatus", "solve_ik", "IK_STATUSES"]
 
-#: ``ok``: at least one solution; ``unreachable``: no restart came within ``tol``
-#: (out of reach, or only reachable outside the joint limits); ``no_collision_free``:
-#: configurations reach the target but every one of them collides (or is within ``margin``).
-IK_STATUSES: tuple[str, ...] = ("ok", "unreachable", "no_collision_free")
+
+class IKStatus(str, enum.Enum):
+    """How :func:`solve_ik` ended (a ``str``: ``IKStatus.OK == "ok"``).
+
+    IK has its own status, not the planner's :class:`~vfplan_pin.engine.result.Status`: its
+    outcomes are not a plan's (an IK "ok" is no "reached"; "no collision-free" is no "collision"),
+    and ``model`` (layer 1) may not import ``engine`` (layer 3, docs/architecture.md).  Both are
+    ``str`` enums printed as their value, so they read alike in results and messages.
+    """
+
+    OK = "ok"  #: at least one solution
+    UNREACHABLE = "unreachable"  #: no restart came within ``tol`` (out of reach, or only outside the joint limits)
+    NO_COLLISION_FREE = "no_collision_free"  #: configurations reach the target but all collide (or are within margin)
+
+    def __str__(self) -> str:
+        return self.value
+
+
+#: The values of :class:`IKStatus`, in order.
+IK_STATUSES: tuple[str, ...] = tuple(s.value for s in IKStatus)
 
 _LAMBDA = 1e-2  # damping [m]: keeps steps bounded near singularities
 _MAX_STEP = 0.5  # largest joint step per iteration [rad] (Euclidean norm)
@@ -51,7 +69,7 @@ class IKResult:
     """The outcome of :func:`solve_ik`.
 
     Attributes:
-        status: One of :data:`IK_STATUSES`.
+        status: How it ended.
         solutions: Joint configurations [rad], each within ``tol`` of the target,
             within the limits and collision-free; sorted by joint distance to
             ``q_init`` when it was given, else in the order found.
@@ -65,7 +83,7 @@ class IKResult:
         time_s: Wall time [s].
     """
 
-    status: str
+    status: IKStatus
     solutions: list[np.ndarray] = field(default_factory=list)
     message: str = ""
     errors_m: list[float] = field(default_factory=list)
@@ -78,7 +96,8 @@ class IKResult:
 
     @property
     def ok(self) -> bool:
-        return self.status == "ok"
+        """At least one solution."""
+        return self.status is IKStatus.OK
 
     @property
     def q(self) -> np.ndarray | None:
@@ -109,30 +128,29 @@ def solve_ik(robot: Robot, target, checker: CollisionChecker | None = None, *, s
         An :class:`IKResult`; never raises for an unreachable target.
 
     Raises:
-        ValueError: malformed arguments (wrong shapes, non-finite values).
+        ConfigError: malformed arguments (wrong shapes, non-finite values; a ``ValueError``).
     """
     t0 = time.perf_counter()
     model = robot.model
     if model.nq != model.nv:
-        raise ValueError(f"solve_ik: expected nq == nv, {robot.name} has nq={model.nq}, nv={model.nv}")
-    p_t = np.asarray(target, float).reshape(-1)
-    if p_t.shape != (3,) or not np.all(np.isfinite(p_t)):
-        raise ValueError(f"solve_ik: target must be 3 finite numbers [m], got {target!r}")
-    if not (tol > 0 and math.isfinite(tol)):
-        raise ValueError(f"solve_ik: tol must be a finite number > 0 [m], got {tol!r}")
-    if n_solutions < 1 or restarts < 1 or max_iter < 1:
-        raise ValueError("solve_ik: n_solutions, restarts and max_iter must be >= 1")
+        raise ConfigError("solve_ik.robot", "an arm with nq == nv", f"{robot.name}: nq={model.nq}, nv={model.nv}")
+    p_t = _reals(target, "solve_ik.target", 3, "3 finite numbers [m]")
+    if isinstance(tol, bool) or not isinstance(tol, (int, float, np.number)) or not (tol > 0 and math.isfinite(tol)):
+        raise ConfigError("solve_ik.tol", "a finite number > 0 [m]", tol)
+    if not (isinstance(margin, (int, float, np.number)) and math.isfinite(margin)):
+        raise ConfigError("solve_ik.margin", "a finite clearance [m]", margin)
+    for name, v in (("n_solutions", n_solutions), ("restarts", restarts), ("max_iter", max_iter)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise ConfigError(f"solve_ik.{name}", "an integer >= 1", v)
     lo, hi = robot.lower, robot.upper
     q_ref = None
     if q_init is not None:
-        q_ref = np.asarray(q_init, float).reshape(-1)
-        if q_ref.shape != (model.nq,) or not np.all(np.isfinite(q_ref)):
-            raise ValueError(f"solve_ik: q_init must be {model.nq} finite joint values [rad]")
+        q_ref = _reals(q_init, "solve_ik.q_init", model.nq, f"{model.nq} finite joint values [rad]")
 
     reach, base = reach_bound(robot)
     d_base = float(np.linalg.norm(p_t - base))
     if d_base > reach + tol:
-        return IKResult(status="unreachable", time_s=time.perf_counter() - t0,
+        return IKResult(status=IKStatus.UNREACHABLE, time_s=time.perf_counter() - t0,
                         message=f"target {d_base:.3f} m from the first joint, beyond the reach bound "
                                 f"{reach:.3f} m of {robot.name}")
 
@@ -208,16 +226,27 @@ def solve_ik(robot: Robot, target, checker: CollisionChecker | None = None, *, s
         clrs = [clrs[i] for i in order]
     dt = time.perf_counter() - t0
     if sols:
-        status = "ok"
+        status = IKStatus.OK
         msg = f"{len(sols)} of {n_solutions} solution(s) in {used} restart(s)"
     elif n_conv == 0:
-        status = "unreachable"
+        status = IKStatus.UNREACHABLE
         msg = (f"no restart of {used} came within {tol * 1000:.3g} mm of the target "
                f"(best {best * 1000:.1f} mm): out of reach within the joint limits")
     else:
-        status = "no_collision_free"
+        status = IKStatus.NO_COLLISION_FREE
         msg = (f"{n_conv} configuration(s) reach the target but all collide"
                + (f" or are within {margin * 1000:.3g} mm of an obstacle" if margin > 0 else ""))
     return IKResult(status=status, solutions=sols, message=msg, errors_m=errs, clearances_m=clrs,
                     best_error_m=best, restarts_used=used, n_converged=n_conv, n_in_collision=n_coll,
                     time_s=dt)
+
+
+def _reals(x: object, key: str, n: int, expected: str) -> np.ndarray:
+    """``x`` as ``n`` finite floats (flattened, as before), or :class:`ConfigError`."""
+    a = np.asarray(x)
+    if a.dtype.kind not in "iuf" or a.size != n:
+        raise ConfigError(key, expected, x)
+    a = a.astype(float).reshape(-1)
+    if not np.all(np.isfinite(a)):
+        raise ConfigError(key, expected, a.tolist())
+    return a
