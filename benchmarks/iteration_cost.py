@@ -181,14 +181,18 @@ def time_at_states(case: Case, states: list) -> dict:
 
 
 def kinematic_floor(case: Case, path: np.ndarray) -> float:
-    """Median time [us] of the Pinocchio work alone at the states of ``path``: the floor of an iteration."""
+    """Median time [us] of the Pinocchio work alone at the states of ``path``: the floor of an iteration.
+
+    ``Kinematics._floor``: the public :meth:`~vfplan_pin.forces.base.Kinematics.floor` less its argument
+    check, as the loop calls it.
+    """
     kin = case.planner.engine.kinematics
     data = case.planner.robot.model.createData()
     clock = time.perf_counter
     ts = []
     for q in path:
         t0 = clock()
-        kin.floor(data, q)
+        kin._floor(data, q)
         ts.append(clock() - t0)
     return float(np.median(ts)) * 1e6
 

@@ -24,7 +24,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from vfplan_pin.config import AttractionParams, DynamicsParams, FieldParams, PlannerConfig
 from vfplan_pin.errors import ConfigError, InputError
@@ -57,7 +56,7 @@ class Case:
 def _finite(x, allow: tuple[str, ...], key: str = "") -> bool:
     """Every number reachable from ``x`` is finite (``+inf`` allowed under the keys in ``allow``)."""
     ok_inf = "*" in allow or key in allow
-    if x is None or isinstance(x, (str, bool, pin.Data, pin.Model)):
+    if x is None or isinstance(x, (str, bool)):
         return True
     if isinstance(x, (int, float, np.number)):
         v = float(x)
@@ -116,6 +115,8 @@ def robot():
 
 def variant(*, vmax: float | None = None, coincident: int | None = None, kp: float | None = None):
     """The Task 1 robot rebuilt through the public constructor with one cover or Vmax changed."""
+    import pinocchio as pin
+
     from vfplan_pin.model.robot import EllipsoidSpec, Robot
 
     r = robot()
@@ -375,8 +376,11 @@ def cases() -> list[Case]:
         Case("Engine.run q0 5 values", lambda: engine_run(q=np.zeros(5)), must_refuse=True),
         Case("Engine.run v0 NaN", lambda: engine_run(v=np.full(6, NAN)), must_refuse=True),
         Case("Engine.run q0 NaN", lambda: engine_run(q=np.full(6, NAN)), must_refuse=True),
+        Case("Engine.run q0 1e9 rad outside the limits", lambda: engine_run(q=q0() + 1e9), must_refuse=True),
         Case("refine_band NaN path", lambda: band(np.full((3, 6), NAN)), must_refuse=True),
         Case("refine_band path of 5 joints", lambda: band(np.zeros((3, 5))), must_refuse=True),
+        Case("refine_band path 1e9 rad outside the limits", lambda: band(np.vstack([q0(), q0() + 1e9])),
+             must_refuse=True),
         Case("refine_band one-state path", lambda: band(q0()[None, :])),
         Case("OnlineStepper period 0", lambda: online(period=0.0), must_refuse=True),
         Case("OnlineStepper.step qd NaN", lambda: online(qd=np.full(6, NAN)), must_refuse=True),
@@ -394,31 +398,60 @@ def cases() -> list[Case]:
     return c
 
 
-def census() -> list[tuple[Case, str, str]]:
-    """Every case's outcome, each run in a worker process (a crash, e.g. a segfault in a native
-    library reading out of bounds, is an outcome too: ``crash``)."""
+def selftest_cases(hang: bool = False) -> list[Case]:
+    """Cases that exercise the census itself: one kills its process (and, with ``hang``, one never ends)."""
+    import os
+    import time
+
+    return [Case("abort", os.abort), Case("fine", lambda: 1.0)] + (
+        [Case("sleep", lambda: time.sleep(600)), Case("after", lambda: math.nan)] if hang else [])
+
+
+def census(selftest: bool = False, case_timeout_s: float = 60.0, start_s: float = 30.0, hang: bool = False
+           ) -> list[tuple[Case, str, str]]:
+    """Every case's outcome, each run in a worker process: a crash (e.g. a segfault in a native library
+    reading out of bounds) is an outcome, ``crash``, and so is a case still running after
+    ``case_timeout_s`` (``start_s`` more for a worker's first: it loads the robot), ``hang``; the worker
+    then restarts after it.  ``selftest``: :func:`selftest_cases` (``hang``: with the case that never ends)."""
     import json
+    import selectors
     import subprocess
     import sys
+    import time
 
-    all_cases = cases()
+    all_cases = selftest_cases(hang) if selftest else cases()
     rows: list[tuple[Case, str, str]] = []
     while len(rows) < len(all_cases):
-        start = len(rows)
-        proc = subprocess.run([sys.executable, __file__, "--worker", str(start)], capture_output=True, text=True)
-        for line in proc.stdout.splitlines():
+        argv = [sys.executable, __file__, "--worker", str(len(rows))]
+        argv += (["--selftest"] if selftest else []) + (["--hang"] if hang else [])
+        proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        assert proc.stdout is not None
+        sel = selectors.DefaultSelector()
+        sel.register(proc.stdout, selectors.EVENT_READ)
+        deadline = time.monotonic() + case_timeout_s + start_s
+        while len(rows) < len(all_cases):
+            if not sel.select(timeout=max(deadline - time.monotonic(), 0.0)):
+                proc.kill()
+                rows.append((all_cases[len(rows)], "hang", f"still running after {case_timeout_s:g} s"))
+                break
+            line = proc.stdout.readline()
+            if not line:  # the worker ended: finished, or died in the case it was running
+                if proc.wait() != 0 and len(rows) < len(all_cases):
+                    rows.append((all_cases[len(rows)], "crash", f"the process died (exit code {proc.returncode})"))
+                break
             if line.startswith("{"):
                 d = json.loads(line)
                 rows.append((all_cases[d["i"]], d["kind"], d["detail"]))
-        if len(rows) < len(all_cases) and proc.returncode != 0:
-            rows.append((all_cases[len(rows)], "crash", f"the process died (exit code {proc.returncode})"))
+                deadline = time.monotonic() + case_timeout_s
+        proc.wait()
+        proc.stdout.close()
     return rows
 
 
-def _worker(start: int) -> None:
+def _worker(start: int, selftest: bool, hang: bool) -> None:
     import json
 
-    for i, case in enumerate(cases()):
+    for i, case in enumerate(selftest_cases(hang) if selftest else cases()):
         if i >= start:
             kind, detail = outcome(case)
             print(json.dumps({"i": i, "kind": kind, "detail": detail}), flush=True)
@@ -427,8 +460,8 @@ def _worker(start: int) -> None:
 if __name__ == "__main__":
     import sys
 
-    if len(sys.argv) == 3 and sys.argv[1] == "--worker":
-        _worker(int(sys.argv[2]))
+    if len(sys.argv) >= 3 and sys.argv[1] == "--worker":
+        _worker(int(sys.argv[2]), "--selftest" in sys.argv, "--hang" in sys.argv)
         sys.exit(0)
     from vfplan_pin._jit import JIT
 

@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vfplan_pin.engine.loop import Engine
-from vfplan_pin.forces.arguments import count, number, real_array
+from vfplan_pin.forces.arguments import count, number, real_array, within_limits
 from vfplan_pin.model.paths import (
     CHECK_RESOLUTION,
     certify_path,
@@ -119,11 +119,12 @@ def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 10, spaci
         ``(path, report)``: the refined path (waypoints; the input's own where it was kept).
 
     Raises:
-        ConfigError: ``path`` not an (N, nq) array of finite joint positions, or a
+        ConfigError: ``path`` not an (N, nq) array of finite joint positions within the joint limits, or a
             parameter out of its range (the ranges above; ``near``, ``margins`` >= 0 [m]).
     """
     n = engine.robot.nq
     p = real_array(path, "refine_band.path", (None, n), f"finite joint positions [rad], shape (N, {n})")
+    within_limits(p, engine.robot.lower, engine.robot.upper, "refine_band.path", engine.robot.joint_names)
     iterations = count(iterations, "refine_band.iterations", "an integer >= 0")
     spacing = number(spacing, "refine_band.spacing", "a finite joint spacing > 0 [rad]", low=0.0, low_open=True)
     contraction = number(contraction, "refine_band.contraction", "a gain in (0, 0.5]", low=0.0, high=0.5,

@@ -103,6 +103,8 @@ class SpringDamperDynamics:
         if params.mode == "paper" and not np.all(self.inertia > 0):
             raise ConfigError("DynamicsParams.inertia", "values > 0 in paper mode", self.inertia.tolist())
         self._n = n
+        self._says = (f"{n} finite joint positions [rad]", f"{n} finite joint velocities [rad/s]",
+                      f"{n} finite joint torques [N m]")
         self.q_rest = self._rest(q_rest, "SpringDamperDynamics.q_rest")
         key = "SpringDamperDynamics"
         self.lower = real_array(lower, f"{key}.lower", (n,), f"{n} lower joint limits [rad]", finite=False)
@@ -148,10 +150,10 @@ class SpringDamperDynamics:
         Raises:
             ConfigError: ``q``, ``v`` or ``tau`` not ``nv`` finite numbers.
         """
-        n, key = self._n, "SpringDamperDynamics.step"
-        q = vector(q, n, f"{key}.q", f"{n} finite joint positions [rad]")
-        v = vector(v, n, f"{key}.v", f"{n} finite joint velocities [rad/s]")
-        tau = vector(tau, n, f"{key}.tau", f"{n} finite joint torques [N m]")
+        n, says = self._n, self._says
+        q = vector(q, n, "SpringDamperDynamics.step.q", says[0])
+        v = vector(v, n, "SpringDamperDynamics.step.v", says[1])
+        tau = vector(tau, n, "SpringDamperDynamics.step.tau", says[2])
         return self._step(q, v, tau)
 
     def _step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

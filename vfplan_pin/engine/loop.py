@@ -31,7 +31,7 @@ from vfplan_pin.engine.references import Reference
 from vfplan_pin.engine.result import Status
 from vfplan_pin.engine.trace import Trace
 from vfplan_pin.errors import ConfigError
-from vfplan_pin.forces.arguments import count, number, vector
+from vfplan_pin.forces.arguments import count, number, vector, within_limits
 from vfplan_pin.forces.assemble import ForceAssembly
 from vfplan_pin.model.collision import CollisionChecker
 
@@ -161,7 +161,8 @@ class Engine:
             ``(outcome, trace)``.
 
         Raises:
-            ConfigError: ``q0``, ``v0``, ``rest`` or ``stiffness`` not ``nq`` finite values, a
+            ConfigError: ``q0``, ``v0``, ``rest`` or ``stiffness`` not ``nq`` finite values (``q0``
+                within the joint limits, +- 1e-6 rad), a
                 ``stop`` that is not a :class:`StopRule`, a ``reference`` without ``command``, or
                 ``dynamics`` of another robot.  They are checked once, here: the loop then steps
                 the unchecked pieces (``Kinematics._state``, ``ForceAssembly._step``,
@@ -171,6 +172,7 @@ class Engine:
         data = self.data
         n = self.robot.nq
         q = vector(q0, n, "Engine.run.q0", f"{n} finite joint positions [rad]").copy()
+        within_limits(q, self.robot.lower, self.robot.upper, "Engine.run.q0", self.robot.joint_names)
         v = np.zeros(n) if v0 is None else vector(v0, n, "Engine.run.v0", f"{n} finite joint velocities [rad/s]").copy()
         if not isinstance(stop, StopRule):
             raise ConfigError("Engine.run.stop", "a StopRule", type(stop).__name__)

@@ -91,9 +91,8 @@ class HaltGuard:
 
         Raises :class:`ConfigError` unless ``q`` and ``qd`` are ``nq`` finite values.
         """
-        n = self._n
-        q = vector(q, n, "HaltGuard.scale.q", f"{n} finite joint positions [rad]")
-        qd = vector(qd, n, "HaltGuard.scale.qd", f"{n} finite joint velocities [rad/s]")
+        q = vector(q, self._n, "HaltGuard.scale.q", "finite joint positions [rad], one per joint")
+        qd = vector(qd, self._n, "HaltGuard.scale.qd", "finite joint velocities [rad/s], one per joint")
         ch, m = self.checker, self.margin
         if not ch.in_collision(q + self.lookahead * qd, margin=m):
             return 1.0
@@ -183,9 +182,8 @@ class OnlineStepper:
         eng = self.engine
         c = self.cost
         t0 = clock()
-        n = self._n
-        q = vector(q, n, "OnlineStepper.step.q", f"{n} finite measured joint positions [rad]")
-        qd = vector(qd, n, "OnlineStepper.step.qd", f"{n} finite measured joint velocities [rad/s]")
+        q = vector(q, self._n, "OnlineStepper.step.q", "finite measured joint positions [rad], one per joint")
+        qd = vector(qd, self._n, "OnlineStepper.step.qd", "finite measured joint velocities [rad/s], one per joint")
         state = eng.kinematics._state(self.data, q, qd)
         t1 = clock()
         cmd: Command | None

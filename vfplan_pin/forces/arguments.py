@@ -32,7 +32,7 @@ import numpy as np
 from vfplan_pin.errors import ConfigError
 
 __all__ = ["MIN_FOCAL_DISTANCE_M", "ErrorFactory", "real_array", "int_array", "vector", "point", "number", "index",
-           "count", "check_robot"]
+           "count", "within_limits", "LIMIT_SLACK_RAD", "check_robot"]
 
 #: Foci closer than this [m] are one point (the robot file's rule, ``distinct foci p1 and p2``).
 MIN_FOCAL_DISTANCE_M = 1e-6
@@ -41,6 +41,22 @@ MIN_FOCAL_DISTANCE_M = 1e-6
 ErrorFactory = Callable[[str, str, object], Exception]
 
 _REAL_KINDS = "iuf"  # integer, unsigned, float: what a float64 array may be made from
+_F64 = np.dtype(np.float64)
+_SMALL = 64  # up to this many values, finiteness is checked on a Python list (~5x faster than np.isfinite)
+_isfinite = math.isfinite
+
+
+def _all_finite(a: np.ndarray) -> bool:
+    """No NaN and no infinity in ``a``.
+
+    Small arrays: the sum of their values is finite exactly when every value is (a NaN or an
+    infinity makes it NaN or infinite), unless finite values overflow it: only then each value
+    is tested.
+    """
+    if a.size > _SMALL:
+        return bool(np.isfinite(a).all())
+    values = a.ravel().tolist()
+    return _isfinite(sum(values)) or all(map(_isfinite, values))
 
 
 def _got(a: np.ndarray) -> object:
@@ -68,9 +84,9 @@ def real_array(x: object, key: str, shape: Sequence[int | None], expected: str, 
         raise error(key, expected, f"an array of {a.dtype}" if a.dtype.kind != "O" else _short(x))
     if a.ndim != len(shape) or any(n is not None and n != m for n, m in zip(shape, a.shape)):
         raise error(key, expected, f"shape {a.shape}")
-    if a.dtype != np.float64:
+    if a.dtype is not _F64:
         a = np.ascontiguousarray(a, dtype=np.float64)
-    if finite and not np.isfinite(a).all():
+    if finite and not _all_finite(a):
         raise error(key, expected, _got(a))
     return a
 
@@ -94,13 +110,17 @@ def _short(x: object) -> object:
 
 
 def vector(x: object, n: int, key: str, expected: str, *, error: ErrorFactory = ConfigError) -> np.ndarray:
-    """``x`` as ``n`` finite float64 values (see :func:`real_array`)."""
+    """``x`` as ``n`` finite float64 values (see :func:`real_array`; about 0.3 us for a float64 array)."""
+    if type(x) is np.ndarray and x.dtype is _F64 and x.shape == (n,) and n <= _SMALL:  # the common case, first
+        values = x.tolist()
+        if _isfinite(sum(values)) or all(map(_isfinite, values)):  # see _all_finite
+            return x
     return real_array(x, key, (n,), expected, error=error)
 
 
 def point(x: object, key: str, *, error: ErrorFactory = ConfigError) -> np.ndarray:
     """``x`` as a point or vector of 3 finite coordinates."""
-    return real_array(x, key, (3,), "3 finite coordinates", error=error)
+    return vector(x, 3, key, "3 finite coordinates", error=error)
 
 
 def number(x: object, key: str, expected: str, *, low: float = -math.inf, high: float = math.inf,
@@ -126,6 +146,26 @@ def count(x: object, key: str, expected: str, *, low: int = 0, error: ErrorFacto
     if isinstance(x, bool) or not isinstance(x, numbers.Integral) or int(x) < low:
         raise error(key, expected, _short(x))
     return int(x)
+
+
+#: How far [rad] a configuration may stand outside the joint limits and still count as within them.
+LIMIT_SLACK_RAD = 1e-6
+
+
+def within_limits(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, key: str, names: Sequence[str] = (),
+                  *, error: ErrorFactory = ConfigError) -> None:
+    """Every row of ``q`` (one configuration, or an (N, nq) path) within [lower, upper] (+- :data:`LIMIT_SLACK_RAD`).
+
+    A loop started far outside them would sample its first motion, to the clamped state, at 0.01 rad
+    for ever; so the loops refuse it.
+    """
+    bad = (q < lower - LIMIT_SLACK_RAD) | (q > upper + LIMIT_SLACK_RAD)
+    if bad.any():
+        at = tuple(int(i) for i in np.argwhere(bad)[0])
+        i = at[-1]
+        name = names[i] if i < len(names) else f"joint {i}"
+        raise error(key, f"joint positions within the joint limits ({name}: [{lower[i]:.6g}, {upper[i]:.6g}] rad)",
+                    f"{float(q[at]):.6g} rad at {list(at)}")
 
 
 def check_robot(robot) -> None:

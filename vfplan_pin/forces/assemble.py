@@ -101,9 +101,9 @@ class ForceAssembly:
 
     def _check(self, state: RobotState, target: np.ndarray | None, func: str) -> np.ndarray | None:
         if not isinstance(state, RobotState) or (state.foci.shape, state.J.shape) != self._shapes:
-            raise ConfigError(f"ForceAssembly.{func}.state", f"a RobotState of {self.robot.name} (from its "
+            raise ConfigError(f"{func}.state", f"a RobotState of {self.robot.name} (from its "
                               "Kinematics.state)", type(state).__name__)
-        return None if target is None else point(target, f"ForceAssembly.{func}.target")
+        return None if target is None else point(target, func + ".target")
 
     def _parts(self, state: RobotState, target: np.ndarray | None, field_on: bool):
         att = self.attraction.compute(state, target) if target is not None else PointForces.empty("attraction")
@@ -127,7 +127,7 @@ class ForceAssembly:
             ConfigError: ``target`` not ``None`` or 3 finite coordinates [m], or ``state`` not a
                 state of this robot.
         """
-        return self._step(state, self._check(state, target, "step"), field_on)
+        return self._step(state, self._check(state, target, "ForceAssembly.step"), field_on)
 
     def _step(self, state: RobotState, target: np.ndarray | None, field_on: bool = True) -> Step:
         """:meth:`step` without the argument checks (the loops' per-iteration call)."""
@@ -149,7 +149,8 @@ class ForceAssembly:
         Raises:
             ConfigError: as :meth:`step`.
         """
-        att, f_att, rep, act, cancel, mask = self._parts(state, self._check(state, target, "inspect"), True)
+        target_ = self._check(state, target, "ForceAssembly.inspect")
+        att, f_att, rep, act, cancel, mask = self._parts(state, target_, True)
         tau = torques(state.J, self.kinematics.support, ((att, None), (rep, None), (cancel, mask)), self.robot.nq)
         out = [PointForce(self.robot.ee_joint, state.ee.copy(), f_att.copy(), "attraction")]
         tag = getattr(self.field, "source_tag", "field")

@@ -129,14 +129,17 @@ class Kinematics:
         self._c = np.empty_like(self.ell_c_local)
         self._placements = np.zeros((len(joints), 4, 4))
         self._nq, self._nv = model.nq, model.nv
+        self._J_shape = (6, model.nv)
+        self._q_says = f"{model.nq} finite joint positions [rad]"
+        self._v_says = f"{model.nv} finite joint velocities [rad/s]"
 
     def _check(self, data: pin.Data, q: np.ndarray, v: np.ndarray | None, func: str):
-        if not isinstance(data, pin.Data) or data.J.shape != (6, self._nv):
-            raise ConfigError(f"Kinematics.{func}.data", "a pinocchio.Data of the robot's model "
+        if not isinstance(data, pin.Data) or data.J.shape != self._J_shape:
+            raise ConfigError(f"{func}.data", "a pinocchio.Data of the robot's model "
                                                           "(robot.model.createData())", type(data).__name__)
-        q = vector(q, self._nq, f"Kinematics.{func}.q", f"{self._nq} finite joint positions [rad]")
+        q = vector(q, self._nq, func + ".q", self._q_says)
         if v is not None:
-            v = vector(v, self._nv, f"Kinematics.{func}.v", f"{self._nv} finite joint velocities [rad/s]")
+            v = vector(v, self._nv, func + ".v", self._v_says)
         return q, v
 
     def state(self, data: pin.Data, q: np.ndarray, v: np.ndarray) -> RobotState:
@@ -148,7 +151,7 @@ class Kinematics:
         Raises:
             ConfigError: ``q`` or ``v`` not ``nq`` finite numbers, or ``data`` not a ``pinocchio.Data``.
         """
-        q, v = self._check(data, q, v, "state")
+        q, v = self._check(data, q, v, "Kinematics.state")
         return self._state(data, q, v)
 
     def _state(self, data: pin.Data, q: np.ndarray, v: np.ndarray) -> RobotState:
@@ -169,7 +172,7 @@ class Kinematics:
         Raises:
             ConfigError: ``q`` not ``nq`` finite numbers, or ``data`` not a ``pinocchio.Data``.
         """
-        q, _ = self._check(data, q, None, "floor")
+        q, _ = self._check(data, q, None, "Kinematics.floor")
         return self._floor(data, q)
 
     def _floor(self, data: pin.Data, q: np.ndarray) -> np.ndarray:
