@@ -202,12 +202,12 @@ def online(q=None, qd=None, period=0.004):
 
 
 def torques_of(J=None, support=None, joint=None, point=None, force=None):
-    from vfplan_pin.forces.base import PointForces, support_matrix
+    from vfplan_pin.forces.base import ForceArrays, support_matrix
     from vfplan_pin.forces.eq17_21_torques import torques
 
     s = state()
     r = robot()
-    pf = PointForces(np.array([r.ee_joint] if joint is None else joint, np.int64),
+    pf = ForceArrays(np.array([r.ee_joint] if joint is None else joint, np.int64),
                      np.zeros((1, 3)) if point is None else point,
                      np.ones((1, 3)) if force is None else force, np.array([-1]), np.array([-1]), "x")
     return torques(s.J if J is None else J, support_matrix(r.model) if support is None else support,

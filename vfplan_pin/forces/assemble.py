@@ -14,7 +14,7 @@ import numpy as np
 from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces import kernels
 from vfplan_pin.forces.arguments import point
-from vfplan_pin.forces.base import EllipsoidActivity, Field, FieldActivity, Kinematics, PointForces, RobotState
+from vfplan_pin.forces.base import EllipsoidActivity, Field, FieldActivity, ForceArrays, Kinematics, RobotState
 from vfplan_pin.forces.eq01_04_attraction import AttractiveForce, _attractive_force
 from vfplan_pin.forces.eq17_21_torques import PointForce, torques
 from vfplan_pin.forces.eq24_dmin_cancellation import cancellations
@@ -94,7 +94,7 @@ class ForceAssembly:
         self._carriers = np.array(field.carrier_joints, dtype=np.int64)
         self._n_carriers = len(self._carriers)
         self._zero3 = np.zeros(3)
-        self._no_rep = PointForces.empty("field")
+        self._no_rep = ForceArrays.empty("field")
         self._cancel_code = {True: 1, "support": 2}.get(cancel_attraction, 0) if cancel_attraction else 0
         self._mask = np.zeros(self.robot.nq, dtype=np.int8)
         self._shapes = ((len(kinematics.foci_slot), 2, 3), (6, self.robot.model.nv))
@@ -106,15 +106,15 @@ class ForceAssembly:
         return None if target is None else point(target, func + ".target")
 
     def _parts(self, state: RobotState, target: np.ndarray | None, field_on: bool):
-        att = self.attraction.compute(state, target) if target is not None else PointForces.empty("attraction")
+        att = self.attraction.compute(state, target) if target is not None else ForceArrays.empty("attraction")
         f_att = att.force[0] if len(att) else self._zero3
         if field_on:
             rep, act = self.field.repulsion(state)
             cancel, mask = cancellations(self.cancel_attraction, f_att, act, self._carriers,
                                          self.kinematics.support, self.robot.ee_joint, state.ee)
         else:
-            rep, act = PointForces.empty("field"), FieldActivity.idle(self._n_carriers)
-            cancel, mask = PointForces.empty("cancel"), None
+            rep, act = ForceArrays.empty("field"), FieldActivity.idle(self._n_carriers)
+            cancel, mask = ForceArrays.empty("cancel"), None
         return att, f_att, rep, act, cancel, mask
 
     def step(self, state: RobotState, target: np.ndarray | None, field_on: bool = True) -> Step:

@@ -4,13 +4,15 @@ Every virtual force of the method, the attraction (eqs 1-4), the 3D-F2
 ellipsoid field (eqs 10-14) and the exact-distance baseline field, implements
 one contract (:class:`Force`)::
 
-    compute(state: RobotState, target) -> PointForces
+    compute(state: RobotState, target) -> ForceArrays
 
-:class:`PointForces` are the forces [N] and their world application points
-[m], each on one body (a Pinocchio joint id).  What the forces then do is
+:class:`ForceArrays` are the forces [N] and their world application points
+[m] as arrays, one row per force, each on one body (a Pinocchio joint id).  (One
+labelled force as an object, for inspection, is a
+:class:`~vfplan_pin.forces.eq17_21_torques.PointForce`.)  What the forces then do is
 written once, elsewhere: eq (24) in :mod:`~vfplan_pin.forces.eq24_dmin_cancellation`,
 the torques of eqs (17)-(21) in :mod:`~vfplan_pin.forces.eq17_21_torques`, and
-:func:`~vfplan_pin.forces.assemble.assemble` puts them together.
+:class:`~vfplan_pin.forces.assemble.ForceAssembly` puts them together.
 
 Repulsive fields act on *carriers* (an ellipsoid for ``vf``, a link for
 ``vf-exact``) and also report, per carrier, what they did
@@ -36,7 +38,7 @@ from vfplan_pin.model.robot import Robot
 __all__ = [
     "RobotState",
     "Kinematics",
-    "PointForces",
+    "ForceArrays",
     "FieldActivity",
     "Force",
     "Field",
@@ -186,8 +188,11 @@ class Kinematics:
 
 
 @dataclass
-class PointForces:
-    """Forces [N] at world points [m], each on one body; rows are forces.
+class ForceArrays:
+    """Point forces as arrays: forces [N] at world points [m], each on one body; one row per force.
+
+    What every :class:`Force` returns (one labelled force as an object:
+    :class:`~vfplan_pin.forces.eq17_21_torques.PointForce`).
 
     Attributes:
         joint: (n,) Pinocchio joint id of each force's body (0: the fixed base, no torque).
@@ -206,7 +211,8 @@ class PointForces:
     source: str
 
     @classmethod
-    def empty(cls, source: str) -> PointForces:
+    def empty(cls, source: str) -> ForceArrays:
+        """No force (zero rows)."""
         return cls(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, np.int64),
                    np.zeros(0, np.int64), source)
 
@@ -246,7 +252,7 @@ class FieldActivity:
 class Force(Protocol):
     """A virtual force: point forces on bodies for one robot state (``target``: the attraction's goal [m])."""
 
-    def compute(self, state: RobotState, target: np.ndarray) -> PointForces: ...
+    def compute(self, state: RobotState, target: np.ndarray) -> ForceArrays: ...
 
 
 class Field(Force, Protocol):
@@ -257,7 +263,7 @@ class Field(Force, Protocol):
     carrier_kp: np.ndarray
     params: FieldParams
 
-    def repulsion(self, state: RobotState) -> tuple[PointForces, FieldActivity]: ...
+    def repulsion(self, state: RobotState) -> tuple[ForceArrays, FieldActivity]: ...
 
 
 @dataclass

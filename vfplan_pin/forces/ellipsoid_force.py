@@ -17,7 +17,7 @@ from vfplan_pin.config import FieldParams
 from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces import kernels
 from vfplan_pin.forces.arguments import check_robot, index, number, real_array
-from vfplan_pin.forces.base import FieldActivity, PointForces, RobotState, support_matrix
+from vfplan_pin.forces.base import FieldActivity, ForceArrays, RobotState, support_matrix
 from vfplan_pin.forces.proximity import ObstacleProximity
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.robot import Robot
@@ -105,7 +105,7 @@ class EllipsoidFieldForce:
         a, b = self.robot.ellipsoid_frame_ids[k]
         return data.oMf[a].translation.copy(), data.oMf[b].translation.copy()
 
-    def repulsion(self, state: RobotState) -> tuple[PointForces, FieldActivity]:
+    def repulsion(self, state: RobotState) -> tuple[ForceArrays, FieldActivity]:
         """Every repulsion at ``state`` and what the field did on each ellipsoid.
 
         The returned forces are views into buffers that the next call reuses;
@@ -118,7 +118,7 @@ class EllipsoidFieldForce:
                               f"{self._shapes[0]}, J {self._shapes[1]})", f"foci {state.foci.shape}, J {state.J.shape}")
         n = len(self.carrier_joints)
         if n == 0:
-            return PointForces.empty("field"), FieldActivity.idle(0)
+            return ForceArrays.empty("field"), FieldActivity.idle(0)
         reaches = 0.5 * self.lengths * (self.kp + (1.0 if self._relative else state.er))
         c = self.proximity._candidates(state.foci, reaches, state.ellipsoid_rotation, state.ellipsoid_centre)
         m = len(c)
@@ -133,8 +133,8 @@ class EllipsoidFieldForce:
                              act.deepest_point, self._relative, state.J, state.v, self._support, self._twists,
                              self._vmax, self._row_er[:m])
         np.less_equal(deepest_cx, self.kp, out=act.in_dmin)
-        return PointForces(bodies, points, forces, c.k, c.obstacle, "field"), act
+        return ForceArrays(bodies, points, forces, c.k, c.obstacle, "field"), act
 
-    def compute(self, state: RobotState, target: np.ndarray) -> PointForces:
+    def compute(self, state: RobotState, target: np.ndarray) -> ForceArrays:
         """The repulsions of :meth:`repulsion` (``target`` is not used)."""
         return self.repulsion(state)[0]

@@ -22,7 +22,7 @@ import numpy as np
 from vfplan_pin.config import AttractionParams
 from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces.arguments import point
-from vfplan_pin.forces.base import PointForces, RobotState
+from vfplan_pin.forces.base import ForceArrays, RobotState
 from vfplan_pin.model.robot import Robot
 
 __all__ = ["target_distance", "attraction_magnitude", "attractive_force", "AttractiveForce"]
@@ -100,8 +100,8 @@ class AttractiveForce:
         """
         return _attractive_force(point(target, "AttractiveForce.target"), state.ee, self.params)
 
-    def compute(self, state: RobotState, target: np.ndarray) -> PointForces:
+    def compute(self, state: RobotState, target: np.ndarray) -> ForceArrays:
         """The pull as one point force on the end-effector's body (see :meth:`force`)."""
         f = self.force(state, target)
-        return PointForces(self._joint, state.ee.reshape(1, 3), f.reshape(1, 3), self._none, self._none,
+        return ForceArrays(self._joint, state.ee.reshape(1, 3), f.reshape(1, 3), self._none, self._none,
                            "attraction")

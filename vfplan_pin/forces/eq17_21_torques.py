@@ -26,14 +26,18 @@ import pinocchio as pin
 from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces import kernels
 from vfplan_pin.forces.arguments import index, int_array, point, real_array
-from vfplan_pin.forces.base import PointForces
+from vfplan_pin.forces.base import ForceArrays
 
 __all__ = ["PointForce", "point_jacobian", "joint_torques", "torques"]
 
 
 @dataclass(frozen=True)
 class PointForce:
-    """A force [N] in the world frame applied at a world point [m] of a body.
+    """One force [N] in the world frame applied at a world point [m] of a body, labelled.
+
+    The inspection form (:attr:`~vfplan_pin.forces.assemble.StepForces.forces`, and the
+    reference :func:`joint_torques`); the force family itself returns
+    :class:`~vfplan_pin.forces.base.ForceArrays` (rows of forces).
 
     Attributes:
         joint: Pinocchio joint id of the body the point is fixed to.
@@ -41,7 +45,8 @@ class PointForce:
         force: Force vector in the world [N].
         source: What produced it (``"attraction"``, ``"field:<ellipsoid>:<obstacle>"``).
         only: If given, the velocity indices whose torque this force may change;
-            the others ignore it (used by eq (24), see ``forces.py``).
+            the others ignore it (used by eq (24), see
+            :mod:`~vfplan_pin.forces.eq24_dmin_cancellation`).
     """
 
     joint: int
@@ -118,7 +123,7 @@ def joint_torques(model: pin.Model, data: pin.Data, forces: Iterable[PointForce]
 _NO_MASK = np.array([-1], dtype=np.int8)
 
 
-def torques(J: np.ndarray, support: np.ndarray, groups: Iterable[tuple[PointForces, np.ndarray | None]],
+def torques(J: np.ndarray, support: np.ndarray, groups: Iterable[tuple[ForceArrays, np.ndarray | None]],
             nv: int) -> np.ndarray:
     """Eq (20)/(21) for arrays of point forces: ``tau = sum_k J_k(q)^T F_k`` [N m].
 

@@ -31,15 +31,15 @@ import numpy as np
 
 from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces.arguments import int_array, point, real_array
-from vfplan_pin.forces.base import FieldActivity, PointForces
+from vfplan_pin.forces.base import FieldActivity, ForceArrays
 
 __all__ = ["cancellations"]
 
-_NONE = PointForces.empty("cancel")
+_NONE = ForceArrays.empty("cancel")
 
 
 def cancellations(mode: bool | str, f_att: np.ndarray, activity: FieldActivity, carrier_joints: np.ndarray,
-                  support: np.ndarray, ee_joint: int, ee: np.ndarray) -> tuple[PointForces, np.ndarray | None]:
+                  support: np.ndarray, ee_joint: int, ee: np.ndarray) -> tuple[ForceArrays, np.ndarray | None]:
     """The forces of eq (24)'s second case, and the joint mask they are limited to.
 
     Args:
@@ -78,9 +78,9 @@ def cancellations(mode: bool | str, f_att: np.ndarray, activity: FieldActivity, 
     if mode == "support":
         mask = np.max(support[carrier_joints[hit]], axis=0).astype(np.int8)
         none = np.array([-1], dtype=np.int64)
-        return PointForces(np.array([ee_joint], dtype=np.int64), ee.reshape(1, 3), -f_att.reshape(1, 3), none, none,
+        return ForceArrays(np.array([ee_joint], dtype=np.int64), ee.reshape(1, 3), -f_att.reshape(1, 3), none, none,
                            "cancel"), mask
     n = len(hit)
-    return PointForces(carrier_joints[hit].astype(np.int64), activity.deepest_point[hit].copy(),
+    return ForceArrays(carrier_joints[hit].astype(np.int64), activity.deepest_point[hit].copy(),
                        np.tile(-f_att, (n, 1)), hit.astype(np.int64), np.full(n, -1, dtype=np.int64),
                        "cancel"), None

@@ -38,7 +38,7 @@ import pinocchio as pin
 from vfplan_pin.config import FieldParams
 from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces.arguments import check_robot, count
-from vfplan_pin.forces.base import FieldActivity, PointForces, RobotState
+from vfplan_pin.forces.base import FieldActivity, ForceArrays, RobotState
 from vfplan_pin.forces.eq10_14_ellipsoid_field import repulsion_magnitude
 from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.model.covers import joint_link_name, link_surface_points
@@ -120,7 +120,7 @@ class ExactDistanceForce:
             self._groups.append(groups)
         self._nv = robot.model.nv
 
-    def repulsion(self, state: RobotState) -> tuple[PointForces, FieldActivity]:
+    def repulsion(self, state: RobotState) -> tuple[ForceArrays, FieldActivity]:
         """One force per (link, obstacle) at the closest pair's witness point, and each link's activity.
 
         ``state`` comes from this robot's :meth:`~vfplan_pin.forces.base.Kinematics.state` (checked
@@ -172,10 +172,10 @@ class ExactDistanceForce:
             act.force[c] = float(np.linalg.norm(total))
         act.in_dmin[:] = deepest_cx <= self.carrier_kp
         if not joints:
-            return PointForces.empty("exact"), act
-        return PointForces(np.array(joints, np.int64), np.array(points), np.array(forces), np.array(carriers, np.int64),
+            return ForceArrays.empty("exact"), act
+        return ForceArrays(np.array(joints, np.int64), np.array(points), np.array(forces), np.array(carriers, np.int64),
                            np.array(obstacles, np.int64), "exact"), act
 
-    def compute(self, state: RobotState, target: np.ndarray) -> PointForces:
+    def compute(self, state: RobotState, target: np.ndarray) -> ForceArrays:
         """The repulsions of :meth:`repulsion` (``target`` is not used)."""
         return self.repulsion(state)[0]
