@@ -4,8 +4,10 @@ collision-aware corner cutting, and no use of Ruckig's cloud-backed intermediate
 from __future__ import annotations
 
 import ast
+import importlib
 import inspect
 import math
+import pkgutil
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -17,15 +19,18 @@ from hypothesis import strategies as st
 
 import vfplan_pin
 from vfplan_pin import CollisionChecker, InputError, build_problem, load_robot, load_scenario
-from vfplan_pin.adapters import timing
+from vfplan_pin.adapters import blend, timing
 from vfplan_pin.adapters.timing import (
     DEFAULT_TOLERANCE,
     FALLBACK_ACCELERATION_TIME_S,
     FALLBACK_JERK_TIME_S,
     TimedTrajectory,
     TimingLimits,
+    corners,
     reduce_corners,
+    segments,
     time_path,
+    timed_path,
 )
 
 REPO = Path(__file__).resolve().parent.parent
@@ -234,7 +239,7 @@ def test_retry_goes_down_to_every_waypoint():
 
     class Corridor:  # a checker whose free space is a 1e-4-wide tube around the path
         def clearance(self, q):
-            d = float(timing._polyline_distance(np.asarray(q)[None], path)[0])
+            d = float(corners._polyline_distance(np.asarray(q)[None], path)[0])
             return SimpleNamespace(distance=1e-4 - d)
 
     tt = time_path(path, lim, checker=Corridor(), tolerance=0.1)
@@ -287,7 +292,7 @@ def test_chord_solve_equals_phase_synchronization_when_it_exists():
         lim = TimingLimits(velocity=rng.uniform(0.5, 3, nq), acceleration=rng.uniform(1, 30, nq),
                            jerk=rng.uniform(10, 1000, nq))
         q0, q1 = rng.uniform(-1, 1, nq), rng.uniform(-1, 1, nq)
-        solver = timing._Solver(lim)
+        solver = segments._Solver(lim)
         seg = solver.rest_to_rest(q0, q1)
         # the same segment along its chord, always
         d = np.abs(q1 - q0)
@@ -309,13 +314,13 @@ def test_brake_profiles_are_sampled_with_at_time():
     inp.target_position = [1.0, 0.5]
     inp.max_velocity, inp.max_acceleration, inp.max_jerk = [1.0, 1.0], [2.0, 2.0], [10.0, 10.0]
     otg.calculate(inp, tr)
-    seg = timing._Segment(tr, np.zeros(2), np.array([1.0, 0.5]), scalar=False)
+    seg = segments._Segment(tr, np.zeros(2), np.array([1.0, 0.5]), scalar=False)
     assert seg.pieces is None
-    t, q, qd, qdd, _ = timing._sample([seg], np.array([[0.0, 0.0], [1.0, 0.5]]), 100.0)
+    t, q, qd, qdd, _ = timed_path._sample([seg], np.array([[0.0, 0.0], [1.0, 0.5]]), 100.0)
     for i in range(1, len(t) - 1):
         p, v, a = tr.at_time(float(t[i]))
         np.testing.assert_allclose(q[i], p, atol=1e-12)
-    peaks = timing._peaks([seg], 2)
+    peaks = segments._peaks([seg], 2)
     assert np.all(peaks[0] >= np.abs(qd).max(axis=0) - 1e-12) and peaks[0][0] == pytest.approx(2.0)
 
 
@@ -384,7 +389,11 @@ def test_csv(cases):
 
 
 def test_module_never_names_intermediate_positions():
-    tree = ast.parse(inspect.getsource(timing))
+    modules = [importlib.import_module(f"{timing.__name__}.{m.name}") for m in pkgutil.iter_modules(timing.__path__)]
+    names = {m.__name__.rsplit(".", 1)[-1] for m in modules}
+    assert names >= {"limits", "segments", "corners", "trajectory", "timed_path"}, names
+    tree = ast.Module(body=[n for mod in [timing, blend, *modules] for n in ast.parse(inspect.getsource(mod)).body],
+                      type_ignores=[])
     forbidden = "intermediate_positions"
     for node in ast.walk(tree):
         assert not (isinstance(node, ast.Attribute) and forbidden in node.attr)
@@ -432,8 +441,6 @@ def test_load_robot_limits_are_usable():
 
 
 def test_blend_closed_forms_match_integration():
-    from vfplan_pin.adapters import blend
-
     for v, A, J in ((0.3, 10.0, 100.0), (2.0, 10.0, 100.0), (0.999, 10.0, 100.0), (5.0, 3.0, 1000.0)):
         t, P, V, Aa, Jj = blend.blend_pieces(np.zeros(1), np.zeros(1), np.ones(1), v, A, J)
         # g(t): the scalar S-curve, integrated numerically from its jerk pieces

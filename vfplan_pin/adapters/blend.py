@@ -36,7 +36,7 @@ at least the distance of the fastest (jerk-limited) velocity change,
 backward passes, as in time-optimal path parameterization, lower the corner
 speeds until every segment is feasible.
 
-Pure NumPy; no solver.  :mod:`vfplan_pin.adapters.timing` builds the timed
+Pure NumPy; no solver.  :mod:`vfplan_pin.adapters.timing.timed_path` builds the timed
 segments (Ruckig along the straight parts, :func:`blend_pieces` in the zones).
 """
 
