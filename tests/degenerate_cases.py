@@ -202,8 +202,11 @@ def online(q=None, qd=None, period=0.004):
 
 
 def torques_of(J=None, support=None, joint=None, point=None, force=None):
-    from vfplan_pin.forces.base import ForceArrays, support_matrix
+    from vfplan_pin.forces import base
     from vfplan_pin.forces.eq17_21_torques import torques
+
+    ForceArrays = getattr(base, "ForceArrays", None) or base.PointForces  # its name before issue 22 (on main)
+    support_matrix = base.support_matrix
 
     s = state()
     r = robot()
@@ -227,6 +230,13 @@ def proximity_of(foci=None, reaches=None):
     prox = planner().field.proximity
     return prox.candidates(s.foci if foci is None else foci, np.full(len(s.foci), 0.5) if reaches is None
                            else reaches, s.ellipsoid_rotation, s.ellipsoid_centre)
+
+
+def _ik(target=(0.4, 0.1, 0.4), **kw):
+    from vfplan_pin.model.ik import solve_ik
+
+    r = solve_ik(robot(), target, None, **{"restarts": 2, **kw})
+    return r.solutions, r.errors_m, r.clearances_m
 
 
 def _ef():
@@ -393,6 +403,12 @@ def cases() -> list[Case]:
             position=(NAN, 0.0, 0.0)), must_refuse=True),
         Case("Target tolerance 0", lambda: __import__("vfplan_pin.engine.result", fromlist=["Target"]).Target(
             position=(0.3, 0.0, 0.3), tolerance=0.0), must_refuse=True),
+        # IK (model/ik.py)
+        Case("solve_ik NaN target", lambda: _ik(target=(NAN, 0.0, 0.3)), must_refuse=True),
+        Case("solve_ik 2-value target", lambda: _ik(target=(0.3, 0.0)), must_refuse=True),
+        Case("solve_ik tol 0", lambda: _ik(tol=0.0), must_refuse=True),
+        Case("solve_ik q_init 5 values", lambda: _ik(q_init=np.zeros(5)), must_refuse=True),
+        Case("solve_ik restarts 0", lambda: _ik(restarts=0), must_refuse=True),
         Case("PlannerConfig field Kf -1", lambda: PlannerConfig(field=FieldParams(k_f=-1.0)), must_refuse=True),
     ]
     return c
