@@ -2,17 +2,20 @@
 
 The planner's output is geometric: joint angles per iteration of a pseudo-time
 step.  A controller needs positions, velocities and accelerations at its own
-rate, within the arm's velocity, acceleration and jerk limits.  :func:`time_path`
-turns any joint path (an ``(N, nq)`` array: a :class:`~vfplan_pin.engine.result.PlanResult`'s
-``path``, an OMPL path, ...) into a :class:`TimedTrajectory` that starts and ends
-at rest on the path's first and last waypoints, within :class:`TimingLimits`, and
-within ``tolerance`` [rad, joint-space Euclidean, both ways] of the planned path.
+rate, within the arm's velocity, acceleration and jerk limits.
+:func:`~vfplan_pin.adapters.timing.timed_path.time_path` turns any joint path (an
+``(N, nq)`` array: a :class:`~vfplan_pin.engine.result.PlanResult`'s ``path``, an
+OMPL path, ...) into a :class:`~vfplan_pin.adapters.timing.trajectory.TimedTrajectory`
+that starts and ends at rest on the path's first and last waypoints, within the
+:class:`~vfplan_pin.adapters.timing.limits.TimingLimits`, and within ``tolerance``
+[rad, joint-space Euclidean, both ways] of the planned path.
 
-**Methods** (:data:`METHODS`; measured against each other and against a TOPP-RA
+**Methods** (``METHODS``; measured against each other and against a TOPP-RA
 reference, :mod:`vfplan_pin.adapters.toppra_ref`, in ``benchmarks/timing.py``):
 
 * ``"blend"`` (the default): through the corners without stopping.  Corner
-  reduction (Ramer-Douglas-Peucker, :func:`reduce_corners`) at
+  reduction (Ramer-Douglas-Peucker,
+  :func:`~vfplan_pin.adapters.timing.corners.reduce_corners`) at
   ``(1 - blend_share) * tolerance``; each chord between kept corners is one
   Ruckig degree of freedom, the arc length along it, with the chord's scaled
   limits (time-optimal and exactly on the chord); at each corner the two chords
@@ -31,15 +34,15 @@ reference, :mod:`vfplan_pin.adapters.toppra_ref`, in ``benchmarks/timing.py``):
 **Collision-aware retry.**  With a ``checker`` (and ``retry``), the timed samples
 are checked with Coal at the control rate (boolean queries with the
 ``clearance_margin``, self-collision included).  A colliding result is timed again
-with half the tolerance, down to :data:`RETRY_MIN_TOL`, and finally rest-to-rest
-on the planned waypoints themselves (tolerance 0, the method then named
+with half the tolerance, down to ``RETRY_MIN_TOL``, and finally rest-to-rest on
+the planned waypoints themselves (tolerance 0, the method then named
 ``"rest-to-rest (fallback from blend)"``).  The tolerance used and those tried are
 reported; a result that still collides is reported, never raised.
 
-**Checks.**  A :class:`TimedTrajectory` carries the exact per-joint peaks of its
-piecewise-cubic profiles; :func:`limit_check` re-checks every limit at 1 kHz
+**Checks.**  A timed trajectory carries the exact per-joint peaks of its
+piecewise-cubic profiles; ``limit_check`` re-checks every limit at 1 kHz
 independently of the output samples (the evaluated derivatives, and finite
-differences of the positions), and :func:`path_deviation` measures the distance to
+differences of the positions), and ``path_deviation`` measures the distance to
 the planned path both ways.
 
 Only the **offline** community Ruckig is used: ``Ruckig(dofs).calculate`` per
@@ -50,8 +53,8 @@ The modules, by job: :mod:`~vfplan_pin.adapters.timing.limits` (the limits),
 :mod:`~vfplan_pin.adapters.timing.segments` (the Ruckig calls, exact peaks,
 sampling), :mod:`~vfplan_pin.adapters.timing.corners` (corner reduction and
 joint-space distances), :mod:`~vfplan_pin.adapters.timing.trajectory` (the result
-and its checks) and :mod:`~vfplan_pin.adapters.timing.timed_path` (:func:`time_path`: the
-methods' segment logic and the retry).  Every public name is importable from
+and its checks) and :mod:`~vfplan_pin.adapters.timing.timed_path` (``time_path``:
+the methods' segment logic and the retry).  Every public name is importable from
 ``vfplan_pin.adapters.timing``.
 """
 

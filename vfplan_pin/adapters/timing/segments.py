@@ -1,11 +1,11 @@
 """Ruckig segments: the offline solves, their exact peaks, and sampling a chain of them.
 
-:class:`_Solver` holds one offline Ruckig per path (``Ruckig(dofs).calculate`` only: no control
+``_Solver`` holds one offline Ruckig per path (``Ruckig(dofs).calculate`` only: no control
 cycle, never intermediate waypoints): a phase-synchronized rest-to-rest move between two
 waypoints (or, when Ruckig leaves phase synchronization, one degree of freedom along the chord),
 and a straight line along a chord between two speeds (the ``blend`` method's chords).  A
-:class:`_Segment` is one such trajectory, or a corner blend given as constant-jerk pieces, with
-its pieces kept for exact peaks (:func:`_peaks`) and fast sampling (:func:`_evaluate`).
+``_Segment`` is one such trajectory, or a corner blend given as constant-jerk pieces, with
+its pieces kept for exact peaks (``_peaks``) and fast sampling (``_evaluate``).
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ class _Segment:
     each of shape (nq, 7): durations, and position, velocity, acceleration at
     each piece's start and its jerk (joint space, a scalar segment mapped onto
     its chord); None when a Ruckig profile has a brake or accel phase (never for
-    the inputs of :func:`time_path`, which start within the limits): then
+    the inputs of :func:`~vfplan_pin.adapters.timing.timed_path.time_path`, which start within the limits): then
     samples come from Ruckig's ``at_time``.
     """
 

@@ -54,8 +54,9 @@ def _time_rest(w: np.ndarray, solver: _Solver) -> list[_Segment]:
 
 
 def _time_blend(w: np.ndarray, solver: _Solver, deviation) -> list[_Segment]:
-    """Straight Ruckig segments along the chords, joined by jerk-limited corner blends (:mod:`.blend`);
-    ``deviation``: how far each blend may pass from its corner [rad] (a number or one per corner)."""
+    """Straight Ruckig segments along the chords, joined by jerk-limited corner blends
+    (:mod:`vfplan_pin.adapters.blend`); ``deviation``: how far each blend may pass from its corner [rad]
+    (a number or one per corner)."""
     if len(w) < 3:
         return _time_rest(w, solver)
     geo = corner_geometry(w, solver.vmax, solver.amax, solver.jmax)
@@ -151,7 +152,7 @@ def time_path(path, limits: TimingLimits, *, rate_hz: float = 250.0, checker=Non
             ends at rest, on the path's first and last waypoints exactly.
             Consecutive waypoints within 1e-12 rad (every joint) count as one.
         limits: Per-joint velocity, acceleration and jerk limits
-            (:meth:`TimingLimits.for_robot`).
+            (:meth:`~vfplan_pin.adapters.timing.limits.TimingLimits.for_robot`).
         rate_hz: Sample rate of the result [Hz]; the exact final time is
             always the last sample.
         checker: A :class:`~vfplan_pin.model.collision.CollisionChecker`: the samples are
@@ -178,7 +179,7 @@ def time_path(path, limits: TimingLimits, *, rate_hz: float = 250.0, checker=Non
             blends, in (0, 1).
 
     Returns:
-        A :class:`TimedTrajectory`; a colliding result is reported
+        A :class:`~vfplan_pin.adapters.timing.trajectory.TimedTrajectory`; a colliding result is reported
         (``collision_free`` False, ``message``), never raised.
 
     Raises:

@@ -32,7 +32,7 @@ class TimedTrajectory:
         q, qd, qdd: Joint positions [rad], velocities [rad/s], accelerations
             [rad/s^2] at the samples, shape (M, nq).
         duration_s: Final time [s].
-        compute_time_s: Wall time of :func:`time_path` [s] (corner reduction,
+        compute_time_s: Wall time of :func:`~vfplan_pin.adapters.timing.timed_path.time_path` [s] (corner reduction,
             Ruckig, sampling, every retry; collision checks not included).
         waypoints_used: How many waypoints the trajectory stops at or passes
             (start and end included).
