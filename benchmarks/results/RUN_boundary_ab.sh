@@ -6,8 +6,10 @@ set -e
 rm -rf /tmp/vfplan-main /tmp/vfplan-new && mkdir -p /tmp/vfplan-main /tmp/vfplan-new
 git archive main | tar -x -C /tmp/vfplan-main
 git archive HEAD | tar -x -C /tmp/vfplan-new
-out=benchmarks/results/boundary_ab && mkdir -p $out
+mkdir -p benchmarks/results/boundary_ab
+flock /tmp/vfplan-bench.lock bash -c '
+out=benchmarks/results/boundary_ab
 for i in 1 2 3; do
-  flock /tmp/vfplan-bench.lock .venv/bin/python /tmp/vfplan-main/benchmarks/iteration_cost.py --quick > $out/ab_base_$i.txt 2>&1
-  flock /tmp/vfplan-bench.lock .venv/bin/python /tmp/vfplan-new/benchmarks/iteration_cost.py --quick > $out/ab_new_$i.txt 2>&1
-done
+  .venv/bin/python /tmp/vfplan-main/benchmarks/iteration_cost.py --quick > $out/ab_base_$i.txt 2>&1
+  .venv/bin/python /tmp/vfplan-new/benchmarks/iteration_cost.py --quick > $out/ab_new_$i.txt 2>&1
+done'
