@@ -4,13 +4,15 @@ Every virtual force of the method, the attraction (eqs 1-4), the 3D-F2
 ellipsoid field (eqs 10-14) and the exact-distance baseline field, implements
 one contract (:class:`Force`)::
 
-    compute(state: RobotState, target) -> PointForces
+    compute(state: RobotState, target) -> ForceArrays
 
-:class:`PointForces` are the forces [N] and their world application points
-[m], each on one body (a Pinocchio joint id).  What the forces then do is
+:class:`ForceArrays` are the forces [N] and their world application points
+[m] as arrays, one row per force, each on one body (a Pinocchio joint id).  (One
+labelled force as an object, for inspection, is a
+:class:`~vfplan_pin.forces.eq17_21_torques.PointForce`.)  What the forces then do is
 written once, elsewhere: eq (24) in :mod:`~vfplan_pin.forces.eq24_dmin_cancellation`,
 the torques of eqs (17)-(21) in :mod:`~vfplan_pin.forces.eq17_21_torques`, and
-:func:`~vfplan_pin.forces.assemble.assemble` puts them together.
+:class:`~vfplan_pin.forces.assemble.ForceAssembly` puts them together.
 
 Repulsive fields act on *carriers* (an ellipsoid for ``vf``, a link for
 ``vf-exact``) and also report, per carrier, what they did
@@ -28,13 +30,15 @@ import numpy as np
 import pinocchio as pin
 
 from vfplan_pin.config import FieldParams
+from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces import kernels
+from vfplan_pin.forces.arguments import check_robot, index, vector
 from vfplan_pin.model.robot import Robot
 
 __all__ = [
     "RobotState",
     "Kinematics",
-    "PointForces",
+    "ForceArrays",
     "FieldActivity",
     "Force",
     "Field",
@@ -46,6 +50,7 @@ __all__ = [
 
 def support_velocity_indices(model: pin.Model, joint: int) -> tuple[int, ...]:
     """Velocity indices of the joints that carry ``joint``'s body (its support, the base excluded)."""
+    joint = index(joint, model.njoints, "support_velocity_indices.joint", f"a joint id in [0, {model.njoints})")
     return tuple(model.joints[j].idx_v + i for j in model.supports[joint] if j > 0 for i in range(model.joints[j].nv))
 
 
@@ -92,9 +97,14 @@ class Kinematics:
     that carry an ellipsoid or the end-effector; nothing else crosses from
     Pinocchio.  That is also the kinematic floor ``benchmarks/iteration_cost.py``
     compares an iteration with (:meth:`floor`).
+
+    Raises:
+        ConfigError: a robot whose Vmax or covers break eqs (10)-(11)
+            (:func:`~vfplan_pin.forces.arguments.check_robot`: Vmax <= 0, coincident foci, Kp <= 1).
     """
 
     def __init__(self, robot: Robot):
+        check_robot(robot)
         self.robot = robot
         model = robot.model
         self.model = model
@@ -120,14 +130,35 @@ class Kinematics:
         self._R = np.empty_like(self.ell_R_local)
         self._c = np.empty_like(self.ell_c_local)
         self._placements = np.zeros((len(joints), 4, 4))
+        self._nq, self._nv = model.nq, model.nv
+        self._J_shape = (6, model.nv)
+        self._q_says = f"{model.nq} finite joint positions [rad]"
+        self._v_says = f"{model.nv} finite joint velocities [rad/s]"
+
+    def _check(self, data: pin.Data, q: np.ndarray, v: np.ndarray | None, func: str):
+        if not isinstance(data, pin.Data) or data.J.shape != self._J_shape:
+            raise ConfigError(f"{func}.data", "a pinocchio.Data of the robot's model "
+                                                          "(robot.model.createData())", type(data).__name__)
+        q = vector(q, self._nq, func + ".q", self._q_says)
+        if v is not None:
+            v = vector(v, self._nv, func + ".v", self._v_says)
+        return q, v
 
     def state(self, data: pin.Data, q: np.ndarray, v: np.ndarray) -> RobotState:
         """Kinematics, Jacobians, foci, end-effector position and velocity, Er at (q, v).
 
         The state's ``foci`` and ellipsoid placements are buffers of this object, overwritten by the
         next call (the engine uses one state per step); ``ee`` and ``ee_velocity`` are its own.
+
+        Raises:
+            ConfigError: ``q`` or ``v`` not ``nq`` finite numbers, or ``data`` not a ``pinocchio.Data``.
         """
-        J = self.floor(data, q)
+        q, v = self._check(data, q, v, "Kinematics.state")
+        return self._state(data, q, v)
+
+    def _state(self, data: pin.Data, q: np.ndarray, v: np.ndarray) -> RobotState:
+        """:meth:`state` without the argument checks (the loops' per-iteration call: q, v are theirs)."""
+        J = self._floor(data, q)
         P = self._placements
         foci, R, c = self._foci, self._R, self._c  # reused: a state is valid until the next one
         ee6 = np.empty(6)
@@ -138,7 +169,16 @@ class Kinematics:
 
     def floor(self, data: pin.Data, q: np.ndarray) -> np.ndarray:
         """The Pinocchio work alone: ``computeJointJacobians``, reading the placements the forces need
-        (into a buffer of this object) and ``data.J``, which it returns."""
+        (into a buffer of this object) and ``data.J``, which it returns.
+
+        Raises:
+            ConfigError: ``q`` not ``nq`` finite numbers, or ``data`` not a ``pinocchio.Data``.
+        """
+        q, _ = self._check(data, q, None, "Kinematics.floor")
+        return self._floor(data, q)
+
+    def _floor(self, data: pin.Data, q: np.ndarray) -> np.ndarray:
+        """:meth:`floor` without the argument checks."""
         pin.computeJointJacobians(self.model, data, q)
         P = self._placements
         oMi = data.oMi
@@ -148,8 +188,11 @@ class Kinematics:
 
 
 @dataclass
-class PointForces:
-    """Forces [N] at world points [m], each on one body; rows are forces.
+class ForceArrays:
+    """Point forces as arrays: forces [N] at world points [m], each on one body; one row per force.
+
+    What every :class:`Force` returns (one labelled force as an object:
+    :class:`~vfplan_pin.forces.eq17_21_torques.PointForce`).
 
     Attributes:
         joint: (n,) Pinocchio joint id of each force's body (0: the fixed base, no torque).
@@ -168,7 +211,8 @@ class PointForces:
     source: str
 
     @classmethod
-    def empty(cls, source: str) -> PointForces:
+    def empty(cls, source: str) -> ForceArrays:
+        """No force (zero rows)."""
         return cls(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, np.int64),
                    np.zeros(0, np.int64), source)
 
@@ -201,13 +245,14 @@ class FieldActivity:
 
     @classmethod
     def idle(cls, n: int) -> FieldActivity:
+        """``n`` carriers with nothing near (``min_cx`` = inf, no force)."""
         return cls(np.full(n, np.inf), np.zeros(n), np.zeros(n, bool), np.zeros(n, bool), np.zeros((n, 3)))
 
 
 class Force(Protocol):
     """A virtual force: point forces on bodies for one robot state (``target``: the attraction's goal [m])."""
 
-    def compute(self, state: RobotState, target: np.ndarray) -> PointForces: ...
+    def compute(self, state: RobotState, target: np.ndarray) -> ForceArrays: ...
 
 
 class Field(Force, Protocol):
@@ -218,7 +263,7 @@ class Field(Force, Protocol):
     carrier_kp: np.ndarray
     params: FieldParams
 
-    def repulsion(self, state: RobotState) -> tuple[PointForces, FieldActivity]: ...
+    def repulsion(self, state: RobotState) -> tuple[ForceArrays, FieldActivity]: ...
 
 
 @dataclass

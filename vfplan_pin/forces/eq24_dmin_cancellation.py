@@ -29,15 +29,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from vfplan_pin.forces.base import FieldActivity, PointForces
+from vfplan_pin.errors import ConfigError
+from vfplan_pin.forces.arguments import int_array, point, real_array
+from vfplan_pin.forces.base import FieldActivity, ForceArrays
 
 __all__ = ["cancellations"]
 
-_NONE = PointForces.empty("cancel")
+_NONE = ForceArrays.empty("cancel")
 
 
 def cancellations(mode: bool | str, f_att: np.ndarray, activity: FieldActivity, carrier_joints: np.ndarray,
-                  support: np.ndarray, ee_joint: int, ee: np.ndarray) -> tuple[PointForces, np.ndarray | None]:
+                  support: np.ndarray, ee_joint: int, ee: np.ndarray) -> tuple[ForceArrays, np.ndarray | None]:
     """The forces of eq (24)'s second case, and the joint mask they are limited to.
 
     Args:
@@ -51,16 +53,34 @@ def cancellations(mode: bool | str, f_att: np.ndarray, activity: FieldActivity, 
     Returns:
         ``(forces, mask)``: ``mask`` is ``None`` (literal mode) or the (nv,)
         0/1 joints the cancellation may move (``support`` mode).
+
+    Raises:
+        ConfigError: an unknown ``mode``, ``f_att`` or ``ee`` not 3 finite numbers, or arrays whose
+            shapes disagree (one carrier per row of ``activity``, bodies within ``support``).
     """
+    if mode not in (True, False, "support"):
+        raise ConfigError("cancellations.mode", "true, false or 'support' (FieldParams.cancel_attraction)", mode)
+    f_att, ee = point(f_att, "cancellations.f_att"), point(ee, "cancellations.ee")
+    n = len(activity.in_dmin)
+    carrier_joints = int_array(carrier_joints, "cancellations.carrier_joints", (n,),
+                               f"{n} body ids (one per carrier of the activity)", np.int64)
+    support = int_array(support, "cancellations.support", (None, None), "a 0/1 support matrix of shape (njoints, nv)",
+                        np.int8)
+    if n and (carrier_joints.min() < 0 or carrier_joints.max() >= support.shape[0] or
+              not 0 <= ee_joint < support.shape[0]):
+        raise ConfigError("cancellations.carrier_joints", f"body ids in [0, {support.shape[0]})",
+                          carrier_joints.tolist() + [ee_joint])
+    real_array(activity.deepest_point, "cancellations.activity.deepest_point", (n, 3),
+               f"finite points [m], shape ({n}, 3)")
     if not mode or not activity.in_dmin.any() or not (f_att[0] or f_att[1] or f_att[2]):
         return _NONE, None
     hit = np.flatnonzero(activity.in_dmin)
     if mode == "support":
         mask = np.max(support[carrier_joints[hit]], axis=0).astype(np.int8)
         none = np.array([-1], dtype=np.int64)
-        return PointForces(np.array([ee_joint], dtype=np.int64), ee.reshape(1, 3), -f_att.reshape(1, 3), none, none,
+        return ForceArrays(np.array([ee_joint], dtype=np.int64), ee.reshape(1, 3), -f_att.reshape(1, 3), none, none,
                            "cancel"), mask
     n = len(hit)
-    return PointForces(carrier_joints[hit].astype(np.int64), activity.deepest_point[hit].copy(),
+    return ForceArrays(carrier_joints[hit].astype(np.int64), activity.deepest_point[hit].copy(),
                        np.tile(-f_att, (n, 1)), hit.astype(np.int64), np.full(n, -1, dtype=np.int64),
                        "cancel"), None
