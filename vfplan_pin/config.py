@@ -59,7 +59,7 @@ __all__ = [
 #: for every Vmax in {0.1, 0.2, 0.4} m/s.
 PAPER_DAMPING_TIME = 1.0
 
-#: ``timing.method`` names (those of :data:`vfplan_pin.adapters.timing.METHODS`; a test keeps them equal).
+#: ``timing.method`` names (those of :data:`vfplan_pin.adapters.timing.timed_path.METHODS`; a test keeps them equal).
 TIMING_METHODS = ("blend", "rest-to-rest", "waypoints")
 
 #: Longest online run [s] (memory: the trajectory is kept at the check rate).
@@ -112,7 +112,7 @@ class FieldParams:
         cancel_attraction: The second case of eq (24) on a link whose D_min is
             hit: ``True`` subtracts F_att at the link (literal), ``"support"``
             removes the attraction's torque on the joints carrying the link,
-            ``False`` skips it (see :class:`~vfplan_pin.forces.EllipsoidFieldForce`).
+            ``False`` skips it (see :class:`~vfplan_pin.forces.ellipsoid_force.EllipsoidFieldForce`).
     """
 
     k_f: float = param(100.0, gt=0.0, unit="N")

@@ -111,7 +111,7 @@ def _mark_targets(ax, target_steps: Sequence[int], *, label: bool = True) -> Non
 # ----------------------------------------------------------------------
 def plot_joint_angles(path: PlotTarget, result: PlanResult, robot: Robot, timed=None, limits=None) -> PlotTarget:
     """Joint angles [deg] against the iteration, one line per joint (paper Fig. 7); with a timed trajectory
-    (a :class:`~vfplan_pin.adapters.timing.TimedTrajectory`) and its ``limits``, a second panel: each joint's
+    (a :class:`~vfplan_pin.adapters.timing.trajectory.TimedTrajectory`) and its ``limits``, a second panel: each joint's
     timed velocity as a fraction of its limit against time [s], with the limits at +-1."""
     with _style():
         two = timed is not None and limits is not None and len(timed.t) > 1
