@@ -15,7 +15,7 @@ LINT_PATHS := vfplan_pin tests benchmarks examples
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test,plot,lint,docs]'
+	$(PY) -m pip install --quiet -e '.[test,plot,lint,docs,dist]'
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -10,6 +10,7 @@
     .venv/bin/python -m benchmarks ompl [...]        # OMPL alone against hybrid (ompl_vs_hybrid.py)
     .venv/bin/python -m benchmarks collision [...]   # validity check cost against the broad phase (collision.py)
     .venv/bin/python -m benchmarks dynamic [...]     # moving obstacles: vf online, plan-once, OMPL replanning, NEO
+    .venv/bin/python -m benchmarks startup [...]     # start-up time against `import numpy`; --compile (startup.py)
 
 Run from the repository root.  Everything after the benchmark's name goes to
 that benchmark (``python -m benchmarks mbm --help``).
@@ -42,6 +43,7 @@ SCRIPTS = {
     "ompl": ("ompl_vs_hybrid", "OMPL alone against the hybrid method"),
     "collision": ("collision", "one validity check: ours against the fastest broad-phase query"),
     "dynamic": ("dynamic", "moving obstacles: vf online against plan-once, OMPL replanning and NEO"),
+    "startup": ("startup", "start-up of import vfplan_pin, vfplan --help and validate against import numpy"),
 }
 
 
@@ -186,6 +188,7 @@ COMMANDS = {
     "ompl": SCRIPTS["ompl"][1],
     "collision": SCRIPTS["collision"][1],
     "dynamic": SCRIPTS["dynamic"][1],
+    "startup": SCRIPTS["startup"][1],
     "soak": "random problems, every robot and method, independent dense checks",
 }
 

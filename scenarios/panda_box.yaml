@@ -2,6 +2,7 @@
 # DOFs"): the end-effector must get round a box pillar that stands across the
 # straight line from its start to the target.
 name: panda_box
+description: The Panda gets round a box pillar that stands across the straight line from its start to the target.
 robot: panda
 start: [0, -0.785, 0, -2.356, 0, 1.571, 0.785]   # [rad]
 obstacles:

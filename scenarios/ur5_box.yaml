@@ -2,6 +2,7 @@
 # DOFs"): the end-effector must get round a box pillar that stands across the
 # straight line from its start to the target.
 name: ur5_box
+description: The UR5 gets round a box pillar that stands across the straight line from its start to the target.
 robot: ur5
 start: [0, -1.5708, 1.5708, -1.5708, -1.5708, 0]   # [rad]
 obstacles:

@@ -11,7 +11,7 @@ import pytest
 
 from vfplan_pin.adapters.online_filter import OnlineFilter
 from vfplan_pin.adapters.timing import TimingLimits
-from vfplan_pin.cli import main
+from vfplan_pin.cli.main import main
 from vfplan_pin.config import OnlineOptions
 from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces import kernels

@@ -1,25 +1,201 @@
-"""numba's ``njit``, cached on disk; ``VFPLAN_JIT=0`` runs the same functions uncompiled (for debugging).
+"""The compiled kernels: numba's ``njit``, cached on disk, compiled once before any clock starts.
 
-Every compiled function keeps its plain Python source as ``fn.py_func`` (numba
-does this; the fallback here too), so a benchmark can time both in one run.
+* :func:`njit` marks a kernel.  Nothing is imported or compiled then: numba is
+  loaded when a kernel is first needed (``import vfplan_pin`` and ``vfplan
+  --help`` never load it), and the kernel is replaced, in its module, by
+  numba's dispatcher (``numba.njit(cache=True)``).  ``VFPLAN_JIT=0`` runs the
+  same functions uncompiled (debugging).  Every kernel keeps its plain Python
+  source as ``fn.py_func``, so that a benchmark can time both in one run.
+* :func:`warm_up` compiles every kernel for the argument types it declares
+  (``@njit(warm=...)``), or loads it from numba's cache: the engine calls it when
+  it is built (:func:`vfplan_pin.engine.build.build_engine`), so compilation is
+  never counted in a plan's ``compute_time_s``, its time per iteration or a
+  control cycle.  ``tests/test_startup_imports.py`` checks that a plan after it
+  compiles nothing more.
+* The first run on a machine compiles (about :data:`COMPILE_ESTIMATE_S`); later
+  runs load the machine code from numba's cache.  The ``vfplan`` command
+  announces a compile on stderr with one line (:data:`COMPILE_NOTICE`); a run
+  that finds every kernel in the cache says nothing.  Which it is comes from
+  numba's own cache index (an entry for each declared signature, for this numba,
+  this source file and this CPU), so an edited kernel or a new numba is noticed.
+
+Where the cache lives is numba's choice, left to it: ``$NUMBA_CACHE_DIR`` when
+set, else ``__pycache__`` beside the source, else (a read-only install, e.g. a
+system site-packages) the user's cache folder (``~/.cache/numba``).  We do not
+set ``NUMBA_CACHE_DIR`` ourselves: it would move the cache of every other numba
+user in the process, and numba already falls back when the package folder is
+not writable (``tests/test_packaging.py`` installs the wheel read-only and
+checks that the second run is silent).
+
+The phases of a ``vfplan`` run (for tests that interrupt one, see
+:mod:`vfplan_pin.cli`) are marked with :func:`phase`: a line appended to the
+file named by ``$VFPLAN_PHASE_FILE``; nothing when it is unset.
 """
 
 from __future__ import annotations
 
+import functools
 import os
+import sys
+import time
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["JIT", "njit"]
+__all__ = ["JIT", "COMPILE_ESTIMATE_S", "COMPILE_NOTICE", "Kernel", "njit", "warm_up", "kernels_cached",
+           "set_notice", "phase", "PHASE_FILE_ENV"]
 
 JIT = os.environ.get("VFPLAN_JIT", "1") != "0"
+#: Seconds a cold compile of every kernel takes, about (``benchmarks/startup.py --compile`` on the README's
+#: 2-core machine: 8.3 s of CPU cold; 0.5 s to load them from the cache).
+COMPILE_ESTIMATE_S = 8
+#: The line a cold ``vfplan`` run prints on stderr before it compiles.
+COMPILE_NOTICE = f"compiling the kernels once (about {COMPILE_ESTIMATE_S} s)"
+#: The environment variable naming the phase file (see :func:`phase`).
+PHASE_FILE_ENV = "VFPLAN_PHASE_FILE"
 
 
-def njit(fn: Callable[..., Any]) -> Any:
-    """Compile ``fn`` with ``numba.njit(cache=True)`` (or return it as it is when ``VFPLAN_JIT=0``)."""
-    if JIT:
-        from numba import njit as _njit
+class Kernel:
+    """A function to be compiled by numba when first needed (see :func:`njit`).
 
-        return _njit(cache=True)(fn)
-    fn.py_func = fn  # type: ignore[attr-defined]
-    return fn
+    Calling it compiles (or loads) it and every other kernel declared so far,
+    and replaces each in its module by its numba dispatcher, so that callers that
+    look the kernel up on its module (``kernels.field_forces(...)``) call numba
+    directly from then on, and kernels that call each other see dispatchers.
+
+    Attributes:
+        py_func: The plain Python function.
+        warm: The argument types :func:`warm_up` compiles it for (numba signature strings).
+    """
+
+    def __init__(self, fn: Callable[..., Any], warm: tuple[str, ...]):
+        functools.update_wrapper(self, fn)
+        self.py_func = fn
+        self.warm = warm
+        self.dispatcher: Any = None
+        self.warmed = False
+
+    def __call__(self, *args: Any) -> Any:
+        if self.dispatcher is None:
+            _materialize()
+        return self.dispatcher(*args)
+
+    def __get__(self, obj: Any, objtype: Any = None) -> Any:
+        """A descriptor like a function's (and numba's dispatchers): tools such as Sphinx treat it as one."""
+        return self if obj is None else functools.partial(self, obj)
+
+    def __repr__(self) -> str:
+        return f"<kernel {self.py_func.__module__}.{self.py_func.__qualname__}>"
+
+
+#: Every kernel declared, in the order of declaration.
+_KERNELS: list[Kernel] = []
+_notice: Callable[[str], None] | None = None
+_phases_marked = False
+
+
+def njit(fn: Callable[..., Any] | None = None, *, warm: tuple[str, ...] | str = ()) -> Any:
+    """Mark ``fn`` as a kernel: ``numba.njit(cache=True)`` when first needed (``VFPLAN_JIT=0``: ``fn`` itself).
+
+    Args:
+        fn: The function (``@njit``), or ``None`` for ``@njit(warm=...)``.
+        warm: Numba signatures (strings of argument types, e.g. ``"(f8[::1], i8)"``) compiled by
+            :func:`warm_up`: the types the planners call it with.
+    """
+    sigs = (warm,) if isinstance(warm, str) else tuple(warm)
+    if fn is None:
+        return lambda f: njit(f, warm=sigs)
+    if not JIT:
+        fn.py_func = fn  # type: ignore[attr-defined]
+        return fn
+    kernel = Kernel(fn, sigs)
+    _KERNELS.append(kernel)
+    return kernel
+
+
+def _materialize() -> None:
+    """Give every kernel its numba dispatcher, and put the dispatcher in the kernel's module in its place."""
+    pending = [k for k in _KERNELS if k.dispatcher is None]
+    if not pending:
+        return
+    from numba import njit as numba_njit
+
+    for k in pending:
+        k.dispatcher = numba_njit(cache=True)(k.py_func)
+        module = sys.modules.get(k.py_func.__module__)
+        if module is not None and getattr(module, k.py_func.__name__, None) is k:
+            setattr(module, k.py_func.__name__, k.dispatcher)
+
+
+def _argument_types(sig: str) -> tuple:
+    from numba.core import sigutils
+
+    args, _ = sigutils.normalize_signature(sig)
+    return tuple(args)  # the key a call's own compile uses (numba caches by the argument types)
+
+
+def kernels_cached() -> bool | None:
+    """Does numba's cache hold every declared signature of every kernel not yet warmed?
+
+    ``None`` when it cannot tell (numba changed its private cache layout): then nothing is announced.
+    """
+    if not JIT:
+        return True
+    _materialize()
+    try:
+        for k in _KERNELS:
+            if k.warmed:
+                continue
+            cache = k.dispatcher._cache
+            index = cache._cache_file._load_index()  # {} when missing, or stale (source, numba version)
+            codegen = k.dispatcher.targetctx.codegen()
+            for sig in k.warm:
+                if cache._index_key(_argument_types(sig), codegen) not in index:
+                    return False
+    except Exception:  # pragma: no cover - a numba whose cache internals moved
+        return None
+    return True
+
+
+def warm_up() -> float:
+    """Compile (or load from numba's cache) every kernel for its declared types, once per process.
+
+    Called before a planner starts its clock.  A cold cache is announced first
+    through :func:`set_notice`'s callback (the ``vfplan`` command's one line).
+
+    Returns:
+        Seconds it took (0 when everything was already warm) [s].
+    """
+    global _phases_marked
+    pending = [k for k in _KERNELS if not k.warmed] if JIT else []
+    if not pending:
+        if not _phases_marked:  # VFPLAN_JIT=0: nothing to compile, the phases all the same
+            _phases_marked = True
+            phase("compile")
+            phase("plan")
+        return 0.0
+    phase("compile")
+    t0 = time.perf_counter()
+    if _notice is not None and kernels_cached() is False:
+        _notice(COMPILE_NOTICE)
+    _materialize()
+    for k in pending:
+        for sig in k.warm:
+            k.dispatcher.compile(_argument_types(sig))
+        k.warmed = True
+    _phases_marked = True
+    phase("plan")
+    return time.perf_counter() - t0
+
+
+def set_notice(callback: Callable[[str], None] | None) -> None:
+    """Who hears that the kernels are about to be compiled (``None``: nobody, the default of the library)."""
+    global _notice
+    _notice = callback
+
+
+def phase(name: str) -> None:
+    """Append ``name`` as a line to ``$VFPLAN_PHASE_FILE`` (when set): the run has entered that phase."""
+    path = os.environ.get(PHASE_FILE_ENV)
+    if path:
+        with open(path, "a", encoding="utf-8") as f:
+            f.write(name + "\n")

@@ -33,15 +33,22 @@ For tests, ``VFPLAN_FAULT_JOB=KEY`` and ``VFPLAN_FAULT_MARK=FILE`` (read by
 the process that runs the executor, handed to the workers with the jobs) make
 the worker that starts job ``KEY`` exit at once (``os._exit``) the first time,
 that is while ``FILE`` does not exist (it is created first); only in a worker
-process, never in the process that runs the executor.
+process, never in the process that runs the executor.  ``VFPLAN_JOB_STARTED=DIR``
+(handed over the same way) makes every job attempt in a worker leave an empty
+file ``DIR/<key with / as _>.<attempt>.<worker pid>`` when it starts, after its
+attempt was counted: ``tests/test_ray_cluster.py`` waits for one from a worker
+of the node it then stops.
+
+On a cluster (``address``), the attempt counter (a Ray actor) is placed on the
+driver's own node, so that losing another node loses only the tasks running
+there, which Ray runs again elsewhere (``max_retries``).
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import importlib.util
-import multiprocessing as mp
 import os
+import signal
 import tempfile
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -72,6 +79,7 @@ RAY_MISSING = "the optional Ray extra, not installed: pip install 'vfplan-pin[cl
 MAX_RETRIES = 3
 FAULT_JOB_ENV = "VFPLAN_FAULT_JOB"
 FAULT_MARK_ENV = "VFPLAN_FAULT_MARK"
+STARTED_ENV = "VFPLAN_JOB_STARTED"
 _IN_WORKER = False  # set in worker processes (fault injection happens only there)
 
 
@@ -147,14 +155,25 @@ def _duration(s: float) -> str:
     return f"{s // 3600}h{s % 3600 // 60:02d}m"
 
 
-def _fault_hook() -> tuple[str | None, str | None]:
-    """``($VFPLAN_FAULT_JOB, $VFPLAN_FAULT_MARK)`` of the driver, handed to the workers with each job."""
-    return os.environ.get(FAULT_JOB_ENV), os.environ.get(FAULT_MARK_ENV)
+#: The driver's test hooks, handed to the workers with each job: ``(fault job, fault mark, started folder)``.
+Hooks = tuple[str | None, str | None, str | None]
 
 
-def _maybe_die(key: str, fault: tuple[str | None, str | None]) -> None:
+def _fault_hook() -> Hooks:
+    """``($VFPLAN_FAULT_JOB, $VFPLAN_FAULT_MARK, $VFPLAN_JOB_STARTED)`` of the driver (see the module docstring)."""
+    return os.environ.get(FAULT_JOB_ENV), os.environ.get(FAULT_MARK_ENV), os.environ.get(STARTED_ENV)
+
+
+def _mark_started(key: str, attempt: int, fault: Hooks) -> None:
+    """The test hook: leave ``<started folder>/<key>.<attempt>.<pid>`` (see the module docstring)."""
+    folder = fault[2]
+    if _IN_WORKER and folder:
+        Path(folder, f"{key.replace('/', '_')}.{attempt}.{os.getpid()}").touch()
+
+
+def _maybe_die(key: str, fault: Hooks) -> None:
     """The test hook: exit this worker process on job ``fault[0]``, once (see the module docstring)."""
-    job, mark = fault
+    job, mark, _ = fault
     if not _IN_WORKER or job != key or not mark:
         return
     try:
@@ -165,16 +184,24 @@ def _maybe_die(key: str, fault: tuple[str | None, str | None]) -> None:
     os._exit(17)
 
 
+def _exit_quietly(signum, frame) -> None:  # pragma: no cover - runs in a pool worker
+    os._exit(130)
+
+
 def _worker_init(initializer: Callable[[], None] | None) -> None:
     global _IN_WORKER
     _IN_WORKER = True
+    # a Ctrl-C at the terminal reaches the whole process group: the driver reports it, a worker just ends
+    # (no traceback of its own; the pool breaks and the driver, interrupted too, stops waiting for it)
+    signal.signal(signal.SIGINT, _exit_quietly)
     if initializer is not None:
         initializer()
 
 
-def _call_local(fn: Callable, job: Job, index: int, marks: str, fault: tuple[str | None, str | None]) -> object:
+def _call_local(fn: Callable, job: Job, index: int, marks: str, fault: Hooks) -> object:
     """One job in a pool worker: leave the "started" marker, then run it."""
     Path(marks, str(index)).touch()
+    _mark_started(job.key, len(list(Path(marks).parent.glob(f"*/{index}"))), fault)
     _maybe_die(job.key, fault)
     return fn(job.payload)
 
@@ -234,6 +261,9 @@ class LocalExecutor(Executor):
                 c.done += 1
                 yield Outcome(i, res)
             return
+        import concurrent.futures as cf  # here, not with the module: `vfplan --help` imports this module
+        import multiprocessing as mp
+
         fault = _fault_hook()
         pending = set(range(len(jobs)))
         attempts = dict.fromkeys(pending, 0)
@@ -303,13 +333,16 @@ def ray_available() -> bool:
     return importlib.util.find_spec("ray") is not None
 
 
-def _ray_job(fn: Callable, job: Job, counter, fault: tuple[str | None, str | None]) -> tuple[object, int]:
+def _ray_job(fn: Callable, job: Job, counter, fault: Hooks, init: Callable[[], None] | None) -> tuple[object, int]:
     """One job in a Ray worker: count the attempt (on the driver's counter actor), then run it."""
     import ray
 
     global _IN_WORKER
     _IN_WORKER = True
-    attempt = int(ray.get(counter.start.remote(job.key)))
+    attempt = int(ray.get(counter.start.remote(job.key)))  # first: an attempt lost in the initializer counts
+    _mark_started(job.key, attempt, fault)
+    if init is not None:
+        init()
     _maybe_die(job.key, fault)
     return fn(job.payload), attempt
 
@@ -393,13 +426,15 @@ class RayExecutor(Executor):
         self.open()
         ray = self._ray
         try:
-            counter = ray.remote(num_cpus=0)(_AttemptCounter).remote()
+            from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+            # on the driver's node: the counter outlives the loss of any other node of a cluster
+            here = NodeAffinitySchedulingStrategy(ray.get_runtime_context().get_node_id(), soft=False)
+            counter = ray.remote(num_cpus=0, scheduling_strategy=here)(_AttemptCounter).remote()
             init = self.initializer
 
             def job_fn(f, job, cnt, fault):  # defined here: Ray pickles it by value, the initializer with it
-                if init is not None:
-                    init()
-                return _ray_job(f, job, cnt, fault)
+                return _ray_job(f, job, cnt, fault, init)
 
             task = ray.remote(num_cpus=1, max_retries=self.max_retries)(job_fn)
             fault = _fault_hook()

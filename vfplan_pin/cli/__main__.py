@@ -1,5 +1,5 @@
 """``python -m vfplan_pin.cli``: the ``vfplan`` command."""
 
-from vfplan_pin.cli.main import console_main
+from vfplan_pin.cli import console_main
 
 console_main()

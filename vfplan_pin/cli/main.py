@@ -18,7 +18,7 @@ import sys
 from typing import NoReturn
 
 from vfplan_pin import __version__
-from vfplan_pin.cli import bench, compare, covers, import_moveit, plan, run, sweep, validate, view
+from vfplan_pin.cli import bench, compare, covers, examples, import_moveit, plan, run, sweep, validate, view
 from vfplan_pin.cli.common import COMMAND_LINE
 from vfplan_pin.errors import ConfigError, InputError
 from vfplan_pin.io.output import set_command
@@ -26,7 +26,7 @@ from vfplan_pin.io.output import set_command
 __all__ = ["main", "console_main", "COMMAND_LINE", "COMMANDS", "UsageError", "usage_error"]
 
 #: The command modules, in the order ``vfplan --help`` lists them.
-COMMANDS = (plan, view, validate, compare, covers, run, import_moveit, bench, sweep)
+COMMANDS = (plan, view, validate, compare, covers, run, import_moveit, bench, sweep, examples)
 
 
 class UsageError(InputError):

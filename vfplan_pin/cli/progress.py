@@ -15,6 +15,8 @@ import sys
 import time
 from typing import TextIO
 
+from vfplan_pin._jit import phase
+
 __all__ = ["Progress"]
 
 
@@ -48,9 +50,11 @@ class Progress:
         self.enabled = tty and not quiet
 
     def update(self, n: int = 1, *, label: str | None = None) -> None:
-        """Advance by ``n`` steps (and optionally change the label)."""
+        """Advance by ``n`` steps (and optionally change the label: a new phase, see :func:`vfplan_pin._jit.phase`)."""
         self.done += int(n)
         if label is not None:
+            if label != self.label:
+                phase(label)
             self.label = label
         if not self.enabled:
             return

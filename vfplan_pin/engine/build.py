@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from vfplan_pin._jit import warm_up
 from vfplan_pin.config import PlannerConfig
 from vfplan_pin.engine.loop import STEP_CHECK_RAD, Engine
 from vfplan_pin.forces.assemble import ForceAssembly
@@ -31,6 +32,7 @@ def build_engine(robot: Robot, obstacles: Sequence[Obstacle], config: PlannerCon
             allowed_contacts)``: the paper's 3D-F2 ellipsoids by default (each method's is
             :data:`vfplan_pin.registry.METHODS`'s).
     """
+    warm_up()  # compile (or load) the kernels now, before any planner starts its clock
     kin = Kinematics(robot)
     repulsion = field(robot, obstacles, config.field, allowed_contacts)
     assembly = ForceAssembly(kin, AttractiveForce(robot, config.attraction), repulsion, config.field.cancel_attraction)

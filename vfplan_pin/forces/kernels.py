@@ -6,6 +6,10 @@ obstacle) pair at once, so that the Python interpreter is crossed a handful of
 times per iteration instead of once per pair.  The same source runs
 uncompiled through ``kernel.py_func``; ``benchmarks/iteration_cost.py``
 measures both.  Set ``VFPLAN_JIT=0`` to run everything uncompiled (debugging).
+``warm=`` gives the argument types the planners call a kernel with (numba's
+notation: ``f8[:, ::1]`` a C-ordered 2-D float64 array, ``f8[::1, :]``
+Fortran-ordered, as Pinocchio's ``data.J``); :func:`vfplan_pin._jit.warm_up`
+compiles them before a planner starts its clock.
 
 The equations are those of :mod:`vfplan_pin.forces.eq10_14_ellipsoid_field`
 (the scalar reference implementation, tested against these kernels),
@@ -36,7 +40,8 @@ __all__ = ["JIT", "kinematics", "cull", "relative_er", "field_forces", "accumula
 _EPS_DIR = 1e-9
 
 
-@njit
+@njit(warm="(f8[:, :, ::1], f8[::1, :], f8[::1], f8[:, :, ::1], i8[::1], f8[:, :, ::1], f8[:, ::1], f8[::1], i8, "
+            "i1[::1], f8, f8[:, :, ::1], f8[:, :, ::1], f8[:, ::1], f8[::1])")
 def kinematics(placements, J, v, foci_local, foci_slot, ell_R_local, ell_c_local, ee_local, ee_slot, ee_support,
                vmax, foci, ell_R, ell_t, ee_out):
     """Foci (eqs (8)-(9)), end-effector position and speed ratio Er (eq (10)).
@@ -91,7 +96,7 @@ def kinematics(placements, J, v, foci_local, foci_slot, ell_R_local, ell_c_local
     return min(er, 1.0)
 
 
-@njit
+@njit(warm="(f8[:, :, ::1], f8[::1], f8[:, ::1], f8[:, ::1], i8[:, ::1])")
 def cull(foci, reach, centres, halves, out):
     """The (ellipsoid, obstacle part) pairs whose part's box reaches the D_max bounding sphere.
 
@@ -165,7 +170,9 @@ def relative_er(J, v, support, body, fx, fy, fz, twist, px, py, pz, vmax):
     return min(er, 1.0)
 
 
-@njit
+@njit(warm="(f8[:, :, ::1], f8[::1], i8[::1], f8, f8, f8, i8[::1], i8[::1], f8[:, ::1], f8[::1], f8[:, ::1], "
+            "f8[:, ::1], i8[::1], f8[:, ::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], b1[::1], f8[::1], f8[:, ::1], b1, "
+            "f8[::1, :], f8[::1], i1[:, ::1], f8[:, ::1], f8, f8[::1])")
 def field_forces(foci, kp, carrier_joint, er, kf, er_eps, cand_k, cand_ob, cand_p, cand_d, cand_sep, centres,
                  bodies, points, forces, mags, min_cx, force_norm, in_dmax, deepest_cx, deepest_point,
                  relative, J, v, support, twists, vmax, row_er):
@@ -290,7 +297,7 @@ def _fallback_direction(c, x1, y1, z1, ax, ay, az, L, t):
     return bx / n, by / n, bz / n
 
 
-@njit
+@njit(warm="(f8[::1, :], i1[:, ::1], i8[::1], f8[:, ::1], f8[:, ::1], i1[::1], f8[::1])")
 def accumulate_torques(J, support, joints, points, forces, mask, tau):
     """Eq (20)/(21): ``tau += sum_k J_k^T F_k`` over point forces (rows of ``points``/``forces``).
 
@@ -314,7 +321,8 @@ def accumulate_torques(J, support, joints, points, forces, mask, tau):
             tau[i] += J[0, i] * Fx + J[1, i] * Fy + J[2, i] * Fz + J[3, i] * mx + J[4, i] * my + J[5, i] * mz
 
 
-@njit
+@njit(warm="(f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], f8, "
+            "f8[::1], f8[::1], f8[::1], f8[::1])")
 def paper_step(q, v, tau, inertia, damping, stiffness, q_rest, lhs, dt, lower, upper, q_out, v_out):
     """Eq (15) with a diagonal I, one implicit step (see :mod:`vfplan_pin.engine.eq15_dynamics`)."""
     for i in range(q.shape[0]):
@@ -344,7 +352,8 @@ def _add_point_force(J, support, b, px, py, pz, Fx, Fy, Fz, mask, tau):
         tau[i] += J[0, i] * Fx + J[1, i] * Fy + J[2, i] * Fz + J[3, i] * mx + J[4, i] * my + J[5, i] * mz
 
 
-@njit
+@njit(warm="(f8[::1, :], i1[:, ::1], i8, f8[::1], f8[::1], i8[::1], f8[:, ::1], f8[:, ::1], b1[::1], i8[::1], "
+            "f8[:, ::1], i8, i1[::1], f8[::1])")
 def step_torques(J, support, ee_joint, ee, f_att, bodies, points, forces, in_dmin, carrier_joint, deepest_point,
                  cancel_mode, mask, tau):
     """Eqs (20), (21) and (24) of one state in one pass: ``tau = J^T (F_att + F_rep + eq (24))``.
@@ -383,7 +392,8 @@ def step_torques(J, support, ee_joint, ee, f_att, bodies, points, forces, in_dmi
         _add_point_force(J, support, ee_joint, ee[0], ee[1], ee[2], -f_att[0], -f_att[1], -f_att[2], mask, tau)
 
 
-@njit
+@njit(warm="(f8[:, ::1], f8, f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], f8[::1], f8, "
+            "f8[::1], f8[::1], f8[::1], f8[::1])")
 def rigid_step(M, scale, extra_diag, q, v, tau, stiffness, q_rest, dt, lower, upper, q_out, v_out):
     """Eq (15) with I = scale M(q), one implicit step (see :mod:`vfplan_pin.engine.eq15_dynamics`).
 

@@ -1,6 +1,7 @@
 """Robot files: a URDF plus what the paper needs beyond it, loaded into a :class:`Robot`.
 
-A robot file (``robots/<name>/robot.yaml``) names the URDF and declares the
+A robot file (``robots/<name>/robot.yaml``; the shipped ones are found in the
+installed package or the checkout, :mod:`vfplan_pin.io.shipped`) names the URDF and declares the
 end-effector frame, Vmax of eq (10), and the link ellipsoids of the 3D-F2 field
 (foci P1, P2 in a link frame, and Kp); the schema is in ``robots/README.md``.
 
@@ -24,6 +25,7 @@ import pinocchio as pin
 
 from vfplan_pin.errors import RobotError
 from vfplan_pin.io.schema import Node, load_yaml
+from vfplan_pin.io.shipped import shipped_dir
 from vfplan_pin.model.covers import fit_covers
 from vfplan_pin.model.robot import EllipsoidSpec, Robot, hull_geometries
 from vfplan_pin.model.self_collision import self_pairs
@@ -34,11 +36,11 @@ _NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
 
 
 def robots_dir() -> Path:
-    """The folder of shipped robots: ``$VFPLAN_ROBOTS`` or ``<repo>/robots``."""
+    """The folder of shipped robots: ``$VFPLAN_ROBOTS``, else the installed package's (or the checkout's)."""
     env = os.environ.get("VFPLAN_ROBOTS")
     if env:
         return Path(env)
-    return Path(__file__).resolve().parents[2] / "robots"
+    return shipped_dir("robots")
 
 
 def robot_names() -> list[str]:

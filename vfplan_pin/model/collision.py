@@ -89,7 +89,7 @@ def joint_reach(robot: Robot) -> np.ndarray:
     return reach.max(axis=0) if len(reach) else np.zeros(robot.model.nv)
 
 
-@njit
+@njit(warm="(f8[::1], f8[::1], f8[::1])")
 def _sweep_bound(radii, qa, qb):
     """``sum_i r_i |qb_i - qa_i|`` [m]: how far any point of the robot moves along qa -> qb at most."""
     s = 0.0

@@ -27,7 +27,6 @@ from dataclasses import dataclass
 import coal
 import numpy as np
 import pinocchio as pin
-from scipy.spatial import ConvexHull
 
 from vfplan_pin.model.robot import EllipsoidSpec, Robot
 
@@ -109,7 +108,7 @@ def _sample_shape(geom, n: int, rng: np.random.Generator) -> np.ndarray:
         return np.vstack([side_pts, end_pts])
     if hasattr(geom, "points") and hasattr(geom, "num_points"):  # a convex hull
         verts = np.asarray(geom.points(), float)
-        hull = ConvexHull(verts)
+        hull = _convex_hull(verts)
         tri = verts[hull.simplices]
         area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
         k = rng.choice(len(tri), size=n, p=area / area.sum())
@@ -119,6 +118,14 @@ def _sample_shape(geom, n: int, rng: np.random.Generator) -> np.ndarray:
         t = tri[k]
         return t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
     raise TypeError(f"cannot sample the surface of a {type(geom).__name__}")
+
+
+def _convex_hull(points: np.ndarray):
+    """Qhull's convex hull of ``points`` [m]: ``scipy.spatial`` is imported here, when a cover is fitted or
+    measured, not with the module (it takes about 0.3-0.9 s to import, more than any robot file needs)."""
+    from scipy.spatial import ConvexHull
+
+    return ConvexHull(points)
 
 
 def _corners(geom) -> np.ndarray:
@@ -148,7 +155,7 @@ def _shape_area(geom) -> float:
     if isinstance(geom, coal.Capsule):
         return 2 * math.pi * geom.radius * 2 * geom.halfLength + 4 * math.pi * geom.radius**2
     verts = np.asarray(geom.points(), float)
-    return float(ConvexHull(verts).area)
+    return float(_convex_hull(verts).area)
 
 
 def link_surface_points(robot: Robot, joint: int, n: int = 4000, seed: int = 0) -> np.ndarray:
@@ -197,7 +204,7 @@ def volume_ratio(p1: np.ndarray, p2: np.ndarray, kp: float, points: np.ndarray) 
     """Volume of D_min over the volume of the convex hull of ``points``."""
     if len(points) < 4:
         return math.inf
-    return ellipsoid_volume(p1, p2, kp) / float(ConvexHull(points).volume)
+    return ellipsoid_volume(p1, p2, kp) / float(_convex_hull(points).volume)
 
 
 def _axis_frame(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
