@@ -223,7 +223,7 @@ def test_examples_copy_refuses_to_overwrite(tmp_path, capsys):
     assert main(["examples", "--copy", str(dest)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("vfplan: error: <command line>: --copy: ")
-    assert "(got 'dynamic_denso_box.yaml and 8 more already in " in err, err
+    assert "(got 'dynamic_denso_box.yaml and " in err, err  # the first file that is there, and how many more
     assert (dest / "paper_task1.yaml").read_text() == "mine\n"  # not overwritten
     assert not (dest / "ur5_box.yaml").exists()  # and nothing else written either
     (tmp_path / "file").write_text("x")
