@@ -4,7 +4,7 @@
 heavy (this file imports nothing but ``sys``, and ``vfplan_pin/__init__.py`` is
 as cheap), so that a Ctrl-C at any moment, during the imports, the compilation
 of the kernels, planning, timing or writing, ends the command with one line,
-``vfplan: interrupted; nothing written``, and exit code 130: no traceback, and
+``vfplan: interrupted``, and exit code 130: no traceback, and
 no partial result folder (results are written to a temporary folder and renamed
 into place, :func:`vfplan_pin.io.output.write_result_dir`).  The first Ctrl-C
 raises ``KeyboardInterrupt`` where the program is, so that the cleanup on the
@@ -31,7 +31,7 @@ import sys
 __all__ = ["console_main", "INTERRUPTED"]
 
 #: The one line of an interrupted command (the same as :func:`vfplan_pin.cli.main.main` prints).
-INTERRUPTED = "vfplan: interrupted; nothing written"
+INTERRUPTED = "vfplan: interrupted"
 _interrupted = False
 
 

@@ -23,7 +23,7 @@ from vfplan_pin.cli.common import COMMAND_LINE
 from vfplan_pin.errors import ConfigError, InputError
 from vfplan_pin.io.output import set_command
 
-__all__ = ["main", "console_main", "COMMAND_LINE", "COMMANDS", "UsageError", "usage_error"]
+__all__ = ["main", "COMMAND_LINE", "COMMANDS", "UsageError", "usage_error"]
 
 #: The command modules, in the order ``vfplan --help`` lists them.
 COMMANDS = (plan, view, validate, compare, covers, run, import_moveit, bench, sweep, examples)
@@ -124,16 +124,5 @@ def main(argv: list[str] | None = None) -> int:
               f"({exc.strerror or exc})", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("vfplan: interrupted; nothing written", file=sys.stderr)
+        print("vfplan: interrupted", file=sys.stderr)  # a result folder is written whole or not at all
         return 130
-
-
-def console_main() -> None:  # pragma: no cover - the installed `vfplan` command
-    """Entry point of the ``vfplan`` command: :func:`main`, without nanobind's exit-time leak report."""
-    try:
-        from vfplan_pin.adapters.ompl import silence_leak_warnings
-
-        silence_leak_warnings()
-    except ImportError:
-        pass
-    sys.exit(main())

@@ -182,11 +182,12 @@ def write_result_dir(out_dir: Path, files: Mapping[str, str | bytes], flag: str 
         if name == MARKER or not name or "/" in name or name in (".", ".."):
             raise ValueError(f"write_result_dir: a plain file name, not {name!r}")
     out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
-    os.chmod(tmp, 0o777 & ~_umask())
     mode = _file_mode()
+    tmp: Path | None = None
     old = None
-    try:
+    try:  # from the moment the temporary folder exists: an interrupt anywhere below removes it
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
+        os.chmod(tmp, 0o777 & ~_umask())
         for name, content in {**files, MARKER: _marker_text(list(files))}.items():
             data = content.encode("utf-8") if isinstance(content, str) else content
             with open(tmp / name, "wb") as fb:
@@ -198,7 +199,8 @@ def write_result_dir(out_dir: Path, files: Mapping[str, str | bytes], flag: str 
             os.replace(out_dir, old)
         os.replace(tmp, out_dir)
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
         if old is not None and old.exists() and not out_dir.exists():
             os.replace(old, out_dir)
         raise
