@@ -11,6 +11,8 @@
     .venv/bin/python -m benchmarks collision [...]   # validity check cost against the broad phase (collision.py)
     .venv/bin/python -m benchmarks dynamic [...]     # moving obstacles: vf online, plan-once, OMPL replanning, NEO
     .venv/bin/python -m benchmarks startup [...]     # start-up time against `import numpy`; --compile (startup.py)
+    .venv/bin/python -m benchmarks qp [...]          # the safety layer's QP solvers on recorded cycles (qp_solvers.py)
+    .venv/bin/python -m benchmarks safety [...]      # vf with and without the safety layer, and NEO (safety_layer.py)
 
 Run from the repository root.  Everything after the benchmark's name goes to
 that benchmark (``python -m benchmarks mbm --help``).
@@ -44,6 +46,8 @@ SCRIPTS = {
     "collision": ("collision", "one validity check: ours against the fastest broad-phase query"),
     "dynamic": ("dynamic", "moving obstacles: vf online against plan-once, OMPL replanning and NEO"),
     "startup": ("startup", "start-up of import vfplan_pin, vfplan --help and validate against import numpy"),
+    "qp": ("qp_solvers", "the safety layer's QP solvers (proxsuite, daqp) on recorded cycles"),
+    "safety": ("safety_layer", "the safety layer: vf with and without it, and NEO, on moving obstacles"),
 }
 
 
@@ -189,6 +193,8 @@ COMMANDS = {
     "collision": SCRIPTS["collision"][1],
     "dynamic": SCRIPTS["dynamic"][1],
     "startup": SCRIPTS["startup"][1],
+    "qp": SCRIPTS["qp"][1],
+    "safety": SCRIPTS["safety"][1],
     "soak": "random problems, every robot and method, independent dense checks",
 }
 

@@ -20,12 +20,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig, Trajectory
+from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig, Synchronization, Trajectory
 
 from vfplan_pin.adapters.timing import TimingLimits
 from vfplan_pin.errors import ConfigError
 
-__all__ = ["OnlineFilter", "RuckigTrack"]
+__all__ = ["OnlineFilter", "RuckigTrack", "SYNCHRONIZATIONS"]
+
+#: Ruckig's synchronisation of the joints, by name: ``"time"`` (Ruckig's default: every joint reaches its
+#: target velocity at the same time), ``"phase"`` (and on a straight line in velocity space, when it can),
+#: ``"none"`` (each joint on its own time-optimal profile: the braking of
+#: :mod:`vfplan_pin.engine.safety.braking`, which the safety layer's stopping distances assume).
+SYNCHRONIZATIONS = {"time": Synchronization.Time, "phase": Synchronization.Phase, "none": Synchronization.No}
 
 
 class OnlineFilter:
@@ -35,12 +41,16 @@ class OnlineFilter:
         limits: Velocity [rad/s], acceleration [rad/s^2] and jerk [rad/s^3] limits per joint.
         period_s: The control period [s].
         q0: The start configuration [rad] (at rest).
+        synchronization: One of :data:`SYNCHRONIZATIONS`.
 
     Attributes:
         q, qd, qdd: The command after the last :meth:`update` [rad, rad/s, rad/s^2].
     """
 
-    def __init__(self, limits: TimingLimits, period_s: float, q0: np.ndarray):
+    def __init__(self, limits: TimingLimits, period_s: float, q0: np.ndarray, synchronization: str = "time"):
+        if synchronization not in SYNCHRONIZATIONS:
+            raise ConfigError("OnlineFilter.synchronization", f"one of {', '.join(SYNCHRONIZATIONS)}",
+                              synchronization)
         n = limits.nq
         self.n = n
         self.period = float(period_s)
@@ -49,6 +59,7 @@ class OnlineFilter:
         self.out = OutputParameter(n)
         inp = self.inp
         inp.control_interface = ControlInterface.Velocity
+        inp.synchronization = SYNCHRONIZATIONS[synchronization]
         inp.max_velocity = list(limits.velocity)
         inp.max_acceleration = list(limits.acceleration)
         inp.max_jerk = list(limits.jerk)
@@ -107,10 +118,12 @@ class RuckigTrack:
         starts: ``(q, qd, qdd)`` at the start of each cycle, each (n_cycles, nq).
         targets: The target velocity of each cycle, (n_cycles, nq) [rad/s].
         grid_q, grid_qd: The samples at the grid times ``k * period_s / sub``.
+        synchronization: The filter's (:data:`SYNCHRONIZATIONS`): the trajectory computed again is the one
+            the filter followed only with the same.
     """
 
     def __init__(self, limits: TimingLimits, period_s: float, starts: tuple[np.ndarray, np.ndarray, np.ndarray],
-                 targets: np.ndarray, grid_q: np.ndarray, grid_qd: np.ndarray):
+                 targets: np.ndarray, grid_q: np.ndarray, grid_qd: np.ndarray, synchronization: str = "time"):
         self.limits = limits
         self.period = float(period_s)
         self.q0, self.qd0, self.qdd0 = (np.asarray(x, float) for x in starts)
@@ -124,6 +137,7 @@ class RuckigTrack:
         self._traj = Trajectory(n)
         inp = self._inp
         inp.control_interface = ControlInterface.Velocity
+        inp.synchronization = SYNCHRONIZATIONS[synchronization]
         inp.max_velocity = list(limits.velocity)
         inp.max_acceleration = list(limits.acceleration)
         inp.max_jerk = list(limits.jerk)

@@ -22,7 +22,13 @@ from vfplan_pin.forces.proximity import ObstacleProximity
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.robot import Robot
 
-__all__ = ["EllipsoidFieldForce"]
+__all__ = ["EllipsoidFieldForce", "ER_MODES"]
+
+#: How Er of eq (10) is read with moving obstacles (:meth:`EllipsoidFieldForce.enable_relative_velocity`):
+#: ``"approach"``: the relative velocity's component towards the obstacle, 0 when receding;
+#: ``"magnitude"``: ``|v_rel|``; ``"paper"``: the end-effector's own speed, one Er for the state (eq (10) as
+#: the paper writes it).
+ER_MODES = {"paper": 0, "magnitude": kernels.ER_MAGNITUDE, "approach": kernels.ER_APPROACH}
 
 
 class EllipsoidFieldForce:
@@ -70,14 +76,20 @@ class EllipsoidFieldForce:
         self._mags = np.zeros(cap)
         self._row_er = np.zeros(cap)  # the Er of each row (the kernel writes it)
         # relative velocities (moving obstacles): off until enable_relative_velocity
-        self._relative = False
+        self._relative = 0  # one of ER_MODES' values
         self._twists = np.zeros((max(1, len(self.obstacles)), 9))
         self._support = np.zeros((robot.model.njoints, robot.nq), dtype=np.int8)
         self._vmax = float(robot.vmax)
         self._shapes = ((len(self.carrier_joints), 2, 3), (6, robot.model.nv))
 
-    def enable_relative_velocity(self, twists: np.ndarray, vmax: float | None = None) -> None:
+    def enable_relative_velocity(self, twists: np.ndarray, vmax: float | None = None, mode: str = "magnitude") -> None:
         """Er of eq (10) per (link, obstacle): the link's speed relative to the obstacle.
+
+        ``mode`` (one of :data:`ER_MODES`): ``"magnitude"``, ``|V_link - V_ob| / V_max``
+        (:func:`~vfplan_pin.forces.kernels.relative_er`); ``"approach"``, only the part of
+        it that closes the gap between the link point and P_ob, 0 when they separate
+        (:func:`~vfplan_pin.forces.kernels.approach_er`); ``"paper"``, the end-effector's
+        own speed (eq (10) as written, the twists unused).
 
         ``twists`` (n_obstacles, 9) is read at every call (a
         :class:`~vfplan_pin.model.scene_motion.MovingScene`'s :attr:`twists`, updated in place):
@@ -86,6 +98,8 @@ class EllipsoidFieldForce:
         application point.  The culling reach uses Er = 1 (its bound).  ``vmax``: V_max of eq (10)
         [m/s] in the time the velocities are given in (default the robot file's).
         """
+        if mode not in ER_MODES:
+            raise ConfigError("EllipsoidFieldForce.er_mode", f"one of {', '.join(ER_MODES)}", mode)
         n = len(self.obstacles)
         key = "EllipsoidFieldForce.enable_relative_velocity"
         # not a copy: the array is the scene's, updated in place (a float64 (n, 9) array is taken as it is)
@@ -94,7 +108,7 @@ class EllipsoidFieldForce:
             vmax = number(vmax, f"{key}.vmax", "a finite speed > 0 [m/s]", low=0.0, low_open=True)
         self._twists = tw
         self._support = support_matrix(self.robot.model)
-        self._relative = True
+        self._relative = ER_MODES[mode]
         if vmax is not None:
             self._vmax = vmax
 

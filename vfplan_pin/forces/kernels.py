@@ -33,8 +33,14 @@ import numpy as np
 
 from vfplan_pin._jit import JIT, njit
 
-__all__ = ["JIT", "kinematics", "cull", "relative_er", "field_forces", "accumulate_torques", "step_torques",
-           "paper_step"]
+__all__ = ["JIT", "kinematics", "cull", "relative_er", "approach_er", "field_forces", "accumulate_torques",
+           "step_torques", "paper_step", "ER_MAGNITUDE", "ER_APPROACH"]
+
+#: ``field_forces``'s ``relative`` argument: Er from the state (0, the paper's end-effector speed), from the
+#: magnitude of the relative velocity (1, :func:`relative_er`; ``True`` reads as this), or from the approach
+#: speed (2, :func:`approach_er`).
+ER_MAGNITUDE = 1
+ER_APPROACH = 2
 
 
 _EPS_DIR = 1e-9
@@ -170,8 +176,41 @@ def relative_er(J, v, support, body, fx, fy, fz, twist, px, py, pz, vmax):
     return min(er, 1.0)
 
 
+@njit
+def approach_er(J, v, support, body, fx, fy, fz, twist, px, py, pz, vmax):
+    """Eq (10) from the approach speed: Er = max(0, (V_link(f) - V_ob(P_ob)) . u) / V_max in [0, 1].
+
+    ``u`` is the unit direction from the link point f to the obstacle point P_ob: the
+    relative velocity's component that closes the gap.  An obstacle moving away (or a
+    link moving away from it) gives Er = 0, one spinning in place about P_ob's normal
+    nothing either; velocities as in :func:`relative_er`.  When P_ob lies on f (within
+    1e-9 m) the direction is undefined and the magnitude is used (:func:`relative_er`).
+    """
+    ux, uy, uz = px - fx, py - fy, pz - fz
+    nu = math.sqrt(ux * ux + uy * uy + uz * uz)
+    if not nu > _EPS_DIR:
+        return relative_er(J, v, support, body, fx, fy, fz, twist, px, py, pz, vmax)
+    vx = vy = vz = 0.0
+    for i in range(J.shape[1]):
+        if support[body, i] == 0 or v[i] == 0.0:
+            continue
+        wx, wy, wz = J[3, i], J[4, i], J[5, i]
+        vx += (J[0, i] + wy * fz - wz * fy) * v[i]
+        vy += (J[1, i] + wz * fx - wx * fz) * v[i]
+        vz += (J[2, i] + wx * fy - wy * fx) * v[i]
+    rx, ry, rz = px - twist[6], py - twist[7], pz - twist[8]
+    ox = twist[0] + twist[4] * rz - twist[5] * ry
+    oy = twist[1] + twist[5] * rx - twist[3] * rz
+    oz = twist[2] + twist[3] * ry - twist[4] * rx
+    closing = ((vx - ox) * ux + (vy - oy) * uy + (vz - oz) * uz) / nu
+    er = closing / vmax
+    if not er > 0.0:
+        return 0.0
+    return min(er, 1.0)
+
+
 @njit(warm="(f8[:, :, ::1], f8[::1], i8[::1], f8, f8, f8, i8[::1], i8[::1], f8[:, ::1], f8[::1], f8[:, ::1], "
-            "f8[:, ::1], i8[::1], f8[:, ::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], b1[::1], f8[::1], f8[:, ::1], b1, "
+            "f8[:, ::1], i8[::1], f8[:, ::1], f8[:, ::1], f8[::1], f8[::1], f8[::1], b1[::1], f8[::1], f8[:, ::1], i8, "
             "f8[::1, :], f8[::1], i1[:, ::1], f8[:, ::1], f8, f8[::1])")
 def field_forces(foci, kp, carrier_joint, er, kf, er_eps, cand_k, cand_ob, cand_p, cand_d, cand_sep, centres,
                  bodies, points, forces, mags, min_cx, force_norm, in_dmax, deepest_cx, deepest_point,
@@ -195,9 +234,10 @@ def field_forces(foci, kp, carrier_joint, er, kf, er_eps, cand_k, cand_ob, cand_
     D_max, and the deepest repulsion's Cx and application point (for eq (24)).
 
     ``relative``: Er of each acting row is the link's speed relative to its
-    obstacle at the application point (:func:`relative_er`, from ``J``, ``v``,
-    ``support``, the obstacles' ``twists`` and ``vmax``) instead of the one
-    ``er`` of the state; ``row_er[j]`` receives the Er used by row j.
+    obstacle at the application point (1 or ``True``: its magnitude, :func:`relative_er`;
+    2: its approach speed, :func:`approach_er`; from ``J``, ``v``, ``support``, the
+    obstacles' ``twists`` and ``vmax``) instead of the one ``er`` of the state (0 or
+    ``False``); ``row_er[j]`` receives the Er used by row j.
     """
     n_ell = foci.shape[0]
     m = cand_k.shape[0]
@@ -243,7 +283,10 @@ def field_forces(foci, kp, carrier_joint, er, kf, er_eps, cand_k, cand_ob, cand_
         mag = 0.0
         er_j = er
         if best[k * n_obstacles + cand_ob[j]] == j:
-            if relative:
+            if relative == ER_APPROACH:
+                er_j = approach_er(J, v, support, carrier_joint[k], fx, fy, fz, twists[cand_ob[j]], ox, oy, oz,
+                                   vmax)
+            elif relative:
                 er_j = relative_er(J, v, support, carrier_joint[k], fx, fy, fz, twists[cand_ob[j]], ox, oy, oz,
                                    vmax)
             mag = _magnitude(cx, kp[k], er_j, kf, er_eps)

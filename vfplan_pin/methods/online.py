@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vfplan_pin.adapters.online_filter import OnlineFilter, RuckigTrack
+from vfplan_pin.adapters.qp import DEFAULT_SOLVER, make_qp_solver
 from vfplan_pin.adapters.timing import TimingLimits
 from vfplan_pin.config import OnlineOptions, PlannerConfig
 from vfplan_pin.engine.build import build_engine
@@ -43,6 +44,7 @@ from vfplan_pin.engine.online import COST_PARTS, HaltGuard, OnlineStepper
 from vfplan_pin.engine.problem import Problem
 from vfplan_pin.engine.result import PlanResult, Status
 from vfplan_pin.engine.trace import Trace, result_from_trace
+from vfplan_pin.engine.safety import QPSolver, SafetyLayer, SafetyParams, build_safety_layer
 from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces.ellipsoid_force import EllipsoidFieldForce
 from vfplan_pin.model.collision import CollisionChecker
@@ -191,7 +193,8 @@ class OnlineResult:
 
 
 def run_online(problem: Problem, options: OnlineOptions | None = None,
-               config: PlannerConfig | None = None) -> OnlineResult:
+               config: PlannerConfig | None = None, *, safety: SafetyParams | None = None,
+               qp_solver: str | QPSolver | None = None, er_mode: str = "magnitude") -> OnlineResult:
     """Run the arm of ``problem`` online through its moving scene (see the module docstring).
 
     Args:
@@ -199,6 +202,13 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
         options: Rate, duration, prediction, check rate, limit scales.
         config: Field, attraction and dynamics parameters (default the scenario's; the
             ellipsoid field is used whatever its ``method``).
+        safety: Opt in to the safety layer (:mod:`vfplan_pin.engine.safety`) with these constants:
+            the VF step's velocity is projected onto the velocity dampers of every obstacle, the arm
+            itself and the joint limits before the filter (which then brakes each joint on its own,
+            ``synchronization="none"``, as the layer's stopping distances assume); it replaces the guard.
+        qp_solver: The layer's QP solver: a name of :data:`vfplan_pin.adapters.qp.SOLVERS` (default the
+            faster) or a solver object.
+        er_mode: Er of eq (10) among moving obstacles (:data:`vfplan_pin.forces.ellipsoid_force.ER_MODES`).
     """
     opt = options or OnlineOptions()
     robot = problem.robot
@@ -221,7 +231,7 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
     fieldf = engine.assembly.field
     assert isinstance(fieldf, EllipsoidFieldForce)  # built with field=EllipsoidFieldForce
     twists = np.zeros((len(field_obs), 9))
-    fieldf.enable_relative_velocity(twists, vmax=opt.time_scale * float(robot.vmax))
+    fieldf.enable_relative_velocity(twists, vmax=opt.time_scale * float(robot.vmax), mode=er_mode)
     prox = fieldf.proximity
     n_now = len(obstacles)
 
@@ -248,15 +258,27 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
     targets = list(problem.targets)
     stepper = OnlineStepper(engine, start, targets, period, np.asarray(limits.velocity),
                             np.asarray(limits.acceleration))
-    filt = OnlineFilter(limits, period, start)
+    filt = OnlineFilter(limits, period, start, synchronization="none" if safety is not None else "time")
     guard = None
-    if opt.guard:
+    layer = None
+    if safety is not None:  # the safety layer (opt-in): it does the guard's work too
+        name = qp_solver if isinstance(qp_solver, str) else DEFAULT_SOLVER
+        solver = make_qp_solver(name, robot.nq) if qp_solver is None or isinstance(qp_solver, str) else qp_solver
+        layer = build_safety_layer(robot, obstacles, solver, soft_solver=make_qp_solver(name, robot.nq),
+                                   velocity_limit=np.asarray(limits.velocity),
+                                   acceleration_limit=np.asarray(limits.acceleration),
+                                   jerk_limit=np.asarray(limits.jerk), period_s=period, twists=scene_now.twists,
+                                   allowed_contacts=problem.allowed_contacts, params=safety)
+        layer_cost = np.zeros((int(round(opt.duration_s * opt.rate_hz)), 3))
+    elif opt.guard:
         static = [ob for ob in obstacles if ob.spec.motion is None]
         guard = HaltGuard(CollisionChecker(robot, static, problem.allowed_contacts))
     replanner = (_StallReplanner(problem, opt, period) if opt.replan_stall_s > 0 else None)
     w0 = time.perf_counter()
     warm_up(stepper, filt, guard, [scene_now] + ([scene_ahead] if scene_ahead is not None else []), start, targets,
             period, limits)
+    if layer is not None:
+        layer.warm_up(start)
     warm_s = time.perf_counter() - w0
     n = int(round(opt.duration_s * opt.rate_hz))
     sub = int(round(opt.check_rate_hz / opt.rate_hz))
@@ -286,6 +308,10 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
             f = guard.scale(filt.q, qd_des)
             if f < 1.0:
                 qd_des *= f
+        elif layer is not None:
+            qd_des = layer.step(filt.q, filt.qd, filt.qdd, t, qd_des)
+            lc = layer.cost
+            layer_cost[k] = (lc.kinematics, lc.rows, lc.qp)
         c2 = clock()
         filt.update(qd_des)
         c3 = clock()
@@ -313,7 +339,8 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
     # the judge, after the loop: the robot at t against the obstacles at t
     check_scene.attach(checker)
     fine_t = np.arange(n * sub + 1) * (period / sub)
-    track = RuckigTrack(limits, period, (Q[:-1], QD[:-1], QDD[:-1]), wanted, fine, fine_qd)
+    track = RuckigTrack(limits, period, (Q[:-1], QD[:-1], QDD[:-1]), wanted, fine, fine_qd,
+                        synchronization="none" if safety is not None else "time")
     j0 = time.perf_counter()
     check = space_time_check(checker, check_scene, fine_t, fine, track)
     judge_s = time.perf_counter() - j0
@@ -353,7 +380,17 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
                         extra={"velocity_limits_rad_s": list(limits.velocity), "warm_up_s": warm_s,
                                "check_time_s": judge_s, **extra_replan,
                                **({"guard_halts": guard.halts, "guard_slowdowns": guard.slowdowns}
-                                  if guard is not None else {})})
+                                  if guard is not None else {}),
+                               **(_layer_extra(layer, layer_cost) if layer is not None else {})})
+
+
+def _layer_extra(layer: SafetyLayer, cost: np.ndarray) -> dict:
+    """The safety layer's counts and its cost split [us] (the ``guard`` column of the cycle cost is its total)."""
+    us = cost * 1e6
+    return {"safety": layer.stats.as_dict(),
+            "safety_cost_us": {name: {"median": float(np.median(us[:, i])), "p99": float(np.percentile(us[:, i], 99))}
+                               for i, name in enumerate(("kinematics", "rows", "qp"))},
+            "qp_solver": layer.solver.name}
 
 
 def check_motions(specs, options: OnlineOptions) -> None:
