@@ -8,7 +8,9 @@ by the same 1 kHz space-time Coal check, self-collision included):
 
 * ``tuning``: the first ``--problems`` of the dynamic benchmark
   (:func:`vfplan_pin.bench.dynamic.make_problems`, seed 0);
-* ``crossing``: ``--crossings`` hand-made crossings from the ready pose: a box
+* ``crossing``: ``--crossings`` hand-made crossings from the ready pose (made before the dynamic
+  benchmark's own ``ready-crossing`` family, :func:`vfplan_pin.bench.dynamic.make_ready_crossings`,
+  which is the one to use from now on; kept here so that the committed numbers can be made again): a box
   5-15 cm on a side at 0.1-1.0 m/s, moving horizontally across the straight
   end-effector path, timed to meet the end effector where it is halfway along its
   free run (``vf`` alone, bench only); the target 0.3-0.5 m away (seeded).
@@ -39,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from vfplan_pin.bench import dynamic as dyn
+from vfplan_pin.bench.dynamic_problems import BENCH, ONLINE_PLANNER
 from vfplan_pin.io.scenario import build_problem, parse_scenario
 
 METHODS = ("vf-extrapolate", "vf+safety", "vf-extrapolate+safety", "vf+safety+approach", "neo")
@@ -57,7 +60,7 @@ def crossings(robot_name: str, n: int, seed: int = 0) -> list[dyn.DynamicProblem
     q0 = np.array(READY[robot_name])
     a = robot.ee_position(q0)
     bench_only = build_problem(parse_scenario({"name": "free", "robot": robot_name, "start": READY[robot_name],
-                                               "obstacles": [dyn.BENCH], "targets": [{"position": a.tolist()}]},
+                                               "obstacles": [BENCH], "targets": [{"position": a.tolist()}]},
                                               source="<free>"))
     checker = CollisionChecker(robot, bench_only.obstacles, bench_only.scenario.allowed_contacts)
     out: list[dyn.DynamicProblem] = []
@@ -69,8 +72,8 @@ def crossings(robot_name: str, n: int, seed: int = 0) -> list[dyn.DynamicProblem
         b = robot.ee_position(q)
         if not (0.3 <= np.linalg.norm(b - a) <= 0.5 and b[2] >= 0.15) or checker.in_collision(q, margin=0.02):
             continue
-        free_sc = {"name": "free", "robot": robot_name, "start": READY[robot_name], "obstacles": [dyn.BENCH],
-                   "targets": [{"position": b.tolist(), "tolerance": 0.005}], "planner": dyn.ONLINE_PLANNER}
+        free_sc = {"name": "free", "robot": robot_name, "start": READY[robot_name], "obstacles": [BENCH],
+                   "targets": [{"position": b.tolist(), "tolerance": 0.005}], "planner": ONLINE_PLANNER}
         free = run_online(build_problem(parse_scenario(free_sc, source="<free>")),
                           OnlineOptions(rate_hz=250.0, duration_s=10.0, time_scale=dyn.ONLINE_TIME_SCALE))
         if free.time_to_goal_s is None:
@@ -92,10 +95,10 @@ def crossings(robot_name: str, n: int, seed: int = 0) -> list[dyn.DynamicProblem
         cross[2] = max(cross[2], size[2] / 2 + 0.03)
         p0 = cross - d * speed * t_c
         sc = {"name": f"cross_{robot_name}_{len(out)}", "robot": robot_name, "start": READY[robot_name],
-              "obstacles": [dyn.BENCH, {"name": "mover", "type": "box", "size": [float(x) for x in size],
+              "obstacles": [BENCH, {"name": "mover", "type": "box", "size": [float(x) for x in size],
                                         "position": [float(x) for x in p0],
                                         "motion": {"type": "linear", "velocity": [float(x) for x in d * speed]}}],
-              "targets": [{"position": [float(x) for x in b], "tolerance": 0.005}], "planner": dyn.ONLINE_PLANNER}
+              "targets": [{"position": [float(x) for x in b], "tolerance": 0.005}], "planner": ONLINE_PLANNER}
         try:
             pb = build_problem(parse_scenario(sc, source="<crossing>"))
         except Exception:  # the start touches the box at t = 0: draw another
@@ -104,7 +107,7 @@ def crossings(robot_name: str, n: int, seed: int = 0) -> list[dyn.DynamicProblem
         if min(dd for _, o, dd in ch.pair_distances(q0) if o == "mover") < 0.1:
             continue
         out.append(dyn.DynamicProblem(robot=robot_name, index=len(out), kind="crossing", speed=speed, scenario=sc,
-                                      q_goal=[float(x) for x in q]))
+                                      q_goal=[float(x) for x in q], family="hand-made crossing"))
     return out
 
 

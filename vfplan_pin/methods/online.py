@@ -43,8 +43,8 @@ from vfplan_pin.engine.build import build_engine
 from vfplan_pin.engine.online import COST_PARTS, HaltGuard, OnlineStepper
 from vfplan_pin.engine.problem import Problem
 from vfplan_pin.engine.result import PlanResult, Status
-from vfplan_pin.engine.trace import Trace, result_from_trace
 from vfplan_pin.engine.safety import QPSolver, SafetyLayer, SafetyParams, build_safety_layer
+from vfplan_pin.engine.trace import Trace, result_from_trace
 from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces.ellipsoid_force import EllipsoidFieldForce
 from vfplan_pin.model.collision import CollisionChecker

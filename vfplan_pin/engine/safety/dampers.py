@@ -40,8 +40,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from vfplan_pin.engine.safety.base import Constraint, DamperParams, SafetyCycle, geometry_levers
 from vfplan_pin.engine.safety import rows
+from vfplan_pin.engine.safety.base import Constraint, DamperParams, SafetyCycle, geometry_levers
 from vfplan_pin.engine.safety.rows import NORMAL_FROM_POINTS
 from vfplan_pin.errors import ConfigError
 from vfplan_pin.model.obstacles import Obstacle

@@ -19,8 +19,8 @@ from __future__ import annotations
 import numpy as np
 
 from vfplan_pin._jit import njit
-from vfplan_pin.engine.safety.base import Constraint, SafetyCycle
 from vfplan_pin.engine.safety import braking
+from vfplan_pin.engine.safety.base import Constraint, SafetyCycle
 from vfplan_pin.errors import ConfigError
 
 __all__ = ["VelocityLimit", "AccelerationLimit", "PositionLimit"]
