@@ -4,7 +4,8 @@
 
 1. ``vfplan run``'s loop with the safety layer on the first problems of the dynamic
    benchmark (both robots, its settings), recording every QP the layer solved
-   (the cycles where the VF step's velocity broke a row: H, g, G, h in order);
+   (the cycles where the VF step's velocity broke a row: H, g, G, h in order), its
+   own QP and the soft QP of the cycles where the rows conflicted, apart;
 2. the recorded sequence replayed, per run, through a fresh solver of each kind
    (set up once, then updated and warm-started from the previous cycle, as in
    the loop), each solve timed alone; the solutions compared.
@@ -67,13 +68,29 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.duration:g} s at 250 Hz, weight {args.weight}); best of 3 replays per cycle")
     for rb in [r for r in args.robots.split(",") if r]:
         problems = []
-        for dp in make_problems(rb, args.problems):
-            pb = dp.problem()
-            rec = Recording(SOLVERS["daqp"](pb.robot.nq))
-            run_online(pb, OnlineOptions(rate_hz=250.0, duration_s=args.duration, time_scale=ONLINE_TIME_SCALE,
-                                         extrapolate_s=0.5),
-                       safety=SafetyParams(weight=args.weight), qp_solver=rec)
-            problems.append((pb.robot.nq, rec.problems))
+        import vfplan_pin.methods.online as online
+
+        made: list[Recording] = []
+
+        def recording(name: str, nv: int, made: list[Recording] = made) -> Recording:  # both of the layer's solvers
+            made.append(Recording(SOLVERS["daqp"](nv)))
+            return made[-1]
+
+        plain = online.make_qp_solver
+        online.make_qp_solver = recording
+        try:
+            for dp in make_problems(rb, args.problems):
+                pb = dp.problem()
+                made.clear()
+                run_online(pb, OnlineOptions(rate_hz=250.0, duration_s=args.duration,
+                                             time_scale=ONLINE_TIME_SCALE, extrapolate_s=0.5),
+                           safety=SafetyParams(weight=args.weight))
+                for rec in made:  # the layer's own QP, then the soft one
+                    if rec.problems:
+                        nv = len(rec.problems[0][1])
+                        problems.append((nv, [p for p in rec.problems if len(p[1]) == nv]))
+        finally:
+            online.make_qp_solver = plain
         times: dict[str, list[float]] = {n: [] for n in names}
         fails = {n: 0 for n in names}
         diff = 0.0
@@ -90,7 +107,8 @@ def main(argv: list[str] | None = None) -> int:
                 if a is not None and b is not None:
                     diff = max(diff, float(np.max(np.abs(a - b))))
         count = len(times[names[0]])
-        print(f"\n{rb}: {count} QPs ({np.median(rows) if rows else 0:.0f} rows median, {max(rows, default=0)} max)")
+        print(f"\n{rb}: {count} QPs, the layer's and the soft ones ({np.median(rows) if rows else 0:.0f} rows median, "
+              f"{max(rows, default=0)} max)")
         print("| solver | median [us] | p99 [us] | no solution |")
         print("|---|---|---|---|")
         med = {}
