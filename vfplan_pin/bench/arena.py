@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from vfplan_pin.errors import InputError
-from vfplan_pin.io.output import atomic_write_text, check_out_file, out_path_arg
+from vfplan_pin.io.result_dir import atomic_write_text, check_out_file, out_path_arg
 
 __all__ = ["load_results", "solved_curves", "arena_png", "add_parser", "run"]
 

@@ -70,6 +70,7 @@ from vfplan_pin.config import (
     TerminationParams,
 )
 from vfplan_pin.errors import ConfigError, InputError
+from vfplan_pin.io.result_dir import write_result_dir
 from vfplan_pin.params import Rule, rules_of
 
 __all__ = [
@@ -481,7 +482,6 @@ def run_sweep(spec: SweepSpec, executor: Executor | None = None, out: str | Path
             progress(n + 1, len(jobs), rows)
     all_rows = [r for i in range(len(jobs)) for r in results[i]]
     if out is not None:
-        from vfplan_pin.io.output import write_result_dir
 
         stats = summarize_points(spec, all_rows)
         write_result_dir(Path(out), {"sweep.csv": sweep_csv(spec, all_rows),

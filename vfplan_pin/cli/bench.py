@@ -8,10 +8,11 @@ import sys
 from pathlib import Path
 
 from vfplan_pin.bench.executors import EXECUTORS
-from vfplan_pin.bench.mbm.problems import METHODS, BenchSettings
+from vfplan_pin.bench.mbm.settings import METHODS, BenchSettings
 from vfplan_pin.cli.common import options_from_flags
 from vfplan_pin.errors import InputError
-from vfplan_pin.io.output import out_path_arg
+from vfplan_pin.io.mbm_robots import DATA_ENV, MBM_ROBOTS
+from vfplan_pin.io.result_dir import out_path_arg
 from vfplan_pin.params import describe
 
 __all__ = ["add_parser", "cmd_bench", "main", "BENCH_FLAGS"]
@@ -34,8 +35,6 @@ def _csv(text: str, choices: tuple[str, ...] | None, flag: str) -> list[str]:
 
 
 def _add_mbm_args(p: argparse.ArgumentParser) -> None:
-    from vfplan_pin.io.moveit import DATA_ENV, MBM_ROBOTS
-
     p.add_argument("--robot", choices=sorted(MBM_ROBOTS), default="panda", help="robot (default panda)")
     p.add_argument("--families", default=None, help="comma-separated families (default: all 7)")
     p.add_argument("--limit", type=int, default=None, help="first N problems of each family (default: all 100)")

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from vfplan_pin.cli.common import COMMAND_LINE
 from vfplan_pin.errors import InputError
-from vfplan_pin.io.output import out_path_arg
+from vfplan_pin.io.result_dir import check_result_dir, out_path_arg, write_result_dir
 from vfplan_pin.registry import METHOD_NAMES
 
 __all__ = ["add_parser", "cmd_compare"]
@@ -32,7 +32,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     """Run ``vfplan compare``: exit 0 when every method succeeds."""
     from vfplan_pin.api import make_planner
     from vfplan_pin.cli.progress import Progress
-    from vfplan_pin.io.output import check_result_dir, metrics_dict, write_result_dir
+    from vfplan_pin.io.output import metrics_dict
     from vfplan_pin.io.scenario import build_problem, load_scenario
 
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from vfplan_pin.io.moveit import DATA_ENV, MBM_ROBOTS, write_import
+from vfplan_pin.io.mbm_robots import DATA_ENV, MBM_ROBOTS
 
 __all__ = ["add_parser", "cmd_import_moveit"]
 
@@ -25,6 +25,8 @@ def add_parser(sub) -> None:
 
 def cmd_import_moveit(args: argparse.Namespace) -> int:
     """Run ``vfplan import-moveit``; raises :class:`~vfplan_pin.errors.InputError` on bad input (exit 2)."""
+    from vfplan_pin.io.moveit import write_import
+
     scen, rob = write_import(args.scene, args.request, args.out, args.robot, args.data)
     print(f"written    {scen}\n           {rob} (robot file; URDF read in place)")
     return 0

@@ -21,7 +21,7 @@ from vfplan_pin import __version__
 from vfplan_pin.cli import bench, compare, covers, examples, import_moveit, plan, run, sweep, validate, view
 from vfplan_pin.cli.common import COMMAND_LINE
 from vfplan_pin.errors import ConfigError, InputError
-from vfplan_pin.io.output import set_command
+from vfplan_pin.io.result_dir import set_command
 
 __all__ = ["main", "COMMAND_LINE", "COMMANDS", "UsageError", "usage_error"]
 

@@ -9,7 +9,7 @@ from pathlib import Path
 from vfplan_pin.cli.common import COMMAND_LINE, fmt, options_from_flags
 from vfplan_pin.config import TimingOptions
 from vfplan_pin.errors import InputError
-from vfplan_pin.io.output import out_path_arg
+from vfplan_pin.io.result_dir import check_result_dir, out_path_arg, write_result_dir
 from vfplan_pin.params import describe
 from vfplan_pin.registry import METHOD_NAMES
 
@@ -66,7 +66,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from vfplan_pin.adapters.plan_timing import time_plan
     from vfplan_pin.api import make_planner
     from vfplan_pin.cli.progress import Progress
-    from vfplan_pin.io.output import check_result_dir, metrics_dict, metrics_json, trajectory_csv, write_result_dir
+    from vfplan_pin.io.output import metrics_dict, metrics_json, trajectory_csv
     from vfplan_pin.io.scenario import build_problem, load_scenario
 
     if args.out is not None:

@@ -20,7 +20,7 @@ from vfplan_pin.cli.run_files import clearance_text, goal_text, obstacles_csv, t
 from vfplan_pin.cli.run_multi import cmd_run_multi
 from vfplan_pin.config import OnlineOptions
 from vfplan_pin.errors import ConfigError, InputError
-from vfplan_pin.io.output import out_path_arg
+from vfplan_pin.io.result_dir import check_result_dir, out_path_arg, write_result_dir
 
 __all__ = ["add_parser", "cmd_run", "trajectory_csv", "obstacles_csv", "RUN_FLAGS", "goal_text", "clearance_text"]
 
@@ -99,7 +99,7 @@ def _report(problem, result, metrics: dict) -> str:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Run ``vfplan run``: exit 0 on success, 1 otherwise."""
-    from vfplan_pin.io.output import check_result_dir, metrics_json, write_result_dir
+    from vfplan_pin.io.output import metrics_json
     from vfplan_pin.io.scenario import build_problem, load_scenario
     from vfplan_pin.methods.online import run_online
 

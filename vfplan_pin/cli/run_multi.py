@@ -38,7 +38,8 @@ def multi_trajectory_csv(result) -> str:
 def cmd_run_multi(args: argparse.Namespace, scenario, options, out: Path) -> int:
     """The multi-arm ``vfplan run``; exit 0 on success (every arm reached and held, nothing touched), 1 otherwise."""
     from vfplan_pin.io.multi_arm import build_multi_problem
-    from vfplan_pin.io.output import metrics_json, write_result_dir
+    from vfplan_pin.io.output import metrics_json
+    from vfplan_pin.io.result_dir import write_result_dir
     from vfplan_pin.methods.online_multi import run_online_multi
 
     if args.html:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from vfplan_pin.bench.executors import EXECUTORS
 from vfplan_pin.errors import InputError
-from vfplan_pin.io.output import out_path_arg
+from vfplan_pin.io.result_dir import check_result_dir, out_path_arg
 
 __all__ = ["add_parser", "cmd_sweep"]
 
@@ -34,7 +34,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from vfplan_pin.bench.executors import make_executor
     from vfplan_pin.bench.mbm import init_worker
     from vfplan_pin.bench.sweep import load_sweep, run_sweep
-    from vfplan_pin.io.output import check_result_dir
 
     if args.out is not None:
         check_result_dir(args.out)  # nothing of the user's replaced: refused before any work

@@ -53,7 +53,6 @@ import os
 import re
 import tarfile
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -63,6 +62,8 @@ import pinocchio as pin
 import yaml
 
 from vfplan_pin.errors import InputError
+from vfplan_pin.io.mbm_robots import DATA_ENV, MBM_ROBOTS, MbmRobotSpec
+from vfplan_pin.io.result_dir import check_out_file, check_out_path, write_temp_beside
 
 __all__ = [
     "DATA_ENV",
@@ -77,44 +78,6 @@ __all__ = [
     "robot_file_text",
     "write_import",
 ]
-
-#: Environment variable naming the MotionBenchMaker data folder.
-DATA_ENV = "VFPLAN_MBM_DATA"
-
-
-@dataclass(frozen=True)
-class MbmRobotSpec:
-    """One MotionBenchMaker robot.
-
-    Attributes:
-        name: Short name (``panda``, ``ur5``): the data sub-folder and the family suffix.
-        urdf: URDF file inside the robot's data folder.
-        ee_frame: End-effector frame (the arm's flange; see the module docstring).
-        joints: The planned joints (the MoveIt planning group), in order.
-        group: The MoveIt planning group's name in the requests.
-        model_names: ``robot_model_name`` values of its scenes.
-        vmax: Vmax of eq (10) [m/s].
-    """
-
-    name: str
-    urdf: str
-    ee_frame: str
-    joints: tuple[str, ...]
-    group: str
-    model_names: tuple[str, ...]
-    vmax: float = 0.2
-    locked: Mapping[str, float] = field(default_factory=dict)
-
-
-MBM_ROBOTS: dict[str, MbmRobotSpec] = {
-    "panda": MbmRobotSpec(
-        name="panda", urdf="panda.urdf", ee_frame="panda_link8",
-        joints=tuple(f"panda_joint{i}" for i in range(1, 8)), group="panda_arm", model_names=("panda",)),
-    "ur5": MbmRobotSpec(
-        name="ur5", urdf="ur5.urdf", ee_frame="tool0",
-        joints=("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint",
-                "wrist_3_joint"), group="manipulator", model_names=("ur5_robotiq85", "ur5")),
-}
 
 _NAME_RE = re.compile(r"[^\w.-]+")
 
@@ -587,7 +550,6 @@ def _same_file(a: Path, b: str | Path) -> bool:
 
 def _check_outputs(out: Path, robot_file: Path, inputs: list[str]) -> None:
     """``-o`` and the robot file beside it: new, or files import-moveit wrote, and none of the inputs."""
-    from vfplan_pin.io.output import check_out_file
 
     for path, what in ((out, "the scenario file to write"), (robot_file, "the robot file written beside it")):
         if any(_same_file(path, i) for i in inputs) or any(path.resolve() == Path(i).resolve() for i in inputs):
@@ -611,7 +573,6 @@ def write_import(scene: str | Path, request: str | Path, out: str | Path, robot:
     Returns:
         ``(scenario_path, robot_file_path)``.
     """
-    from vfplan_pin.io.output import check_out_path, write_temp_beside
     from vfplan_pin.io.scenario import parse_scenario
 
     out = check_out_path(out, "-o")  # the flags first: nothing is read before they are known to be good
@@ -621,7 +582,6 @@ def write_import(scene: str | Path, request: str | Path, out: str | Path, robot:
         _spec(robot)
         _check_outputs(out, out.resolve().parent / f"mbm_{robot}.robot.yaml", [str(scene), str(request)])
     else:
-        from vfplan_pin.io.output import check_out_file
 
         check_out_file(out, "-o", _ours, "the scenario file to write")
         if any(_same_file(out, i) or out.resolve() == Path(i).resolve() for i in (str(scene), str(request))):

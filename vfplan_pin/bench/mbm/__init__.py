@@ -21,8 +21,9 @@ made into a :class:`~vfplan_pin.Problem` from :func:`~vfplan_pin.moveit.mbm_robo
    run succeeds when that passes and the path ends within 0.01 rad (every
    joint) of the goal.
 
-The parts: :mod:`~vfplan_pin.bench.mbm.problems` (the settings, one problem, the
-re-check), :mod:`~vfplan_pin.bench.mbm.peers` (the ``plain`` floor and pyroboplan),
+The parts: :mod:`~vfplan_pin.bench.mbm.settings` (the names and the budgets),
+:mod:`~vfplan_pin.bench.mbm.problems` (one problem, the re-check),
+:mod:`~vfplan_pin.bench.mbm.peers` (the ``plain`` floor and pyroboplan),
 :mod:`~vfplan_pin.bench.mbm.runner` (running methods, problems and the whole
 benchmark, resumable) and :mod:`~vfplan_pin.bench.mbm.report` (statistics, Markdown,
 OMPL's log format, SQLite); the command is :mod:`vfplan_pin.cli.bench`.
@@ -84,16 +85,16 @@ _PARTS = {
     "pyroboplan_available": "peers",
     "run_plain": "peers",
     "run_pyroboplan": "peers",
-    "CRASHED": "problems",
-    "FLOOR_METHODS": "problems",
-    "GOAL_TOLERANCE": "problems",
-    "METHODS": "problems",
-    "OWN_METHODS": "problems",
-    "PEER_METHODS": "problems",
-    "RESOLUTION": "problems",
-    "BenchSettings": "problems",
+    "CRASHED": "settings",
+    "FLOOR_METHODS": "settings",
+    "GOAL_TOLERANCE": "settings",
+    "METHODS": "settings",
+    "OWN_METHODS": "settings",
+    "PEER_METHODS": "settings",
+    "RESOLUTION": "settings",
+    "BenchSettings": "settings",
     "load_mbm_problem": "problems",
-    "problem_seed": "problems",
+    "problem_seed": "settings",
     "recheck": "problems",
     "fmt_time": "report",
     "log_to_sqlite": "report",

@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 
-from vfplan_pin.bench.mbm.problems import RESOLUTION, BenchSettings
+from vfplan_pin.bench.mbm.settings import RESOLUTION, BenchSettings
 from vfplan_pin.engine.result import Status
 
 __all__ = ["PYROBOPLAN_MISSING", "run_plain", "pyroboplan_available", "run_pyroboplan"]

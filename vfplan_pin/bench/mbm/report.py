@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vfplan_pin.bench.mbm.problems import CRASHED, GOAL_TOLERANCE, RESOLUTION, BenchSettings
+from vfplan_pin.bench.mbm.settings import CRASHED, GOAL_TOLERANCE, RESOLUTION, BenchSettings
 from vfplan_pin.engine.result import Status
 
 __all__ = ["summarize", "markdown_table", "ompl_log_text", "log_to_sqlite", "strip_timing", "fmt_time"]

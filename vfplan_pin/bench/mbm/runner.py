@@ -10,13 +10,15 @@ from pathlib import Path
 
 import numpy as np
 
-from vfplan_pin.api import make_planner
+from vfplan_pin import api
 from vfplan_pin.bench.executors import Executor, Job, LocalExecutor
 from vfplan_pin.bench.mbm.peers import PYROBOPLAN_MISSING, pyroboplan_available, run_plain, run_pyroboplan
-from vfplan_pin.bench.mbm.problems import CRASHED, BenchSettings, _f, load_mbm_problem, problem_seed, recheck
+from vfplan_pin.bench.mbm.problems import _f, load_mbm_problem, recheck
 from vfplan_pin.bench.mbm.report import log_to_sqlite, markdown_table, ompl_log_text, summarize
+from vfplan_pin.bench.mbm.settings import CRASHED, BenchSettings, problem_seed
 from vfplan_pin.engine.result import Status
 from vfplan_pin.errors import InputError
+from vfplan_pin.io.result_dir import check_result_dir, write_result_dir
 
 __all__ = ["planner_config", "run_own", "run_method", "run_problem", "settings_from_dict", "run_bench",
            "check_out_dir", "check_counts", "init_worker"]
@@ -36,7 +38,7 @@ def run_own(problem, method: str, seed: int, s: BenchSettings, config=None) -> t
     """One of our methods on one problem, timed; ``config`` (default: the bench's budgets) is what it is given."""
     if config is None:
         config = planner_config(problem, method, seed, s)
-    planner = make_planner(problem, method, config=config)
+    planner = api.make_planner(problem, method, config=config)
     t0 = time.perf_counter()
     res = planner.plan(problem.start, problem.targets)
     # the plan, without the reported-clearance pass that follows it (distances; check_time_s, reported apart)
@@ -130,7 +132,6 @@ def init_worker() -> None:
 
 def check_out_dir(out: Path) -> None:
     """``--out``: absent, empty or a folder vfplan wrote (:func:`~vfplan_pin.io.output.check_result_dir`)."""
-    from vfplan_pin.io.output import check_result_dir
 
     check_result_dir(out)
 
@@ -250,7 +251,6 @@ def run_bench(settings: BenchSettings, families: list[str] | None = None, limit:
     if outp is not None:
         import tempfile
 
-        from vfplan_pin.io.output import write_result_dir
 
         with tempfile.TemporaryDirectory(prefix=".bench-", dir=outp.parent) as tmp:
             log = Path(tmp) / "benchmark.log"
