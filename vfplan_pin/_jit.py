@@ -67,10 +67,12 @@ class Kernel:
         warm: The argument types :func:`warm_up` compiles it for (numba signature strings).
     """
 
-    def __init__(self, fn: Callable[..., Any], warm: tuple[str, ...]):
+    def __init__(self, fn: Callable[..., Any], warm: tuple[str, ...], options: dict[str, Any] | None = None):
         functools.update_wrapper(self, fn)
         self.py_func = fn
         self.warm = warm
+        #: further ``numba.njit`` options (e.g. ``inline="always"`` for a small helper of other kernels)
+        self.options = dict(options or {})
         self.dispatcher: Any = None
         self.warmed = False
 
@@ -93,21 +95,23 @@ _notice: Callable[[str], None] | None = None
 _phases_marked = False
 
 
-def njit(fn: Callable[..., Any] | None = None, *, warm: tuple[str, ...] | str = ()) -> Any:
+def njit(fn: Callable[..., Any] | None = None, *, warm: tuple[str, ...] | str = (), **options: Any) -> Any:
     """Mark ``fn`` as a kernel: ``numba.njit(cache=True)`` when first needed (``VFPLAN_JIT=0``: ``fn`` itself).
 
     Args:
         fn: The function (``@njit``), or ``None`` for ``@njit(warm=...)``.
         warm: Numba signatures (strings of argument types, e.g. ``"(f8[::1], i8)"``) compiled by
             :func:`warm_up`: the types the planners call it with.
+        options: Further ``numba.njit`` options, e.g. ``inline="always"`` (a small helper compiled into
+            the kernels that call it).
     """
     sigs = (warm,) if isinstance(warm, str) else tuple(warm)
     if fn is None:
-        return lambda f: njit(f, warm=sigs)
+        return lambda f: njit(f, warm=sigs, **options)
     if not JIT:
         fn.py_func = fn  # type: ignore[attr-defined]
         return fn
-    kernel = Kernel(fn, sigs)
+    kernel = Kernel(fn, sigs, options)
     _KERNELS.append(kernel)
     return kernel
 
@@ -120,7 +124,7 @@ def _materialize() -> None:
     from numba import njit as numba_njit
 
     for k in pending:
-        k.dispatcher = numba_njit(cache=True)(k.py_func)
+        k.dispatcher = numba_njit(cache=True, **k.options)(k.py_func)
         module = sys.modules.get(k.py_func.__module__)
         if module is not None and getattr(module, k.py_func.__name__, None) is k:
             setattr(module, k.py_func.__name__, k.dispatcher)

@@ -216,6 +216,8 @@ class CollisionChecker:
         #: the moving bodies (joint ids) that have collision geometry, in order
         self.body_joints = tuple(sorted({j for j in joints if j > 0}))
         self.geometry_model = gm
+        #: bumped by :meth:`obstacles_moved` (filters that copy the obstacles' poses re-read them)
+        self.scene_version = 0
         self._sweep: tuple[np.ndarray, object] | None = None
         #: per security margin: (geometry data, broad phase, callback) of the boolean queries
         self._margin_tools: dict[tuple[float, bool], tuple[pin.GeometryData, Any, Any]] = {}
@@ -237,6 +239,7 @@ class CollisionChecker:
         query after this (boolean, distances, the broad phase) sees the obstacles where they are now.
         """
         objs = self.geometry_model.geometryObjects
+        self.scene_version += 1  # a sphere filter over this checker reads the obstacles again
         for oi in indices:
             for g, pl in zip(self._obstacle_geoms[oi], self.obstacles[oi].placements, strict=True):
                 objs[g].placement = pl
