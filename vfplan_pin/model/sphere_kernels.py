@@ -296,21 +296,36 @@ def _iv(I, slot, n):
 
 
 @njit(inline="always")
-def _ensure(s, stamp, t, R, p, sph_joint, sph_c, world):
-    """Make ``world[s]`` the world centre of sphere ``s`` at this state (once per state: ``stamp[s] == t``)."""
-    if stamp[s] != t:
+def _group(s0, s1, stamp, t, R, p, sph_joint, sph_c, world):
+    """Make ``world[s0:s1]`` the world centres of spheres ``s0:s1`` at this state (once: ``stamp[s0] == t``)."""
+    if stamp[s0] == t:
+        return
+    stamp[s0] = t
+    for s in range(s0, s1):
         j = sph_joint[s]
         cx, cy, cz = sph_c[s, 0], sph_c[s, 1], sph_c[s, 2]
         world[s, 0] = R[j, 0, 0] * cx + R[j, 0, 1] * cy + R[j, 0, 2] * cz + p[j, 0]
         world[s, 1] = R[j, 1, 0] * cx + R[j, 1, 1] * cy + R[j, 1, 2] * cz + p[j, 1]
         world[s, 2] = R[j, 2, 0] * cx + R[j, 2, 1] * cy + R[j, 2, 2] * cz + p[j, 2]
-        stamp[s] = t
 
 
 @njit(inline="always")
-def _sdist(world, a, b):
+def _d2(world, a, b):
+    """Squared distance between the world centres of spheres ``a`` and ``b`` [m^2]."""
     dx, dy, dz = world[a, 0] - world[b, 0], world[a, 1] - world[b, 1], world[a, 2] - world[b, 2]
-    return math.sqrt(dx * dx + dy * dy + dz * dz)
+    return dx * dx + dy * dy + dz * dz
+
+
+@njit(inline="always")
+def _apart(world, a, b, r):
+    """Are spheres' centres ``a``, ``b`` more than ``r`` apart (``r`` may be negative)?"""
+    return r < 0.0 or _d2(world, a, b) > r * r
+
+
+@njit(inline="always")
+def _overlap(world, a, b, r):
+    """Are the centres less than ``r`` apart?"""
+    return r > 0.0 and _d2(world, a, b) < r * r
 
 
 @njit(inline="always")
@@ -358,39 +373,37 @@ def _trees(a0, a1, b0, b1, sa, sb, gap, inner, stamp, t, R, p, sph_joint, sph_c,
     """Two sphere trees (coarse ranges ``a0:a1`` and ``b0:b1``; ``sa, sb``: their bounding balls):
     ``VALID`` (every fine pair more than ``gap`` apart), ``INVALID`` (``inner``: two inner spheres overlap by
     more than :data:`EPS`), else ``UNDECIDED``.  ``cand``: scratch of at least ``b1 - b0`` ints."""
-    # the second tree's coarse spheres near the first's bounding ball
+    _group(b0, b1, stamp, t, R, p, sph_joint, sph_c, world)
     nc = 0
-    for kb in range(b0, b1):
-        _ensure(kb, stamp, t, R, p, sph_joint, sph_c, world)
-        if _sdist(world, kb, sa) <= sph_r[kb] + sph_r[sa] + gap:
+    for kb in range(b0, b1):  # the second tree's coarse spheres near the first's bounding ball
+        if not _apart(world, kb, sa, sph_r[kb] + sph_r[sa] + gap):
             cand[nc] = kb
             nc += 1
     if nc == 0:
         return VALID
+    _group(a0, a1, stamp, t, R, p, sph_joint, sph_c, world)
     res = VALID
     for ka in range(a0, a1):
-        _ensure(ka, stamp, t, R, p, sph_joint, sph_c, world)
-        if _sdist(world, ka, sb) > sph_r[ka] + sph_r[sb] + gap:
+        if _apart(world, ka, sb, sph_r[ka] + sph_r[sb] + gap):
             continue
         for ci in range(nc):
             kb = cand[ci]
-            d = _sdist(world, ka, kb)
-            if d > sph_r[ka] + sph_r[kb] + gap:
+            if _apart(world, ka, kb, sph_r[ka] + sph_r[kb] + gap):
                 continue
-            if inner and d < sph_i[ka] + sph_i[kb] - EPS:
+            if inner and _overlap(world, ka, kb, sph_i[ka] + sph_i[kb] - EPS):
                 return INVALID
-            for fa in range(sph_child[ka, 0], sph_child[ka, 1]):
-                _ensure(fa, stamp, t, R, p, sph_joint, sph_c, world)
-                if _sdist(world, fa, kb) > sph_r[fa] + sph_r[kb] + gap:
+            fa0, fa1, fb0, fb1 = sph_child[ka, 0], sph_child[ka, 1], sph_child[kb, 0], sph_child[kb, 1]
+            _group(fa0, fa1, stamp, t, R, p, sph_joint, sph_c, world)
+            _group(fb0, fb1, stamp, t, R, p, sph_joint, sph_c, world)
+            for fa in range(fa0, fa1):
+                if _apart(world, fa, kb, sph_r[fa] + sph_r[kb] + gap):
                     continue
-                for fb in range(sph_child[kb, 0], sph_child[kb, 1]):
-                    _ensure(fb, stamp, t, R, p, sph_joint, sph_c, world)
-                    e = _sdist(world, fa, fb)
-                    if e > sph_r[fa] + sph_r[fb] + gap:
+                for fb in range(fb0, fb1):
+                    if _apart(world, fa, fb, sph_r[fa] + sph_r[fb] + gap):
                         continue
                     if not inner:
                         return UNDECIDED  # nothing more to learn
-                    if e < sph_i[fa] + sph_i[fb] - EPS:
+                    if _overlap(world, fa, fb, sph_i[fa] + sph_i[fb] - EPS):
                         return INVALID
                     res = UNDECIDED
     return res
@@ -443,20 +456,22 @@ def _classify(q, margin, scene_only, U):
     tick[0] += 1
     t = tick[0]
     forward_kinematics(q, parent, kind, axis, R0, p0, iq, R, p)
+    # every bounding ball (geometries', then joints'), at once: they are the last spheres
+    _group(g_ball[0], ns, stamp, t, R, p, sph_joint, sph_c, world)
     gap = margin + EPS
     undecided = False
     for j in range(nj):
         bs = body_ball[j]
         if bs < 0:
             continue
-        _ensure(bs, stamp, t, R, p, sph_joint, sph_c, world)
         bx, by, bz = world[bs, 0], world[bs, 1], world[bs, 2]
         brad = sph_r[bs] + gap
         for o in range(n_parts):
             if body_active[j, o] == 0:
                 continue
             ex, ey, ez = bx - pball[o, 0], by - pball[o, 1], bz - pball[o, 2]
-            if math.sqrt(ex * ex + ey * ey + ez * ez) - pball[o, 3] > brad:
+            rr = brad + pball[o, 3]
+            if ex * ex + ey * ey + ez * ez > rr * rr:
                 continue
             inner_ok = pk[o] <= KIND_CAPSULE
             if undecided and not inner_ok:
@@ -468,23 +483,24 @@ def _classify(q, margin, scene_only, U):
                 if active[g, o] == 0:
                     continue
                 gs = g_ball[g]
-                _ensure(gs, stamp, t, R, p, sph_joint, sph_c, world)
                 thr = sph_r[gs] + gap
                 if _part_sd(world[gs, 0], world[gs, 1], world[gs, 2], o, pk, pR, pt, pp, pb, bc, br, thr) > thr:
                     continue
-                if g_solid[g, 1] <= g_solid[g, 0]:  # not fitted: Coal decides
+                k0, k1 = g_solid[g, 0], g_solid[g, 1]
+                if k1 <= k0:  # not fitted: Coal decides
                     undecided = True
                     continue
-                for k in range(g_solid[g, 0], g_solid[g, 1]):
-                    _ensure(k, stamp, t, R, p, sph_joint, sph_c, world)
+                _group(k0, k1, stamp, t, R, p, sph_joint, sph_c, world)
+                for k in range(k0, k1):
                     thr = sph_r[k] + gap
                     d = _part_sd(world[k, 0], world[k, 1], world[k, 2], o, pk, pR, pt, pp, pb, bc, br, thr)
                     if d > thr:
                         continue
                     if inner_ok and d < sph_i[k] - EPS:
                         return INVALID
-                    for f in range(sph_child[k, 0], sph_child[k, 1]):
-                        _ensure(f, stamp, t, R, p, sph_joint, sph_c, world)
+                    f0, f1 = sph_child[k, 0], sph_child[k, 1]
+                    _group(f0, f1, stamp, t, R, p, sph_joint, sph_c, world)
+                    for f in range(f0, f1):
                         thr = sph_r[f] + gap
                         e = _part_sd(world[f, 0], world[f, 1], world[f, 2], o, pk, pR, pt, pp, pb, bc, br, thr)
                         if e > thr:
@@ -499,9 +515,7 @@ def _classify(q, margin, scene_only, U):
         if undecided and mesh:
             continue  # no proven collision from a mesh-backed pair: the answer stays undecided
         sa, sb = g_ball[a], g_ball[b]
-        _ensure(sa, stamp, t, R, p, sph_joint, sph_c, world)
-        _ensure(sb, stamp, t, R, p, sph_joint, sph_c, world)
-        if _sdist(world, sa, sb) > sph_r[sa] + sph_r[sb] + gap:
+        if _apart(world, sa, sb, sph_r[sa] + sph_r[sb] + gap):
             continue
         if g_solid[a, 1] <= g_solid[a, 0] or g_solid[b, 1] <= g_solid[b, 0]:
             undecided = True
