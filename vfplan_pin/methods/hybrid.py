@@ -246,7 +246,7 @@ class HybridPlanner:
         it is not checked again.
         """
         seg = densify(np.asarray(waypoints, float))
-        if not certified and certify_path(self.checker, seg):
+        if not certified and certify_path(self.checker, seg, spheres=True):
             return False
         data = self.robot.model.createData()
         trace.follow(seg, np.array([self.robot.ee_position(x, data) for x in seg]))

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vfplan_pin.model.collision import CollisionChecker
+from vfplan_pin.model.fast_validity import fast_validity
+from vfplan_pin.model.sphere_kernels import INVALID, VALID
 
 __all__ = ["CHECK_RESOLUTION", "STRICT_RESOLUTION", "MOVEIT_SEGMENT_FRACTION", "densify", "path_length",
            "smoothness", "summed_squared_jerk", "corner_waypoints", "PathCheck", "check_path", "certify_path",
@@ -182,7 +184,7 @@ def moveit_resolution(lower: np.ndarray, upper: np.ndarray) -> float:
 
 
 def certify_path(checker: CollisionChecker, path, resolution: float = CHECK_RESOLUTION,
-                 stop_at_first: bool = False, margin: float = 0.0) -> list[int]:
+                 stop_at_first: bool = False, margin: float = 0.0, spheres: bool = False) -> list[int]:
     """The segments of ``path`` (N, nq) that fail a boolean check every ``resolution`` rad or less.
 
     Every configuration of the path densified to at most ``resolution`` rad
@@ -192,6 +194,10 @@ def certify_path(checker: CollisionChecker, path, resolution: float = CHECK_RESO
     joint limits.
     Returns the failing segment indices (row i to row i+1); empty: the path is
     certified.  A single configuration is segment 0.
+
+    With ``spheres``, every densified configuration is first classified in one compiled call by the
+    robot's fitted spheres (:class:`~vfplan_pin.model.fast_validity.FastValidity`): proven free, proven in
+    collision, or left to the same Coal query, in order; the result is the same.
     """
     p = np.asarray(path, float)
     r = checker.robot
@@ -206,12 +212,27 @@ def certify_path(checker: CollisionChecker, path, resolution: float = CHECK_RESO
         seg_of.extend([i] * n)
     dense = np.vstack(rows)
     ok = np.all((dense >= r.lower - 1e-9) & (dense <= r.upper + 1e-9), axis=1)
+    status = None
+    if spheres:
+        fv = fast_validity(checker)
+        status = fv.classify_many(dense, margin)
     bad: list[int] = []
     for k, q in enumerate(dense):
         s = seg_of[k]
         if bad and bad[-1] == s:
             continue  # this segment already failed
-        if not ok[k] or checker.in_collision(q, margin):
+        if not ok[k]:
+            hit = True
+        elif status is None:
+            hit = checker.in_collision(q, margin)
+        elif status[k] == VALID:
+            hit = False
+        elif status[k] == INVALID:
+            hit = True
+        else:
+            fv.coal_states += 1
+            hit = checker.in_collision(q, margin)
+        if hit:
             bad.append(s)
             if stop_at_first:
                 break

@@ -13,35 +13,41 @@ checks for that geometry:
   on the meshes, and Coal's mesh test touches *triangles* only (a mesh wholly
   inside another is no collision for Coal).
 
-**Outer spheres of a convex solid K** (``outer``).  Centres ``c_j`` are
-k-means centroids of seeded uniform samples of K (inside K, since K is
-convex).  Their Voronoi cells ``V_j`` cut K into convex pieces ``K ∩ V_j``;
-each piece is a polytope (K itself, or a circumscribed polytope of a smooth
-primitive: a prism of :data:`CYLINDER_SIDES` tangent planes around a cylinder,
-:data:`CAPSULE_DIRECTIONS` tangent planes around a capsule), and a ball
-contains a convex polytope iff it contains its vertices.  So ``r_j`` is the
-largest distance from ``c_j`` to a vertex of ``K ∩ V_j`` (Qhull's halfspace
-intersection), plus :data:`ROUND_OFF` for Qhull's rounding.  The pieces cover
-K, hence the union of the balls contains K: no sampling gap, so no gap margin
-beyond round-off.
+Each set is a two-level tree (:class:`SphereTree`): coarse spheres, each over a
+group of fine ones.
+
+**Outer spheres of a convex solid K** (``solid``).  K is, or is inside, a
+convex polytope P: the hull itself, the box, a prism of :data:`CYLINDER_SIDES`
+tangent planes around a cylinder, :data:`CAPSULE_DIRECTIONS` tangent planes
+around a capsule.  A k-d partition cuts P by boxes into convex pieces ``P ∩
+box``; the vertices of such a piece are among P's vertices in the box, the box's
+corners in P, and the crossings of P's edges with the box's faces and of the
+box's edges with P's facets, all of which :meth:`_Solid.piece` lists.  **A ball
+contains a convex polytope iff it contains its vertices**, so each fine sphere
+(radius: its farthest piece vertex, plus :data:`ROUND_OFF`) contains its
+piece, and each coarse sphere the union of its children's pieces (a node of
+the partition).  The pieces cover P, hence K: no sampling gap, nothing to add
+beyond round-off.  Centres are placed to make ``max_v |v - c| - depth(c)``
+small, a proven bound of how far the sphere reaches beyond K; the piece with
+the largest bound is split until every bound is within :data:`OUTER_TOLERANCE`
+or there are :data:`MAX_SPHERES` pieces.
 
 **Outer spheres of a mesh's triangles** (``surface``, mesh-backed geometries
 only).  Every triangle is split into four until its longest edge is at most
-:data:`TRIANGLE_EDGE`; each piece goes to the centre nearest its centroid, and
-``r_j`` is the largest distance to a vertex of its pieces (a ball contains a
-triangle iff it contains its three vertices).  Every triangle lies in the
-union.
+:data:`TRIANGLE_EDGE`; each piece belongs to the half-open k-d cell holding its
+centroid, and a sphere's radius is its farthest piece vertex (a ball contains a
+triangle iff it contains its three vertices).  Every triangle lies in the union
+of the fine spheres, and of their coarse parents.
 
-**Inner spheres** (``inner``, same centres as ``outer``).  ``r_j`` is the
-exact distance from ``c_j`` to the boundary of the solid Coal tests (the
-smallest slack to the hull's facet planes; the primitive's own formula), less
-:data:`ROUND_OFF`; a centre on or outside the boundary gets 0 (no inner
-sphere).  An inner sphere is inside the solid, so an obstacle it overlaps
-overlaps the solid.
+**Inner spheres** (``inner`` radii, same centres).  The exact distance from the
+centre to the boundary of the solid Coal tests (the smallest slack to the
+hull's facet planes, the primitive's own formula), less :data:`ROUND_OFF`; 0 for
+a centre outside.  An inner sphere is inside the solid, so an obstacle it
+overlaps overlaps the solid.
 
 Fits are cached (:func:`cache_dir`) in one file per robot, named by a hash of
 the geometry and of the fitting parameters: the same geometry is never fitted
-twice, on any checkout, and a changed one is fitted afresh.
+twice on a machine, and a changed one is fitted afresh.
 """
 
 from __future__ import annotations
@@ -60,10 +66,11 @@ import coal
 import numpy as np
 from scipy.spatial import ConvexHull, HalfspaceIntersection
 
+from vfplan_pin._jit import njit
 from vfplan_pin.model.robot import Robot
 
 __all__ = ["SphereTree", "GeometrySpheres", "RobotSpheres", "robot_spheres", "fit_geometry", "cache_dir",
-           "FIT_VERSION", "OUTER_TOLERANCE", "MAX_SPHERES", "COARSE_SPHERES", "TRIANGLE_EDGE", "ROUND_OFF"]
+           "geometry_quality", "FIT_VERSION", "OUTER_TOLERANCE", "MAX_SPHERES", "COARSE_SPHERES", "TRIANGLE_EDGE", "ROUND_OFF"]
 
 #: Bumped whenever the fit changes: part of every cache key.
 FIT_VERSION = 2
@@ -308,41 +315,78 @@ def _solid_of(geom) -> _Solid | None:
 
 # ----------------------------------------------------------------------
 # fitting: a k-d partition, one ball per cell over the geometry's part in it
-_GRID = np.array([[x, y, z] for x in (-1, 0, 1) for y in (-1, 0, 1) for z in (-1, 0, 1)], float)
+@njit
+def _centre_search(pts, A, b, kind, r0, hl, rounds):
+    """A shrinking pattern search for a small ``f(c) = max_v |v - c| - depth(c)``; returns ``(c, f)``.
+
+    ``depth`` is the solid's: ``min(b - A c)`` for a polytope (kind 0), the exact depth of a cylinder
+    (kind 1) or a capsule (kind 2) of radius ``r0`` and half length ``hl`` along z.
+    """
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for k in range(3):
+        lo[k] = pts[:, k].min()
+        hi[k] = pts[:, k].max()
+    c = 0.5 * (lo + hi)
+    step = 0.5 * np.max(hi - lo) + 1e-9
+    best = _f_centre(c[0], c[1], c[2], pts, A, b, kind, r0, hl)
+    for _ in range(rounds):
+        moved = False
+        bx, by, bz = c[0], c[1], c[2]
+        for dx in (-1.0, 0.0, 1.0):
+            for dy in (-1.0, 0.0, 1.0):
+                for dz in (-1.0, 0.0, 1.0):
+                    x, y, z = c[0] + step * dx, c[1] + step * dy, c[2] + step * dz
+                    f = _f_centre(x, y, z, pts, A, b, kind, r0, hl)
+                    if f < best - 1e-12:
+                        best, bx, by, bz, moved = f, x, y, z, True
+        if moved:
+            c[0], c[1], c[2] = bx, by, bz
+        else:
+            step *= 0.5
+    return c, best
 
 
-def _best_centre(pts: np.ndarray, depth_of) -> tuple[np.ndarray, float, float]:
+@njit
+def _f_centre(x, y, z, pts, A, b, kind, r0, hl):
+    r2 = 0.0
+    for i in range(pts.shape[0]):
+        dx, dy, dz = pts[i, 0] - x, pts[i, 1] - y, pts[i, 2] - z
+        d = dx * dx + dy * dy + dz * dz
+        if d > r2:
+            r2 = d
+    if kind == 1:
+        depth = min(r0 - math.sqrt(x * x + y * y), hl - abs(z))
+    elif kind == 2:
+        zz = min(max(z, -hl), hl)
+        depth = r0 - math.sqrt(x * x + y * y + (z - zz) ** 2)
+    else:
+        depth = np.inf
+        for i in range(A.shape[0]):
+            s = b[i] - (A[i, 0] * x + A[i, 1] * y + A[i, 2] * z)
+            if s < depth:
+                depth = s
+    return math.sqrt(r2) - depth
+
+
+def _best_centre(pts: np.ndarray, solid: _Solid) -> tuple[np.ndarray, float, float]:
     """A centre for the ball over ``pts``: small ``f(c) = max_v |v - c| - depth(c)``; ``(c, radius, f)``.
 
     ``f`` bounds how far the ball reaches outside the solid (the segment from ``c`` to any point of the ball
     leaves the solid at least ``depth(c)`` from ``c``), and is convex (a maximum of norms less a concave
-    depth).  A shrinking pattern search from the centre of the points' bounding box.
+    depth).  The radius is recomputed from the points, so the ball holds them whatever the search found.
     """
-    c = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-    step = 0.5 * float(np.max(pts.max(axis=0) - pts.min(axis=0))) + 1e-9
-
-    def f(cs):
-        r = np.sqrt(np.max(np.sum((pts[None, :, :] - cs[:, None, :]) ** 2, axis=2), axis=1))
-        return r - depth_of(cs), r
-
-    fc, _ = f(c[None, :])
-    best = float(fc[0])
-    for _ in range(14):
-        cand = c + step * _GRID
-        fv, _ = f(cand)
-        k = int(np.argmin(fv))
-        if fv[k] < best - 1e-12:
-            best, c = float(fv[k]), cand[k]
-        else:
-            step *= 0.5
+    kind = {"cylinder": 1, "capsule": 2}.get(solid.kind, 0)
+    r0, hl = solid.params if kind else (0.0, 0.0)
+    c, f = _centre_search(np.ascontiguousarray(pts, float), solid.A, solid.b, kind, float(r0), float(hl), 24)
     r = float(np.sqrt(np.max(np.sum((pts - c) ** 2, axis=1))))
-    return c, r, best
+    return c, r, float(f)
 
 
 class _Node:
     """A cell of the k-d partition ``[lo, hi]``, the points of the geometry's part in it, its ball."""
 
-    def __init__(self, lo: np.ndarray, hi: np.ndarray, pts: np.ndarray, depth_of, payload=None):
+    def __init__(self, lo: np.ndarray, hi: np.ndarray, pts: np.ndarray, solid: _Solid, payload=None):
         self.lo, self.hi, self.payload = lo, hi, payload
         if len(pts) > 48:
             try:
@@ -350,7 +394,7 @@ class _Node:
             except Exception:  # flat or degenerate: all the points
                 pass
         self.pts = pts
-        self.c, self.r, self.over = _best_centre(pts, depth_of)
+        self.c, self.r, self.over = _best_centre(pts, solid)
         self.kids: list[_Node] = []
 
 
@@ -404,22 +448,30 @@ def _tree(make, lo: np.ndarray, hi: np.ndarray, tol: float, n_fine: int, n_coars
                 mine.append(m)
         children.append((len(fine), len(fine) + len(mine)))
         fine.extend(mine)
-    return SphereTree(np.array([n.c for n in cut]), np.array([n.r for n in cut]) + ROUND_OFF, np.zeros(len(cut)),
+    tree = SphereTree(np.array([n.c for n in cut]), np.array([n.r for n in cut]) + ROUND_OFF, np.zeros(len(cut)),
                       np.array(children, dtype=np.int64), np.array([n.c for n in fine]),
                       np.array([n.r for n in fine]) + ROUND_OFF, np.zeros(len(fine)))
+    _BOUND[id(tree)] = float(max(n.over for n in fine))
+    return tree
+
+
+#: the proven overshoot bound of the trees just built (read once by :func:`fit_geometry`)
+_BOUND: dict[int, float] = {}
 
 
 def _with_inner(t: SphereTree, solid: _Solid) -> SphereTree:
     """The tree with the exact inner radius (depth of the centre in the solid, less round-off) of every sphere."""
     ci = np.maximum(solid.depth(t.coarse) - ROUND_OFF, 0.0) if len(t.coarse) else t.coarse_inner
     fi = np.maximum(solid.depth(t.fine) - ROUND_OFF, 0.0) if len(t.fine) else t.fine_inner
-    return SphereTree(t.coarse, t.coarse_outer, ci, t.children, t.fine, t.fine_outer, fi)
+    out = SphereTree(t.coarse, t.coarse_outer, ci, t.children, t.fine, t.fine_outer, fi)
+    _BOUND[id(out)] = _BOUND.pop(id(t), math.nan)
+    return out
 
 
 def _fit_solid(solid: _Solid, tol: float, n_fine: int, n_coarse: int) -> SphereTree:
     def make(lo, hi, parent):
         pts = solid.piece(lo, hi)
-        return _Node(lo, hi, pts, solid.depth) if len(pts) else None
+        return _Node(lo, hi, pts, solid) if len(pts) else None
 
     pad = 1e-3 + 1e-3 * float(np.max(solid.hi - solid.lo))
     return _with_inner(_tree(make, solid.lo - pad, solid.hi + pad, tol, n_fine, n_coarse), solid)
@@ -458,7 +510,7 @@ def _fit_surface(mesh, hull: _Solid, tol: float, n_fine: int, n_coarse: int) -> 
         mine = idx[np.all((g[idx] >= lo) & (g[idx] < hi), axis=1)]
         if not len(mine):
             return None
-        return _Node(lo, hi, pieces[mine].reshape(-1, 3), hull.depth, payload=mine)
+        return _Node(lo, hi, pieces[mine].reshape(-1, 3), hull, payload=mine)
 
     lo, hi = g.min(axis=0), g.max(axis=0)
     pad = 1e-6 + 1e-6 * float(np.max(hi - lo))
@@ -514,36 +566,52 @@ def fit_geometry(geom, mesh=None, *, tol: float = OUTER_TOLERANCE, n_fine: int =
         one = np.zeros((1, 3))
         ro, ri = np.array([r + swept + ROUND_OFF]), np.array([max(r - ROUND_OFF, 0.0)])
         tree = SphereTree(one, ro, ri, np.array([[0, 1]], dtype=np.int64), one, ro, ri)
-        stats = {"volume_m3": 4 / 3 * math.pi * r ** 3, "excess_volume": 0.0, "overshoot_m": 0.0,
-                 "inner_volume_fraction": 1.0, "proof": "the sphere itself"}
+        stats = {"volume_m3": 4 / 3 * math.pi * r ** 3, "overshoot_bound_m": swept, "proof": "the sphere itself"}
         return GeometrySpheres("sphere", tree, SphereTree.empty(), stats)
     solid = _solid_of(geom)
     if solid is None:
         return GeometrySpheres("none", SphereTree.empty(), SphereTree.empty(),
                                {"proof": f"not fitted: {type(geom).__name__} is not a shape we know"})
     tree = _fit_solid(solid, tol, n_fine, n_coarse)
+    bound = _BOUND.pop(id(tree), math.nan)
     if swept:
         tree = dataclasses.replace(tree, coarse_outer=tree.coarse_outer + swept, fine_outer=tree.fine_outer + swept)
-    c, r, ri = tree.fine, tree.fine_outer, tree.fine_inner
-    _, excess = _union_volume(c, r, solid, rng)
-    ivol, _ = _union_volume(c[ri > 0], ri[ri > 0], solid, rng) if np.any(ri > 0) else (0.0, 0.0)
     what = {"convex": "hull", "box": "box"}.get(solid.kind, f"polytope circumscribing the {solid.kind}")
-    stats = {"volume_m3": solid.volume, "excess_volume": excess / solid.volume,
-             "overshoot_m": _overshoot(solid, c, r), "coarse_overshoot_m": _overshoot(solid, tree.coarse,
-                                                                                      tree.coarse_outer),
-             "inner_volume_fraction": min(ivol / solid.volume, 1.0),
-             "proof": f"the {what} is cut by boxes into convex pieces; each sphere holds every vertex of its piece "
-                      "(a ball contains a convex polytope iff it holds its vertices); inner radius = exact depth "
-                      "of the centre"}
+    stats = {"volume_m3": solid.volume, "overshoot_bound_m": bound + swept,
+             "proof": f"the {what} is cut by boxes into convex pieces; each fine sphere holds every vertex of its "
+                      "piece, each coarse sphere every vertex of the union of its children's pieces (a ball contains"
+                      " a convex polytope iff it holds its vertices); inner radius = exact depth of the centre"}
     surface = SphereTree.empty()
     if mesh is not None:
         surface, n_tris, n_pieces = _fit_surface(mesh, solid, tol, n_fine, n_coarse)
-        stats.update({"surface_overshoot_m": _overshoot(solid, surface.fine, surface.fine_outer),
+        stats.update({"surface_overshoot_bound_m": _BOUND.pop(id(surface), math.nan),
                       "surface_triangles": int(n_tris), "surface_pieces": int(n_pieces),
                       "surface_proof": f"every mesh triangle split into pieces of edges <= {TRIANGLE_EDGE * 1e3:g} mm,"
-                                       " each piece inside the sphere holding its three vertices"})
+                                       " each piece inside the fine sphere (and its coarse parent) holding its "
+                                       "three vertices"})
     stats["fit_time_s"] = time.perf_counter() - t0
     return GeometrySpheres(solid.kind, tree, surface, stats)
+
+
+def geometry_quality(gs: GeometrySpheres, geom, *, n: int = 40_000, seed: int = 0) -> dict:
+    """Measured quality of a fit (for reports): excess volume, overshoot, inner volume [-, m].
+
+    ``excess_volume``: the volume of the union of the fine outer spheres outside the solid, over the
+    solid's volume (Monte Carlo, ``n`` seeded points); ``overshoot_m``: how far that union reaches
+    beyond the solid (on points of its boundary; at most the proven bound); ``inner_volume_fraction``:
+    the share of the solid the inner spheres fill.
+    """
+    solid = _solid_of(geom)
+    t = gs.solid
+    if solid is None or not len(t.fine_outer):
+        return {}
+    rng = np.random.default_rng(_SEED + seed)
+    _, excess = _union_volume(t.fine, t.fine_outer, solid, rng, n)
+    ri = t.fine_inner
+    ivol, _ = _union_volume(t.fine[ri > 0], ri[ri > 0], solid, rng, n) if np.any(ri > 0) else (0.0, 0.0)
+    return {"excess_volume": excess / solid.volume, "overshoot_m": _overshoot(solid, t.fine, t.fine_outer),
+            "coarse_overshoot_m": _overshoot(solid, t.coarse, t.coarse_outer),
+            "inner_volume_fraction": min(ivol / solid.volume, 1.0)}
 
 
 # ----------------------------------------------------------------------

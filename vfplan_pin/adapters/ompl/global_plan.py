@@ -13,6 +13,8 @@ from ompl import base as ob
 from ompl import geometric as og
 
 from vfplan_pin.adapters.ompl.space import (
+    BATCHED_MOTION_PLANNERS,
+    VALIDITY_MODES,
     CoalValidityChecker,
     array_to_state,
     ompl_planner,
@@ -117,7 +119,8 @@ def plan_global(robot: Robot, obstacles: Sequence[Obstacle], start, goal_q, *, p
                 time_limit: float = 1.0, iterations: int | None = None, ptc=None, seed: int = 0,
                 simplify: bool = True, allowed_contacts=(), resolution: float | None = None,
                 margin: float = 0.0, check_resolution: float = CHECK_RESOLUTION,
-                checker: CollisionChecker | None = None, repair_iterations: int = 2000) -> GlobalPlan:
+                checker: CollisionChecker | None = None, repair_iterations: int = 2000,
+                validity: str = "spheres") -> GlobalPlan:
     """Plan from ``start`` to ``goal_q`` (joint configurations [rad]) with an OMPL planner, then certify.
 
     1. **Plan and simplify** at MoveIt's motion resolution (``resolution``;
@@ -159,6 +162,11 @@ def plan_global(robot: Robot, obstacles: Sequence[Obstacle], start, goal_q, *, p
         check_resolution: Spacing of the certification [rad] (at most 0.01).
         checker: The shared collision checker of this robot and scene (default: a new one).
         repair_iterations: RRTConnect iterations per repaired segment.
+        validity: How states are checked (:data:`~vfplan_pin.adapters.ompl.space.VALIDITY_MODES`):
+            ``spheres`` (default) lets the robot's fitted spheres answer what they prove and Coal the rest,
+            checks each motion of :data:`~vfplan_pin.adapters.ompl.space.BATCHED_MOTION_PLANNERS` and the
+            certification in one compiled call each; ``coal`` asks Coal about every state.  The answers,
+            hence the paths, are the same.
 
     Raises:
         ConfigError: unknown or refused planner name (the message lists the known
@@ -179,11 +187,16 @@ def plan_global(robot: Robot, obstacles: Sequence[Obstacle], start, goal_q, *, p
         raise ConfigError("plan_global.ptc", "an ompl PlannerTerminationCondition or a callable", ptc)
     if (why := global_planner_problem(planner)) is not None:
         raise ConfigError("plan_global.planner", why, planner)
+    if validity not in VALIDITY_MODES:
+        raise ConfigError("plan_global.validity", f"one of {', '.join(VALIDITY_MODES)}", validity)
     if resolution is None:
         resolution = moveit_resolution(robot.lower, robot.upper)
     check_resolution = min(float(check_resolution), CHECK_RESOLUTION)
     seed_ompl(seed)
-    si, checker = space_information(robot, obstacles, allowed_contacts, float(resolution), margin, checker)
+    spheres = validity == "spheres"
+    batched = spheres and str(planner).lower() in {n.lower() for n in BATCHED_MOTION_PLANNERS}
+    si, checker = space_information(robot, obstacles, allowed_contacts, float(resolution), margin, checker,
+                                    validity, batched)
     pl = ompl_planner(planner, si)
     name = pl.getName()
     empty = np.zeros((0, n))
@@ -224,12 +237,12 @@ def plan_global(robot: Robot, obstacles: Sequence[Obstacle], start, goal_q, *, p
     chosen, used, repaired = None, "raw", 0
     repair_seed = seed
     for label, cand in candidates:
-        bad = _failing(checker, cand, check_resolution, margin)
+        bad = _failing(checker, cand, check_resolution, margin, spheres)
         if bad:
             repair_seed += 1
             cand, n_fixed = _repair(robot, obstacles, allowed_contacts, checker.collision, cand, bad, margin,
-                                    check_resolution, repair_iterations, repair_seed)
-            if cand is None or _failing(checker, cand, check_resolution, margin):
+                                    check_resolution, repair_iterations, repair_seed, validity)
+            if cand is None or _failing(checker, cand, check_resolution, margin, spheres):
                 continue
             repaired = n_fixed
         chosen, used = cand, label
@@ -256,19 +269,21 @@ def plan_global(robot: Robot, obstacles: Sequence[Obstacle], start, goal_q, *, p
                       approximate=not exact, repaired_segments=repaired, **spent)
 
 
-def _failing(checker: CoalValidityChecker, path: np.ndarray, resolution: float, margin: float) -> list[int]:
+def _failing(checker: CoalValidityChecker, path: np.ndarray, resolution: float, margin: float,
+             spheres: bool = False) -> list[int]:
     """The failing segments of ``path``: boolean certification, or distances when a margin is asked for."""
     if margin > 0.0:
         return check_path(checker.collision, path, resolution, margin).bad_segments
     with checker.lock:
-        return certify_path(checker.collision, path, resolution)
+        return certify_path(checker.collision, path, resolution, spheres=spheres)
 
 
 def _repair(robot: Robot, obstacles: Sequence[Obstacle], allowed_contacts, collision: CollisionChecker,
             path: np.ndarray, bad: list[int], margin: float, resolution: float, iterations: int,
-            seed: int) -> tuple[np.ndarray | None, int]:
+            seed: int, validity: str = "coal") -> tuple[np.ndarray | None, int]:
     """Plan each failing segment again with motion checks every ``resolution`` rad; the spliced path."""
-    si, _ = space_information(robot, obstacles, allowed_contacts, resolution, margin, collision)
+    si, _ = space_information(robot, obstacles, allowed_contacts, resolution, margin, collision, validity,
+                              validity == "spheres")
     pieces = [path[:1]]
     fixed = 0
     for i in range(len(path) - 1):

@@ -16,10 +16,19 @@ from ompl import util as ou
 
 from vfplan_pin.io.ompl_names import REFUSED_PLANNERS, planner_names
 from vfplan_pin.model.collision import CollisionChecker
+from vfplan_pin.model.fast_validity import FastValidity, fast_validity
 from vfplan_pin.model.ik import solve_ik
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.paths import CHECK_RESOLUTION
 from vfplan_pin.model.robot import Robot
+from vfplan_pin.model.sphere_kernels import INVALID, VALID
+
+#: How a state's validity is decided: ``coal`` (Coal's boolean query per state, as a plain script does) or
+#: ``spheres`` (the robot's fitted spheres first, Coal for what they cannot prove: the same answers).
+VALIDITY_MODES: tuple[str, ...] = ("coal", "spheres")
+#: Planners whose motion checks are all boolean ``checkMotion(s1, s2)`` calls: they may use
+#: :class:`BatchedMotionValidator` (others, such as KPIECE1, ask for the last valid state of a motion).
+BATCHED_MOTION_PLANNERS: frozenset[str] = frozenset({"RRTConnect", "RRT", "RRTstar", "PRM"})
 
 # This OMPL build logs Debug and Info lines by default; vfplan's users see warnings and errors only.
 if ou.getLogLevel().value < ou.LOG_WARN.value:
@@ -130,40 +139,92 @@ class CoalValidityChecker:
     numpy joint vector via :meth:`is_valid`.  Thread-safe (OMPL's Benchmark and
     PRM call it from worker threads).
 
+    With ``validity="spheres"`` the robot's fitted spheres answer first
+    (:class:`~vfplan_pin.model.fast_validity.FastValidity`: proven valid, proven in collision) and the
+    same Coal test decides the rest: every answer is the same.
+
     Attributes:
         collision: The :class:`CollisionChecker` (its own Pinocchio/Coal data).
         margin: Required clearance [m].
         space: The OMPL state space (a Python reference, so it outlives the checker's users).
-        calls: Number of states checked.
+        calls: Number of states checked (one by one, and on the edges of :class:`BatchedMotionValidator`).
+        fast: The sphere filter (``validity="spheres"``), else ``None``.
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], allowed_contacts=(), margin: float = 0.0,
-                 collision: CollisionChecker | None = None):
+                 collision: CollisionChecker | None = None, validity: str = "coal"):
+        if validity not in VALIDITY_MODES:
+            raise ValueError(f"validity: expected one of {', '.join(VALIDITY_MODES)}, got {validity!r}")
         self.robot = robot
         self.nq = robot.nq
         self.collision = collision if collision is not None else CollisionChecker(robot, obstacles, allowed_contacts)
         self.margin = float(margin)
         self.space = None
         self.calls = 0
+        self.fast: FastValidity | None = fast_validity(self.collision) if validity == "spheres" else None
         #: held around every use of :attr:`collision` (OMPL may call from several threads)
         self.lock = threading.Lock()
+
+    def coal_valid(self, q) -> bool:
+        """Today's exact answer, Coal alone (call with :attr:`lock` held)."""
+        if self.collision.in_collision(q):
+            return False
+        if self.margin > 0.0:
+            return bool(self.collision.clearance(q).distance > self.margin)
+        return True
 
     def is_valid(self, q) -> bool:
         with self.lock:
             self.calls += 1
-            if self.collision.in_collision(q):
-                return False
-            if self.margin > 0.0:
-                return bool(self.collision.clearance(q).distance > self.margin)
-            return True
+            fv = self.fast
+            if fv is not None:
+                r = fv.classify(q, self.margin)
+                if r == VALID:
+                    return True
+                if r == INVALID:
+                    return False
+                fv.coal_states += 1
+            return self.coal_valid(q)
 
     def __call__(self, state) -> bool:
         return self.is_valid(np.array(state[0:self.nq], dtype=float))
 
 
+class BatchedMotionValidator(ob.MotionValidator):
+    """OMPL's discrete motion check of a whole edge in one compiled call (the same answer, fewer callbacks).
+
+    Checks what ``ompl::base::DiscreteMotionValidator`` checks: the end state and the
+    ``validSegmentCount(s1, s2) - 1`` states between, ``s1 + (s2 - s1) * (i / n)`` (the start is valid by
+    assumption), with :meth:`FastValidity.motion_valid
+    <vfplan_pin.model.fast_validity.FastValidity.motion_valid>`: spheres for every state, then the
+    checker's exact Coal answer for those the spheres leave undecided.  Only the boolean
+    ``checkMotion(s1, s2)`` is provided: use it with :data:`BATCHED_MOTION_PLANNERS`.
+    """
+
+    def __init__(self, si: ob.SpaceInformation, checker: CoalValidityChecker):
+        super().__init__(si)
+        if checker.fast is None:
+            raise ValueError("BatchedMotionValidator: the validity checker has no sphere filter (validity='spheres')")
+        self.checker = checker
+        self.space = si.getStateSpace()
+        self.nq = checker.nq
+        self.fast: FastValidity = checker.fast
+
+    def checkMotion(self, s1, s2) -> bool:  # noqa: N802 (OMPL's name)
+        n = self.nq
+        q1 = np.array(s1[0:n], dtype=float)
+        q2 = np.array(s2[0:n], dtype=float)
+        nd = int(self.space.validSegmentCount(s1, s2))
+        chk = self.checker
+        with chk.lock:
+            chk.calls += max(nd, 1)
+            return bool(self.fast.motion_valid(q1, q2, nd, chk.margin, chk.coal_valid))
+
+
 def space_information(robot: Robot, obstacles: Sequence[Obstacle], allowed_contacts=(),
                       resolution: float = CHECK_RESOLUTION, margin: float = 0.0,
-                      collision: CollisionChecker | None = None) -> tuple[ob.SpaceInformation, CoalValidityChecker]:
+                      collision: CollisionChecker | None = None, validity: str = "coal",
+                      batched_motions: bool = False) -> tuple[ob.SpaceInformation, CoalValidityChecker]:
     """OMPL ``SpaceInformation`` for ``robot`` among ``obstacles`` (set up).
 
     Args:
@@ -175,9 +236,12 @@ def space_information(robot: Robot, obstacles: Sequence[Obstacle], allowed_conta
             of the space's maximum extent, so we pass ``resolution / extent``.
         margin: Required clearance of a valid state [m].
         collision: The shared collision checker of this robot and scene (default: a new one).
+        validity: ``coal`` (Coal per state) or ``spheres`` (:data:`VALIDITY_MODES`: the same answers).
+        batched_motions: With ``spheres``, check each motion in one call (:class:`BatchedMotionValidator`;
+            for :data:`BATCHED_MOTION_PLANNERS` only).
 
     Returns:
-        ``(si, checker)``; keep ``checker`` (it holds the space too).
+        ``(si, checker)``; keep ``checker`` (it holds the space, and the motion validator, too).
     """
     if not (resolution > 0 and math.isfinite(resolution)):
         raise ValueError(f"resolution: expected a finite number > 0 [rad], got {resolution!r}")
@@ -190,11 +254,14 @@ def space_information(robot: Robot, obstacles: Sequence[Obstacle], allowed_conta
     space.setBounds(bounds)
     for i, name in enumerate(robot.joint_names):
         space.setDimensionName(i, name)
-    checker = CoalValidityChecker(robot, obstacles, allowed_contacts, margin, collision)
+    checker = CoalValidityChecker(robot, obstacles, allowed_contacts, margin, collision, validity)
     checker.space = space
     si = ob.SpaceInformation(space)
     si.setStateValidityChecker(checker)
     si.setStateValidityCheckingResolution(min(1.0, resolution / space.getMaximumExtent()))
+    if batched_motions and checker.fast is not None and checker.fast.supported:
+        checker.motion_validator = BatchedMotionValidator(si, checker)  # type: ignore[attr-defined]
+        si.setMotionValidator(checker.motion_validator)  # type: ignore[attr-defined]
     si.setup()
     return si, checker
 
