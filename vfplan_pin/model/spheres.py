@@ -73,7 +73,7 @@ __all__ = ["SphereTree", "GeometrySpheres", "RobotSpheres", "robot_spheres", "fi
            "geometry_quality", "FIT_VERSION", "OUTER_TOLERANCE", "MAX_SPHERES", "COARSE_SPHERES", "TRIANGLE_EDGE", "ROUND_OFF"]
 
 #: Bumped whenever the fit changes: part of every cache key.
-FIT_VERSION = 2
+FIT_VERSION = 3
 #: Fine spheres are split until each reaches no further than this beyond the solid [m] (a proven bound,
 #: :func:`_best_centre`), or there are :data:`MAX_SPHERES` of them.
 OUTER_TOLERANCE = 0.003
@@ -81,6 +81,9 @@ OUTER_TOLERANCE = 0.003
 MAX_SPHERES = 96
 #: At most this many coarse spheres per set: each stands for a group of fine ones.
 COARSE_SPHERES = 12
+#: The sets over a mesh's triangles get this many times more spheres, coarse and fine: a self pair of
+#: neighbouring links (the UR5's base and upper arm: 13-17 mm apart) is cleared only by thin shells.
+SURFACE_FACTOR = 2.5
 #: Longest edge of a triangle piece of the surface cover [m].
 TRIANGLE_EDGE = 0.01
 #: Added to every outer radius and taken from every inner one [m]: Qhull's and the arithmetic's round-off.
@@ -583,7 +586,8 @@ def fit_geometry(geom, mesh=None, *, tol: float = OUTER_TOLERANCE, n_fine: int =
                       " a convex polytope iff it holds its vertices); inner radius = exact depth of the centre"}
     surface = SphereTree.empty()
     if mesh is not None:
-        surface, n_tris, n_pieces = _fit_surface(mesh, solid, tol, n_fine, n_coarse)
+        surface, n_tris, n_pieces = _fit_surface(mesh, solid, tol, int(SURFACE_FACTOR * n_fine),
+                                                 int(round(SURFACE_FACTOR ** 0.5 * n_coarse)))
         stats.update({"surface_overshoot_bound_m": _BOUND.pop(id(surface), math.nan),
                       "surface_triangles": int(n_tris), "surface_pieces": int(n_pieces),
                       "surface_proof": f"every mesh triangle split into pieces of edges <= {TRIANGLE_EDGE * 1e3:g} mm,"
@@ -654,7 +658,7 @@ def _geometry_bytes(geom, mesh) -> bytes:
 
 
 def _key(robot: Robot, tol: float, n_fine: int, n_coarse: int) -> str:
-    h = hashlib.sha256(json.dumps([FIT_VERSION, tol, n_fine, n_coarse, TRIANGLE_EDGE, CYLINDER_SIDES, CAPSULE_DIRECTIONS,
+    h = hashlib.sha256(json.dumps([FIT_VERSION, tol, n_fine, n_coarse, SURFACE_FACTOR, TRIANGLE_EDGE, CYLINDER_SIDES, CAPSULE_DIRECTIONS,
                                    ROUND_OFF]).encode())
     for i, g in enumerate(robot.collision_model.geometryObjects):
         h.update(_geometry_bytes(g.geometry, robot.meshes.get(i)))
