@@ -175,3 +175,21 @@ def test_unwritable_cache_keeps_the_fit_in_memory(tmp_path, monkeypatch):
     sp._MEMORY.clear()
     rs = sp.robot_spheres(load_robot("denso_vs6556"))
     assert rs.cache_file is None and rs.n_fine > 0
+
+
+def test_covers_spheres_command(capsys):
+    import json
+
+    from vfplan_pin.cli.main import main
+
+    assert main(["covers", "denso_vs6556", "--spheres", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["robot"] == "denso_vs6556" and len(out["geometries"]) == 10
+    for g in out["geometries"]:
+        assert g["points_inside"] == g["points_checked"] > 0
+        assert 0.0 <= g["overshoot_m"] <= g["overshoot_bound_m"] + 1e-9
+        assert 0.0 < g["inner_volume_fraction"] <= 1.0 and g["excess_volume"] >= 0.0
+    assert out["spheres"] == out["coarse"] + out["fine"] and out["memory_bytes"] > 0
+    assert main(["covers", "denso_vs6556", "--spheres"]) == 0
+    text = capsys.readouterr().out
+    assert "containment, by construction" in text and "spheres (" in text

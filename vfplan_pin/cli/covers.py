@@ -19,6 +19,7 @@ def add_parser(sub) -> None:
     pc.add_argument("robot", help="a robot name (denso_vs6556, ur5, panda) or a robot file")
     pc.add_argument("--json", action="store_true", help="print JSON instead of a table")
     pc.add_argument("--fit", action="store_true", help="also fit least-volume covers (free Kp, and the file's Kp)")
+    pc.add_argument("--spheres", action="store_true", help="the fitted sphere sets instead (also mbm_panda, mbm_ur5)")
     pc.add_argument("--samples", type=int, default=4000,
                     help=f"surface points per link, {COVER_SAMPLES[0]} to {COVER_SAMPLES[1]} (default 4000)")
     pc.set_defaults(func=cmd_covers)
@@ -32,6 +33,9 @@ def cmd_covers(args: argparse.Namespace) -> int:
     from vfplan_pin.model.covers import cover_report, fit_cover, fit_covers, link_surface_points
     from vfplan_pin.model.robot import EllipsoidSpec
 
+    if args.spheres:
+        from vfplan_pin.cli import covers_spheres
+        return covers_spheres.run(args)
     lo, hi = COVER_SAMPLES
     if not lo <= args.samples <= hi:
         raise InputError(COMMAND_LINE, "--samples", f"an integer in [{lo}, {hi}]", args.samples)

@@ -613,7 +613,13 @@ def geometry_quality(gs: GeometrySpheres, geom, *, n: int = 40_000, seed: int = 
     _, excess = _union_volume(t.fine, t.fine_outer, solid, rng, n)
     ri = t.fine_inner
     ivol, _ = _union_volume(t.fine[ri > 0], ri[ri > 0], solid, rng, n) if np.any(ri > 0) else (0.0, 0.0)
-    return {"excess_volume": excess / solid.volume, "overshoot_m": _overshoot(solid, t.fine, t.fine_outer),
+    # a check of the proof: every vertex of the polytope, and seeded points of the solid, in a fine sphere
+    x = np.vstack([solid.V, solid.sample(2000, rng)])
+    inside = np.zeros(len(x), bool)
+    for c, r in zip(t.fine, t.fine_outer):
+        inside |= np.sum((x - c) ** 2, axis=1) <= r * r
+    return {"points_checked": int(len(x)), "points_inside": int(inside.sum()),
+            "excess_volume": excess / solid.volume, "overshoot_m": _overshoot(solid, t.fine, t.fine_outer),
             "coarse_overshoot_m": _overshoot(solid, t.coarse, t.coarse_outer),
             "inner_volume_fraction": min(ivol / solid.volume, 1.0)}
 
