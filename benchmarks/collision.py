@@ -25,6 +25,17 @@ uniform samples within the joint limits (far more of them in self-collision):
 Every query sees the same pairs (robot against scene, and the self-collision
 pairs).  It prints the median time per query [us] and, per round, the ratio of
 ours (and of the OMPL checker) to ``naive bp``; the target is at most 1.2x.
+
+``--edges``: the cost of validity per state, amortized over what OMPL asks while it plans
+MotionBenchMaker problems (``--problems`` per family, every family by default).  RRTConnect plans each
+problem once (seeded, MoveIt's resolution) and every motion check (``checkMotion(s1, s2)``) and single
+state check it makes is recorded; then both are replayed through real OMPL calls, interleaved over
+``--repeats`` rounds, with the validity of today (``coal``: ``DiscreteMotionValidator``, one Python
+callback and one Coal query per state) and with the sphere filter (``spheres``:
+:class:`~vfplan_pin.adapters.ompl.space.BatchedMotionValidator`, one compiled call per edge, Coal for the
+undecided states).  Per robot and family: the states OMPL's own check tests (with its early exit), the
+time per such state [us] of each, their ratio, and the share of states Coal still had to decide.  The
+target (issue 24): at most 1.5 us per state.
 """
 
 from __future__ import annotations
@@ -48,6 +59,8 @@ import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
 TARGET_RATIO = 1.2
+#: Amortized validity cost per state OMPL asks about [us] (issue 24).
+TARGET_EDGE_US = 1.5
 
 
 def _planner_states(pb, goal, n_states: int, seed: int) -> np.ndarray:
@@ -112,6 +125,118 @@ def _cases(robots, families, n_problems, n_states, seed, uniform=False):
     return out
 
 
+def _recorded_queries(pb, goal, seed: int):
+    """The motion checks ``(q1, q2)`` and single state checks ``q`` of one RRTConnect plan (with simplification)."""
+    from vfplan_pin.adapters.ompl import plan_global
+    from vfplan_pin.adapters.ompl.space import BatchedMotionValidator, CoalValidityChecker
+
+    edges: list[tuple[np.ndarray, np.ndarray]] = []
+    states: list[np.ndarray] = []
+    real_motion, real_call = BatchedMotionValidator.checkMotion, CoalValidityChecker.__call__
+
+    def motion(self, s1, s2):
+        edges.append((np.array(s1[0:self.nq], float), np.array(s2[0:self.nq], float)))
+        return real_motion(self, s1, s2)
+
+    def call(self, state):
+        states.append(np.array(state[0:self.nq], float))
+        return real_call(self, state)
+
+    BatchedMotionValidator.checkMotion = motion  # type: ignore[method-assign]
+    CoalValidityChecker.__call__ = call  # type: ignore[method-assign]
+    try:
+        plan_global(pb.robot, pb.obstacles, pb.start, goal, seed=seed, iterations=20_000, time_limit=30.0,
+                    checker=pb.checker, validity="spheres")
+    finally:
+        BatchedMotionValidator.checkMotion = real_motion  # type: ignore[method-assign]
+        CoalValidityChecker.__call__ = real_call  # type: ignore[method-assign]
+    return edges, states
+
+
+def _edges_main(args) -> int:
+    """``--edges``: amortized validity cost per state OMPL asks about, coal against spheres (same run)."""
+    from vfplan_pin.adapters.ompl.space import array_to_state, space_information
+    from vfplan_pin.bench.mbm import load_mbm_problem, problem_seed
+    from vfplan_pin.io.moveit import problem_archive
+    from vfplan_pin.model.fast_validity import fast_validity
+    from vfplan_pin.model.paths import moveit_resolution
+
+    lines = [f"validity cost per state OMPL asks about [us], amortized over the recorded motion and state checks of "
+             f"one RRTConnect plan per problem ({args.problems} per family), {args.repeats} interleaved rounds "
+             "(median); coal = DiscreteMotionValidator + Coal per state, spheres = BatchedMotionValidator"]
+    head = (f"{'robot':<6} {'family':<18} {'edges':>7} {'states':>8} {'coal':>8} {'spheres':>8} {'ratio':>6} "
+            f"{'coal share':>10}")
+    lines += [head, "-" * len(head)]
+    print("\n".join(lines), flush=True)
+    worst = 0.0
+    per_robot: dict[str, list[float]] = {}
+    for robot in args.robots.split(","):
+        arch = problem_archive(robot, None)
+        fams = arch.families() if args.families == "all" else args.families.split(",")
+        for fam in fams:
+            rounds: dict[str, list[float]] = {"coal": [], "spheres": []}
+            n_edges = n_states = 0
+            shares = []
+            sets = []
+            for i in arch.indices(fam)[:args.problems]:
+                pb, goal, validity, chk = load_mbm_problem(robot, fam, i)
+                if not validity["valid"]:
+                    continue
+                edges, singles = _recorded_queries(pb, goal, problem_seed(args.seed, robot, fam, i))
+                res = moveit_resolution(pb.robot.lower, pb.robot.upper)
+                si_c, vc_c = space_information(pb.robot, pb.obstacles, resolution=res, collision=chk, validity="coal")
+                si_s, vc_s = space_information(pb.robot, pb.obstacles, resolution=res, collision=chk,
+                                               validity="spheres", batched_motions=True)
+                mk = lambda si, qs: [array_to_state(si, q) for q in qs]  # noqa: E731
+                e_c = [(array_to_state(si_c, a), array_to_state(si_c, b)) for a, b in edges]
+                e_s = [(array_to_state(si_s, a), array_to_state(si_s, b)) for a, b in edges]
+                sets.append((si_c, vc_c, e_c, mk(si_c, singles), si_s, vc_s, e_s, mk(si_s, singles)))
+            for r in range(args.repeats):
+                t = {"coal": 0.0, "spheres": 0.0}
+                for si_c, vc_c, e_c, st_c, si_s, vc_s, e_s, st_s in sets:
+                    fv = vc_s.fast
+                    calls0, fv_s0, fv_c0 = vc_c.calls, fv.states, fv.coal_states
+                    t0 = time.perf_counter()
+                    for a, b in e_c:
+                        si_c.checkMotion(a, b)
+                    for x in st_c:
+                        si_c.isValid(x)
+                    t1 = time.perf_counter()
+                    for a, b in e_s:
+                        si_s.checkMotion(a, b)
+                    for x in st_s:
+                        si_s.isValid(x)
+                    t2 = time.perf_counter()
+                    t["coal"] += t1 - t0
+                    t["spheres"] += t2 - t1
+                    if r == 0:
+                        n_edges += len(e_c)
+                        n_states += vc_c.calls - calls0
+                        shares.append(((fv.coal_states - fv_c0), (fv.states - fv_s0)))
+                for k in t:
+                    rounds[k].append(t[k])
+            if not n_states:
+                continue
+            c = statistics.median(rounds["coal"]) / n_states * 1e6
+            sp = statistics.median(rounds["spheres"]) / n_states * 1e6
+            share = sum(a for a, _ in shares) / max(sum(b for _, b in shares), 1)
+            ratio = statistics.median(b / a for a, b in zip(rounds["coal"], rounds["spheres"], strict=True))
+            worst = max(worst, sp)
+            per_robot.setdefault(robot, []).append(sp)
+            line = (f"{robot:<6} {fam:<18} {n_edges:>7} {n_states:>8} {c:>8.2f} {sp:>8.2f} {ratio:>6.2f} "
+                    f"{share:>10.3f}")
+            lines.append(line)
+            print(line, flush=True)
+    for robot, v in per_robot.items():
+        lines.append(f"{robot}: spheres median over families {statistics.median(v):.2f} us per state")
+    verdict = "met" if worst <= TARGET_EDGE_US else "NOT met"
+    lines.append(f"target: at most {TARGET_EDGE_US} us per state on every family -> worst {worst:.2f} us ({verdict})")
+    print("\n".join(lines[-len(per_robot) - 1:]))
+    if args.out is not None:
+        Path(args.out).write_text("\n".join(lines) + "\n")
+    return 0
+
+
 def _time(fn, items) -> float:
     clock = time.perf_counter
     ts = []
@@ -125,13 +250,23 @@ def _time(fn, items) -> float:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--robots", default="panda,ur5")
-    ap.add_argument("--families", default="bookshelf_small,cage")
-    ap.add_argument("--problems", type=int, default=3, help="problems per family (default 3)")
+    ap.add_argument("--families", default=None,
+                    help="comma-separated (default bookshelf_small,cage; with --edges: all)")
+    ap.add_argument("--problems", type=int, default=3, help="problems per family (default 3; with --edges: 2)")
     ap.add_argument("--states", type=int, default=300, help="configurations per problem (default 300)")
     ap.add_argument("--repeats", type=int, default=5, help="interleaved rounds (default 5)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--uniform", action="store_true", help="uniform random configurations instead of the planner's")
+    ap.add_argument("--edges", action="store_true",
+                    help="amortized cost per state over OMPL's recorded motion checks, coal against spheres")
+    ap.add_argument("--out", default=None, help="--edges: also write the table here")
     args = ap.parse_args(argv)
+    if args.edges:
+        args.families = args.families or "all"
+        if "--problems" not in " ".join(argv if argv is not None else sys.argv):
+            args.problems = 2
+        return _edges_main(args)
+    args.families = args.families or "bookshelf_small,cage"
     cases = _cases(args.robots.split(","), args.families.split(","), args.problems, args.states, args.seed,
                    args.uniform)
     names = list(cases[0]["queries"]) + ["ompl checker"]
