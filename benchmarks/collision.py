@@ -158,7 +158,6 @@ def _edges_main(args) -> int:
     from vfplan_pin.adapters.ompl.space import array_to_state, space_information
     from vfplan_pin.bench.mbm import load_mbm_problem, problem_seed
     from vfplan_pin.io.moveit import problem_archive
-    from vfplan_pin.model.fast_validity import fast_validity
     from vfplan_pin.model.paths import moveit_resolution
 
     lines = [f"validity cost per state OMPL asks about [us], amortized over the recorded motion and state checks of "

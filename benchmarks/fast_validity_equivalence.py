@@ -147,16 +147,18 @@ def main(argv: list[str] | None = None) -> int:
                 dis = rr["free_but_coal_hits"] + rr["hit_but_coal_free"]
                 bad += dis
                 fneg += rr["coal_false_negative"]
-                print(f"{robot:<14} {label[:34]:<34} {rr['states']:>8} {m:>6g} {rr['valid']:>7} {rr['invalid']:>7} "
-                      f"{rr['undecided']:>9} {dis:>8} {rr['coal_false_negative']:>14}", flush=True)
+                line = (f"{robot:<14} {label[:34]:<34} {rr['states']:>8} {m:>6g} {rr['valid']:>7} {rr['invalid']:>7} "
+                        f"{rr['undecided']:>9} {dis:>8} {rr['coal_false_negative']:>14}")
+                lines.append(line)
+                print(line, flush=True)
         for m, rr in ((0.0, total), (args.margin, total_m)):
             dis = rr["free_but_coal_hits"] + rr["hit_but_coal_free"]
             line = (f"{robot:<14} {'TOTAL':<34} {rr['states']:>8} {m:>6g} {rr['valid']:>7} {rr['invalid']:>7} "
                     f"{rr['undecided']:>9} {dis:>8} {rr['coal_false_negative']:>14}")
             lines.append(line)
             print(line, flush=True)
-    lines.append(f"disagreements in all: {bad}; Coal false negatives (its own signed distance finds the penetration the "
-                 f"boolean query misses): {fneg} ({time.perf_counter() - t0:.0f} s)")
+    lines.append(f"disagreements in all: {bad}; Coal false negatives (its own signed distance finds the penetration "
+                 f"the boolean query misses): {fneg} ({time.perf_counter() - t0:.0f} s)")
     print(lines[-1])
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -48,8 +48,8 @@ def _agree(fv: FastValidity, chk: CollisionChecker, Q: np.ndarray, margin: float
     ref = np.array([chk.in_collision(q, margin, scene_only) for q in Q])
     wrong_free = np.flatnonzero((st == sk.VALID) & ref)
     wrong_hit = np.flatnonzero((st == sk.INVALID) & ~ref)
-    assert len(wrong_free) == 0, f"{len(wrong_free)} states said free that Coal finds in collision, e.g. {Q[wrong_free[:1]]}"
-    assert len(wrong_hit) == 0, f"{len(wrong_hit)} states said in collision that Coal finds free, e.g. {Q[wrong_hit[:1]]}"
+    assert len(wrong_free) == 0, f"{len(wrong_free)} said free, Coal finds a collision, e.g. {Q[wrong_free[:1]]}"
+    assert len(wrong_hit) == 0, f"{len(wrong_hit)} said in collision, Coal finds none, e.g. {Q[wrong_hit[:1]]}"
     return st
 
 

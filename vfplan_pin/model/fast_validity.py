@@ -70,7 +70,7 @@ def _ball_of(centres: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, float]
     return c, float(np.max(np.linalg.norm(centres - c, axis=1) + radii)) * (1 + 1e-12) + 1e-12
 
 
-def _chunk_balls(points: np.ndarray, groups: np.ndarray, slack: float) -> tuple[np.ndarray, np.ndarray]:
+def _chunk_balls(points: np.ndarray, groups: list[np.ndarray], slack: float) -> tuple[np.ndarray, np.ndarray]:
     """One ball per group of ``points`` (n, k, 3 as groups of k): it contains them, plus ``slack`` [m]."""
     centres, radii = [], []
     for g in groups:

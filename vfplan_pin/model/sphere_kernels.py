@@ -262,7 +262,7 @@ def point_part(x, o, pk, pR, pt, pp, pb, bc, br, thr, w):
 
 # ----------------------------------------------------------------------
 # the three-way answer, on two flat buffers (one numba dispatch costs ~1 us for a few arrays, ~4 us for a
-# tuple of twenty): ``F`` (float64) and ``I`` (int64); ``I[:N_HEADER]`` holds the offset of every segment,
+# tuple of twenty): ``F`` (float64) and ``Ib`` (int64); ``Ib[:N_HEADER]`` holds the offset of every segment,
 # then the sizes.  :class:`vfplan_pin.model.fast_validity.FastValidity` lays them out.
 SEGMENTS_F = ("R0", "p0", "axis", "sph_c", "sph_r", "sph_i", "pR", "pt", "pp", "pball", "bc", "br",
               "R", "p", "world", "w", "q")
@@ -284,15 +284,15 @@ S_NJ, S_NS, S_NG, S_NP, S_NB, S_NSP, S_NQ = range(len(SEGMENTS_F) + len(SEGMENTS
 
 
 @njit(inline="always")
-def _fv(F, I, slot, n):
-    o = I[slot]
+def _fv(F, Ib, slot, n):
+    o = Ib[slot]
     return F[o:o + n]
 
 
 @njit(inline="always")
-def _iv(I, slot, n):
-    o = I[slot]
-    return I[o:o + n]
+def _iv(Ib, slot, n):
+    o = Ib[slot]
+    return Ib[o:o + n]
 
 
 @njit(inline="always")
@@ -410,49 +410,54 @@ def _trees(a0, a1, b0, b1, sa, sb, gap, inner, stamp, t, R, p, sph_joint, sph_c,
 
 
 @njit
-def _unpack(F, I):
+def _unpack(F, Ib):
     """Views of every segment of the buffers, once per batch (each view costs some 20 ns)."""
-    nj, ns, ng, n_parts, nb, nsp = I[S_NJ], I[S_NS], I[S_NG], I[S_NP], I[S_NB], I[S_NSP]
-    parent, kind, iq = _iv(I, I_PARENT, nj), _iv(I, I_KIND, nj), _iv(I, I_IQ, nj)
-    R0, p0 = _fv(F, I, F_R0, nj * 9).reshape((nj, 3, 3)), _fv(F, I, F_P0, nj * 3).reshape((nj, 3))
-    axis = _fv(F, I, F_AXIS, nj * 3).reshape((nj, 3))
-    sph_c, sph_r, sph_i = _fv(F, I, F_SPH_C, ns * 3).reshape((ns, 3)), _fv(F, I, F_SPH_R, ns), _fv(F, I, F_SPH_I, ns)
-    sph_joint, sph_child = _iv(I, I_SPH_JOINT, ns), _iv(I, I_SPH_CHILD, ns * 2).reshape((ns, 2))
-    g_solid, g_surf = _iv(I, I_G_SOLID, ng * 2).reshape((ng, 2)), _iv(I, I_G_SURF, ng * 2).reshape((ng, 2))
-    g_ball, body_ball = _iv(I, I_G_BALL, ng), _iv(I, I_BODY_BALL, nj)
-    body_geoms, body_order = _iv(I, I_BODY_GEOMS, nj * 2).reshape((nj, 2)), _iv(I, I_BODY_ORDER, ng)
-    pk, pb = _iv(I, I_PK, n_parts), _iv(I, I_PB, n_parts * 2).reshape((n_parts, 2))
-    pR, pt = _fv(F, I, F_PR, n_parts * 9).reshape((n_parts, 3, 3)), _fv(F, I, F_PT, n_parts * 3).reshape((n_parts, 3))
-    pp, pball = _fv(F, I, F_PP, n_parts * 3).reshape((n_parts, 3)), _fv(F, I, F_PBALL, n_parts * 4).reshape((n_parts, 4))
-    bc, br = _fv(F, I, F_BC, nb * 3).reshape((nb, 3)), _fv(F, I, F_BR, nb)
-    active = _iv(I, I_ACTIVE, ng * n_parts).reshape((ng, n_parts))
-    body_active = _iv(I, I_BODY_ACTIVE, nj * n_parts).reshape((nj, n_parts))
-    self_pairs = _iv(I, I_SELF_PAIRS, nsp * 3).reshape((nsp, 3))
-    R, p = _fv(F, I, F_R, nj * 9).reshape((nj, 3, 3)), _fv(F, I, F_P, nj * 3).reshape((nj, 3))
-    world = _fv(F, I, F_WORLD, ns * 3).reshape((ns, 3))
-    stamp, tick, cand = _iv(I, I_STAMP, ns), _iv(I, I_TICK, 1), _iv(I, I_CAND, ns)
-    return (nj, ns, ng, n_parts, nb, nsp, parent, kind, iq, R0, p0, axis, sph_c, sph_r, sph_i, sph_joint, sph_child, g_solid, g_surf, g_ball, body_ball, body_geoms, body_order, pk, pb, pR, pt, pp, pball, bc, br, active, body_active, self_pairs, R, p, world, stamp, tick, cand)
+    nj, ns, ng, n_parts, nb, nsp = Ib[S_NJ], Ib[S_NS], Ib[S_NG], Ib[S_NP], Ib[S_NB], Ib[S_NSP]
+    parent, kind, iq = _iv(Ib, I_PARENT, nj), _iv(Ib, I_KIND, nj), _iv(Ib, I_IQ, nj)
+    R0, p0 = _fv(F, Ib, F_R0, nj * 9).reshape((nj, 3, 3)), _fv(F, Ib, F_P0, nj * 3).reshape((nj, 3))
+    axis = _fv(F, Ib, F_AXIS, nj * 3).reshape((nj, 3))
+    sph_c, sph_r, sph_i = _fv(F, Ib, F_SPH_C, ns * 3).reshape((ns, 3)), _fv(F, Ib, F_SPH_R, ns), _fv(F, Ib, F_SPH_I, ns)
+    sph_joint, sph_child = _iv(Ib, I_SPH_JOINT, ns), _iv(Ib, I_SPH_CHILD, ns * 2).reshape((ns, 2))
+    g_solid, g_surf = _iv(Ib, I_G_SOLID, ng * 2).reshape((ng, 2)), _iv(Ib, I_G_SURF, ng * 2).reshape((ng, 2))
+    g_ball, body_ball = _iv(Ib, I_G_BALL, ng), _iv(Ib, I_BODY_BALL, nj)
+    body_geoms, body_order = _iv(Ib, I_BODY_GEOMS, nj * 2).reshape((nj, 2)), _iv(Ib, I_BODY_ORDER, ng)
+    pk, pb = _iv(Ib, I_PK, n_parts), _iv(Ib, I_PB, n_parts * 2).reshape((n_parts, 2))
+    pR, pt = _fv(F, Ib, F_PR, n_parts * 9).reshape((n_parts, 3, 3)), _fv(F, Ib, F_PT, n_parts * 3).reshape((n_parts, 3))
+    pp = _fv(F, Ib, F_PP, n_parts * 3).reshape((n_parts, 3))
+    pball = _fv(F, Ib, F_PBALL, n_parts * 4).reshape((n_parts, 4))
+    bc, br = _fv(F, Ib, F_BC, nb * 3).reshape((nb, 3)), _fv(F, Ib, F_BR, nb)
+    active = _iv(Ib, I_ACTIVE, ng * n_parts).reshape((ng, n_parts))
+    body_active = _iv(Ib, I_BODY_ACTIVE, nj * n_parts).reshape((nj, n_parts))
+    self_pairs = _iv(Ib, I_SELF_PAIRS, nsp * 3).reshape((nsp, 3))
+    R, p = _fv(F, Ib, F_R, nj * 9).reshape((nj, 3, 3)), _fv(F, Ib, F_P, nj * 3).reshape((nj, 3))
+    world = _fv(F, Ib, F_WORLD, ns * 3).reshape((ns, 3))
+    stamp, tick, cand = _iv(Ib, I_STAMP, ns), _iv(Ib, I_TICK, 1), _iv(Ib, I_CAND, ns)
+    return (nj, ns, ng, n_parts, nb, nsp, parent, kind, iq, R0, p0, axis, sph_c, sph_r, sph_i, sph_joint,
+            sph_child, g_solid, g_surf, g_ball, body_ball, body_geoms, body_order, pk, pb, pR, pt, pp, pball,
+            bc, br, active, body_active, self_pairs, R, p, world, stamp, tick, cand)
 
 
 @njit
-def classify(q, margin, scene_only, F, I):
+def classify(q, margin, scene_only, F, Ib):
     """The three-way answer (``VALID``, ``INVALID``, ``UNDECIDED``) of configuration ``q`` [rad].
 
     Args:
         q: (nq,) configuration.
         margin: Clearance required of a valid state [m] (0: no contact).
         scene_only: Leave the self pairs out.
-        F, I: The buffers (see the segment names above): kinematics, spheres (coarse ones hold the range of
+        F, Ib: The buffers (see the segment names above): kinematics, spheres (coarse ones hold the range of
             their fine children, ``sph_child``), per geometry its solid and surface trees (coarse ranges)
             and bounding ball, per joint the ball over its geometries, the obstacle parts, the pairs.
     """
-    return _classify(q, margin, scene_only, _unpack(F, I))
+    return _classify(q, margin, scene_only, _unpack(F, Ib))
 
 
 @njit
 def _classify(q, margin, scene_only, U):
     """:func:`classify` on the unpacked buffers ``U`` (:func:`_unpack`)."""
-    nj, ns, ng, n_parts, nb, nsp, parent, kind, iq, R0, p0, axis, sph_c, sph_r, sph_i, sph_joint, sph_child, g_solid, g_surf, g_ball, body_ball, body_geoms, body_order, pk, pb, pR, pt, pp, pball, bc, br, active, body_active, self_pairs, R, p, world, stamp, tick, cand = U
+    (nj, ns, ng, n_parts, nb, nsp, parent, kind, iq, R0, p0, axis, sph_c, sph_r, sph_i, sph_joint, sph_child,
+     g_solid, g_surf, g_ball, body_ball, body_geoms, body_order, pk, pb, pR, pt, pp, pball, bc, br, active,
+     body_active, self_pairs, R, p, world, stamp, tick, cand) = U
     tick[0] += 1
     t = tick[0]
     forward_kinematics(q, parent, kind, axis, R0, p0, iq, R, p)
@@ -539,12 +544,12 @@ def _classify(q, margin, scene_only, U):
 
 
 @njit
-def classify_many(Q, margin, scene_only, F, I, out, stop_at_invalid):
+def classify_many(Q, margin, scene_only, F, Ib, out, stop_at_invalid):
     """:func:`classify` for every row of ``Q`` (n, nq) into ``out`` (n,); returns the rows done.
 
     With ``stop_at_invalid``, stops after the first ``INVALID`` row (the rest of ``out`` is untouched).
     """
-    U = _unpack(F, I)
+    U = _unpack(F, Ib)
     for i in range(Q.shape[0]):
         out[i] = _classify(Q[i], margin, scene_only, U)
         if stop_at_invalid and out[i] == INVALID:
@@ -553,7 +558,7 @@ def classify_many(Q, margin, scene_only, F, I, out, stop_at_invalid):
 
 
 @njit
-def classify_edge(q1, q2, nd, order, margin, F, I, out):
+def classify_edge(q1, q2, nd, order, margin, F, Ib, out):
     """The states OMPL's discrete motion check tests on the edge ``q1 -> q2``, classified; ``True``: one is
     ``INVALID``.
 
@@ -562,8 +567,8 @@ def classify_edge(q1, q2, nd, order, margin, F, I, out):
     permutation of ``1 .. nd``, spreading the first tests along the edge), stopping at the first
     ``INVALID``; ``out[i - 1]`` holds the answer of state i (untouched after a stop).
     """
-    q = _fv(F, I, F_Q, q1.shape[0])
-    U = _unpack(F, I)
+    q = _fv(F, Ib, F_Q, q1.shape[0])
+    U = _unpack(F, Ib)
     for k in range(order.shape[0]):
         i = order[k]
         if i == nd:

@@ -70,7 +70,8 @@ from vfplan_pin._jit import njit
 from vfplan_pin.model.robot import Robot
 
 __all__ = ["SphereTree", "GeometrySpheres", "RobotSpheres", "robot_spheres", "fit_geometry", "cache_dir",
-           "geometry_quality", "FIT_VERSION", "OUTER_TOLERANCE", "MAX_SPHERES", "COARSE_SPHERES", "TRIANGLE_EDGE", "ROUND_OFF"]
+           "geometry_quality", "FIT_VERSION", "OUTER_TOLERANCE", "MAX_SPHERES", "COARSE_SPHERES", "TRIANGLE_EDGE",
+           "ROUND_OFF", "SURFACE_FACTOR"]
 
 #: Bumped whenever the fit changes: part of every cache key.
 FIT_VERSION = 3
@@ -440,7 +441,8 @@ def _tree(make, lo: np.ndarray, hi: np.ndarray, tol: float, n_fine: int, n_coars
         if len(cut) - 1 + len(cut[k].kids) > n_coarse:
             break
         cut[k:k + 1] = cut[k].kids
-    fine, children = [], []
+    fine: list[_Node] = []
+    children: list[tuple[int, int]] = []
     for n in cut:
         stack, mine = [n], []
         while stack:
@@ -551,7 +553,7 @@ def _union_volume(centres: np.ndarray, radii: np.ndarray, solid: _Solid, rng: np
 
 
 def fit_geometry(geom, mesh=None, *, tol: float = OUTER_TOLERANCE, n_fine: int = MAX_SPHERES,
-                 n_coarse: int = COARSE_SPHERES, seed: int = 0) -> GeometrySpheres:
+                 n_coarse: int = COARSE_SPHERES) -> GeometrySpheres:
     """The sphere sets of one Coal geometry (and of its original mesh, if it replaced one), in its frame [m].
 
     Args:
@@ -559,9 +561,9 @@ def fit_geometry(geom, mesh=None, *, tol: float = OUTER_TOLERANCE, n_fine: int =
         mesh: The original BVH mesh the hull stands for (mesh-backed geometries), else ``None``.
         tol: Outer tolerance of the fine spheres [m] (:data:`OUTER_TOLERANCE`).
         n_fine, n_coarse: Largest number of fine and of coarse spheres per set.
-        seed: Seeds the Monte Carlo volume estimates.
+
+    The fit is deterministic (no random numbers).
     """
-    rng = np.random.default_rng(_SEED + seed)
     swept = float(geom.getSweptSphereRadius()) if hasattr(geom, "getSweptSphereRadius") else 0.0
     t0 = time.perf_counter()
     if isinstance(geom, coal.Sphere):
@@ -664,7 +666,8 @@ def _geometry_bytes(geom, mesh) -> bytes:
 
 
 def _key(robot: Robot, tol: float, n_fine: int, n_coarse: int) -> str:
-    h = hashlib.sha256(json.dumps([FIT_VERSION, tol, n_fine, n_coarse, SURFACE_FACTOR, TRIANGLE_EDGE, CYLINDER_SIDES, CAPSULE_DIRECTIONS,
+    h = hashlib.sha256(json.dumps([FIT_VERSION, tol, n_fine, n_coarse, SURFACE_FACTOR, TRIANGLE_EDGE, CYLINDER_SIDES,
+                                   CAPSULE_DIRECTIONS,
                                    ROUND_OFF]).encode())
     for i, g in enumerate(robot.collision_model.geometryObjects):
         h.update(_geometry_bytes(g.geometry, robot.meshes.get(i)))
@@ -684,7 +687,7 @@ def _save(path: Path, geoms: tuple[GeometrySpheres, ...]) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
+            np.savez(f, **arrays)  # type: ignore[arg-type]
         os.replace(tmp, path)
     except OSError:
         Path(tmp).unlink(missing_ok=True)
@@ -696,8 +699,10 @@ def _load(path: Path, n: int) -> tuple[GeometrySpheres, ...] | None:
             meta = json.loads(bytes(z["meta"]).decode())
             if len(meta) != n:
                 return None
-            return tuple(GeometrySpheres(m["kind"], *(SphereTree(*(z[f"{i}_{w}_{f}"] for f in _TREE_FIELDS))
-                                                      for w in ("solid", "surface")), m["stats"])
+            def tree(i: int, w: str) -> SphereTree:
+                return SphereTree(*(z[f"{i}_{w}_{f}"] for f in _TREE_FIELDS))
+
+            return tuple(GeometrySpheres(m["kind"], tree(i, "solid"), tree(i, "surface"), m["stats"])
                          for i, m in enumerate(meta))
     except (OSError, ValueError, KeyError):
         return None
@@ -725,7 +730,7 @@ def robot_spheres(robot: Robot, *, tol: float = OUTER_TOLERANCE, n_fine: int = M
     t_fit = 0.0
     if geoms is None:
         t0 = time.perf_counter()
-        geoms = tuple(fit_geometry(g.geometry, robot.meshes.get(i), tol=tol, n_fine=n_fine, n_coarse=n_coarse, seed=i)
+        geoms = tuple(fit_geometry(g.geometry, robot.meshes.get(i), tol=tol, n_fine=n_fine, n_coarse=n_coarse)
                       for i, g in enumerate(robot.collision_model.geometryObjects))
         t_fit = time.perf_counter() - t0
         if path is not None:
