@@ -48,7 +48,7 @@ CHUNK = 24
 
 
 def bisection_order(nd: int) -> np.ndarray:
-    """``nd`` first, then ``1 .. nd - 1`` in the order OMPL's discrete motion check tests them (midpoints first)."""
+    """The states 1 to ``nd`` of an edge in the order OMPL's discrete motion check tests them: ``nd``, then midpoints."""
     out = [nd]
     queue = [(1, nd - 1)] if nd >= 2 else []
     while queue:
