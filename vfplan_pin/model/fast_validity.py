@@ -48,7 +48,7 @@ CHUNK = 24
 
 
 def bisection_order(nd: int) -> np.ndarray:
-    """The states 1 to ``nd`` of an edge in the order OMPL's discrete motion check tests them: ``nd``, then midpoints."""
+    """The states 1 to ``nd`` of an edge in the order OMPL's discrete motion check tests them (``nd``, midpoints)."""
     out = [nd]
     queue = [(1, nd - 1)] if nd >= 2 else []
     while queue:
