@@ -364,9 +364,9 @@ class FastValidity:
         """OMPL's discrete motion check of ``q1 -> q2`` with ``nd`` segments: are ``q2`` and the ``nd - 1``
         states between valid?  The same answer as checking them one by one.
 
-        Every state is classified in one compiled call (stopping at a proven collision); the undecided ones
-        then go, in order, to ``decide`` (default: not :meth:`CollisionChecker.in_collision` at ``margin``),
-        until one fails.
+        The states are classified in one compiled call, in OMPL's order, up to the first one not proven
+        free: a proven collision ends the check, an undecided state goes to ``decide`` (default: not
+        :meth:`CollisionChecker.in_collision` at ``margin``) and the scan goes on after it.
         """
         q1 = np.asarray(q1, float)
         q2 = np.asarray(q2, float)
@@ -380,18 +380,20 @@ class FastValidity:
         if not self.supported:
             return all(decide(self._state(q1, q2, int(i), nd)) for i in order)
         self._refresh()
-        out = np.full(nd, sk.VALID, dtype=np.int64)
-        hit = sk.classify_edge(q1, q2, nd, order, float(margin), self._F, self._I, out)
-        if hit:
-            self.states += int(np.count_nonzero(out != sk.VALID)) + 1
-            return False
-        self.states += nd
-        for i in order.tolist():
-            if out[i - 1] == sk.UNDECIDED:
-                self.coal_states += 1
-                if not decide(self._state(q1, q2, i, nd)):
-                    return False
-        return True
+        k = 0
+        while True:
+            r = int(sk.classify_edge(q1, q2, nd, order, k, float(margin), self._F, self._I))
+            if r < 0:
+                self.states += nd - k
+                return True
+            pos = r >> 1
+            self.states += pos + 1 - k
+            if r & 1:
+                return False
+            self.coal_states += 1
+            if not decide(self._state(q1, q2, int(order[pos]), nd)):
+                return False
+            k = pos + 1
 
     @staticmethod
     def _state(q1: np.ndarray, q2: np.ndarray, i: int, nd: int) -> np.ndarray:

@@ -558,18 +558,19 @@ def classify_many(Q, margin, scene_only, F, Ib, out, stop_at_invalid):
 
 
 @njit
-def classify_edge(q1, q2, nd, order, margin, F, Ib, out):
-    """The states OMPL's discrete motion check tests on the edge ``q1 -> q2``, classified; ``True``: one is
-    ``INVALID``.
+def classify_edge(q1, q2, nd, order, start, margin, F, Ib):
+    """Scan the states OMPL's discrete motion check tests on the edge ``q1 -> q2``: the first not proven free.
 
     The states are ``q1 + (q2 - q1) * (i / nd)`` for ``i = 1 .. nd - 1`` and ``q2`` itself (OMPL's
-    ``DiscreteMotionValidator``; ``q1`` is valid by assumption).  They are classified in ``order`` (a
-    permutation of ``1 .. nd``, spreading the first tests along the edge), stopping at the first
-    ``INVALID``; ``out[i - 1]`` holds the answer of state i (untouched after a stop).
+    ``DiscreteMotionValidator``; ``q1`` is valid by assumption), taken in ``order`` (a permutation of
+    ``1 .. nd``: OMPL's own) from position ``start``.  Returns ``-1`` when every one is ``VALID``, else
+    ``2 k + 1`` when the state at position k is ``INVALID`` and ``2 k`` when it is ``UNDECIDED`` (the caller
+    asks Coal about it and goes on from ``k + 1``): the states are decided in OMPL's order, with its early
+    exit.
     """
     q = _fv(F, Ib, F_Q, q1.shape[0])
     U = _unpack(F, Ib)
-    for k in range(order.shape[0]):
+    for k in range(start, order.shape[0]):
         i = order[k]
         if i == nd:
             q[:] = q2
@@ -578,7 +579,6 @@ def classify_edge(q1, q2, nd, order, margin, F, Ib, out):
             for c in range(q1.shape[0]):
                 q[c] = q1[c] + (q2[c] - q1[c]) * f
         r = _classify(q, margin, False, U)
-        out[i - 1] = r
-        if r == INVALID:
-            return True
-    return False
+        if r != VALID:
+            return 2 * k + (1 if r == INVALID else 0)
+    return -1
