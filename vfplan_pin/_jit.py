@@ -48,6 +48,9 @@ JIT = os.environ.get("VFPLAN_JIT", "1") != "0"
 #: Seconds a cold compile of every kernel takes, about (``benchmarks/startup.py --compile`` on the README's
 #: 2-core machine: 8.3 s of CPU cold; 0.5 s to load them from the cache).
 COMPILE_ESTIMATE_S = 8
+#: Seconds a cold compile of a named group's kernels takes, about (the sphere filter's: 35 s of CPU on the
+#: README's 2-core machine, loaded; 0.6 s from the cache).
+GROUP_ESTIMATE_S = 35
 #: The line a cold ``vfplan`` run prints on stderr before it compiles.
 COMPILE_NOTICE = f"compiling the kernels once (about {COMPILE_ESTIMATE_S} s)"
 #: The environment variable naming the phase file (see :func:`phase`).
@@ -67,10 +70,14 @@ class Kernel:
         warm: The argument types :func:`warm_up` compiles it for (numba signature strings).
     """
 
-    def __init__(self, fn: Callable[..., Any], warm: tuple[str, ...], options: dict[str, Any] | None = None):
+    def __init__(self, fn: Callable[..., Any], warm: tuple[str, ...], options: dict[str, Any] | None = None,
+                 group: str = ""):
         functools.update_wrapper(self, fn)
         self.py_func = fn
         self.warm = warm
+        #: which :func:`warm_up` compiles it: ``""`` (the engine's, every planner's), or a named group that
+        #: its users warm themselves (``"spheres"``: the sphere filter, warmed by the OMPL-based planners)
+        self.group = group
         #: further ``numba.njit`` options (e.g. ``inline="always"`` for a small helper of other kernels)
         self.options = dict(options or {})
         self.dispatcher: Any = None
@@ -95,23 +102,25 @@ _notice: Callable[[str], None] | None = None
 _phases_marked = False
 
 
-def njit(fn: Callable[..., Any] | None = None, *, warm: tuple[str, ...] | str = (), **options: Any) -> Any:
+def njit(fn: Callable[..., Any] | None = None, *, warm: tuple[str, ...] | str = (), group: str = "",
+         **options: Any) -> Any:
     """Mark ``fn`` as a kernel: ``numba.njit(cache=True)`` when first needed (``VFPLAN_JIT=0``: ``fn`` itself).
 
     Args:
         fn: The function (``@njit``), or ``None`` for ``@njit(warm=...)``.
         warm: Numba signatures (strings of argument types, e.g. ``"(f8[::1], i8)"``) compiled by
             :func:`warm_up`: the types the planners call it with.
+        group: The :func:`warm_up` group (``""``: the engine's).
         options: Further ``numba.njit`` options, e.g. ``inline="always"`` (a small helper compiled into
             the kernels that call it).
     """
     sigs = (warm,) if isinstance(warm, str) else tuple(warm)
     if fn is None:
-        return lambda f: njit(f, warm=sigs, **options)
+        return lambda f: njit(f, warm=sigs, group=group, **options)
     if not JIT:
         fn.py_func = fn  # type: ignore[attr-defined]
         return fn
-    kernel = Kernel(fn, sigs, options)
+    kernel = Kernel(fn, sigs, options, group)
     _KERNELS.append(kernel)
     return kernel
 
@@ -137,8 +146,8 @@ def _argument_types(sig: str) -> tuple:
     return tuple(args)  # the key a call's own compile uses (numba caches by the argument types)
 
 
-def kernels_cached() -> bool | None:
-    """Does numba's cache hold every declared signature of every kernel not yet warmed?
+def kernels_cached(group: str = "") -> bool | None:
+    """Does numba's cache hold every declared signature of every kernel of ``group`` not yet warmed?
 
     ``None`` when it cannot tell (numba changed its private cache layout): then nothing is announced.
     """
@@ -147,7 +156,7 @@ def kernels_cached() -> bool | None:
     _materialize()
     try:
         for k in _KERNELS:
-            if k.warmed:
+            if k.warmed or k.group != group:
                 continue
             cache = k.dispatcher._cache
             index = cache._cache_file._load_index()  # {} when missing, or stale (source, numba version)
@@ -160,34 +169,39 @@ def kernels_cached() -> bool | None:
     return True
 
 
-def warm_up() -> float:
-    """Compile (or load from numba's cache) every kernel for its declared types, once per process.
+def warm_up(group: str = "") -> float:
+    """Compile (or load from numba's cache) every kernel of ``group`` for its declared types, once per process.
 
-    Called before a planner starts its clock.  A cold cache is announced first
-    through :func:`set_notice`'s callback (the ``vfplan`` command's one line).
+    Called before a planner starts its clock (``group=""``: by the engine; a named group by the planners
+    that use it).  A cold cache is announced first through :func:`set_notice`'s callback (the ``vfplan``
+    command's one line).
 
     Returns:
         Seconds it took (0 when everything was already warm) [s].
     """
     global _phases_marked
-    pending = [k for k in _KERNELS if not k.warmed] if JIT else []
+    pending = [k for k in _KERNELS if not k.warmed and k.group == group] if JIT else []
+    if group and not pending:
+        return 0.0
     if not pending:
         if not _phases_marked:  # VFPLAN_JIT=0: nothing to compile, the phases all the same
             _phases_marked = True
             phase("compile")
             phase("plan")
         return 0.0
-    phase("compile")
+    if not group:
+        phase("compile")
     t0 = time.perf_counter()
-    if _notice is not None and kernels_cached() is False:
-        _notice(COMPILE_NOTICE)
+    if _notice is not None and kernels_cached(group) is False:
+        _notice(COMPILE_NOTICE if not group else f"compiling the {group} kernels once (about {GROUP_ESTIMATE_S} s)")
     _materialize()
     for k in pending:
         for sig in k.warm:
             k.dispatcher.compile(_argument_types(sig))
         k.warmed = True
-    _phases_marked = True
-    phase("plan")
+    if not group:
+        _phases_marked = True
+        phase("plan")
     return time.perf_counter() - t0
 
 

@@ -50,6 +50,7 @@ from vfplan_pin.methods.vf import VirtualForcePlanner
 from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.model.ik import solve_ik
 from vfplan_pin.model.obstacles import Obstacle
+from vfplan_pin.model.fast_validity import fast_validity
 from vfplan_pin.model.paths import certify_path, densify
 from vfplan_pin.model.robot import Robot
 
@@ -127,6 +128,9 @@ class HybridPlanner:
         self.vf = VirtualForcePlanner(robot, self.obstacles, self.config, allowed_contacts, checker=checker,
                                       field=field, method=self.method)
         self.checker = self.vf.checker  # one collision checker for the VF layer, OMPL and the checks
+        # the sphere filter of OMPL's checks and the certification: the robot's spheres fitted (or read from
+        # their cache) and their kernels compiled now, before any clock
+        fast_validity(self.checker)
         self._acc: dict = {}  # what the plan in progress spends (its HybridInfo at the end)
 
     def check_start(self, q, source: str = "<api>", key_path: str = "start") -> None:

@@ -33,6 +33,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from vfplan_pin import _jit
 from vfplan_pin.model import sphere_kernels as sk
 from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.model.obstacles import POINTS_OCTREE_RESOLUTION
@@ -117,6 +118,7 @@ class FastValidity:
         self.supported = self._build_kinematics(robot.model)
         if not self.supported:
             return
+        _jit.warm_up("spheres")  # the sphere kernels, compiled (or loaded from numba's cache) once per process
         self.spheres = spheres if spheres is not None else robot_spheres(robot)
         self._build_geometry()
         self._build_pairs()

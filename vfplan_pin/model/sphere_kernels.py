@@ -62,7 +62,7 @@ J_FIXED, J_RX, J_RY, J_RZ, J_R, J_PX, J_PY, J_PZ, J_P = 0, 1, 2, 3, 4, 5, 6, 7, 
 
 # ----------------------------------------------------------------------
 # kinematics
-@njit(inline="always")
+@njit(group="spheres", inline="always")
 def forward_kinematics(q, parent, kind, axis, R0, p0, iq, R, p):
     """World placements ``R[j], p[j]`` of every joint at configuration ``q`` (in place; joint 0: the world).
 
@@ -136,14 +136,14 @@ def forward_kinematics(q, parent, kind, axis, R0, p0, iq, R, p):
                     R[j, r, cc] = Rl[r, 0] * M[0, cc] + Rl[r, 1] * M[1, cc] + Rl[r, 2] * M[2, cc]
 
 
-@njit(inline="always")
+@njit(group="spheres", inline="always")
 def _place(R, p, j, c, out):
     """``out = R[j] c + p[j]``: a point fixed on joint j, in the world [m]."""
     for r in range(3):
         out[r] = R[j, r, 0] * c[0] + R[j, r, 1] * c[1] + R[j, r, 2] * c[2] + p[j, r]
 
 
-@njit
+@njit(group="spheres")
 def sphere_centres(q, parent, kind, axis, R0, p0, iq, joint_of, local, R, p, out):
     """World centres (n, 3) [m] of points ``local`` (n, 3) fixed on joints ``joint_of`` (n,), at ``q``."""
     forward_kinematics(q, parent, kind, axis, R0, p0, iq, R, p)
@@ -153,7 +153,7 @@ def sphere_centres(q, parent, kind, axis, R0, p0, iq, joint_of, local, R, p, out
 
 # ----------------------------------------------------------------------
 # distances from a point to a primitive: signed distance [m] and the closest surface point (witness)
-@njit
+@njit(group="spheres")
 def point_box(x, R, t, h, w):
     """Signed distance from ``x`` to the box of half extents ``h`` at ``(R, t)``; ``w``: closest surface point."""
     lx = (x[0] - t[0]) * R[0, 0] + (x[1] - t[1]) * R[1, 0] + (x[2] - t[2]) * R[2, 0]
@@ -177,7 +177,7 @@ def point_box(x, R, t, h, w):
     return d
 
 
-@njit
+@njit(group="spheres")
 def point_sphere(x, t, radius, w):
     """Signed distance from ``x`` to the ball of ``radius`` at ``t``; ``w``: closest surface point."""
     dx, dy, dz = x[0] - t[0], x[1] - t[1], x[2] - t[2]
@@ -189,7 +189,7 @@ def point_sphere(x, t, radius, w):
     return n - radius
 
 
-@njit
+@njit(group="spheres")
 def point_cylinder(x, R, t, radius, hl, w):
     """Signed distance from ``x`` to the cylinder (radius, half length ``hl`` along local z) at ``(R, t)``."""
     lx = (x[0] - t[0]) * R[0, 0] + (x[1] - t[1]) * R[1, 0] + (x[2] - t[2]) * R[2, 0]
@@ -214,7 +214,7 @@ def point_cylinder(x, R, t, radius, hl, w):
     return d
 
 
-@njit
+@njit(group="spheres")
 def point_capsule(x, R, t, radius, hl, w):
     """Signed distance from ``x`` to the capsule (radius, segment of half length ``hl`` along local z)."""
     lz = (x[0] - t[0]) * R[0, 2] + (x[1] - t[1]) * R[1, 2] + (x[2] - t[2]) * R[2, 2]
@@ -225,7 +225,7 @@ def point_capsule(x, R, t, radius, hl, w):
     return point_sphere(x, a, radius, w)
 
 
-@njit
+@njit(group="spheres")
 def _balls_bound(x, thr, b0, b1, bc, br):
     """A lower bound of the distance from ``x`` to a geometry covered by balls ``b0:b1`` (early: <= thr)."""
     best = np.inf
@@ -239,7 +239,7 @@ def _balls_bound(x, thr, b0, b1, bc, br):
     return best
 
 
-@njit
+@njit(group="spheres")
 def point_part(x, o, pk, pR, pt, pp, pb, bc, br, thr, w):
     """Signed distance [m] from ``x`` to obstacle part ``o`` (a lower bound for ball-covered parts).
 
@@ -283,19 +283,19 @@ _S = {n: len(SEGMENTS_F) + len(SEGMENTS_I) + i for i, n in enumerate(SIZES)}
 S_NJ, S_NS, S_NG, S_NP, S_NB, S_NSP, S_NQ = range(len(SEGMENTS_F) + len(SEGMENTS_I), N_HEADER)
 
 
-@njit(inline="always")
+@njit(group="spheres", inline="always")
 def _fv(F, Ib, slot, n):
     o = Ib[slot]
     return F[o:o + n]
 
 
-@njit(inline="always")
+@njit(group="spheres", inline="always")
 def _iv(Ib, slot, n):
     o = Ib[slot]
     return Ib[o:o + n]
 
 
-@njit(inline="always")
+@njit(group="spheres", inline="always")
 def _group(s0, s1, stamp, t, R, p, sph_joint, sph_c, world):
     """Make ``world[s0:s1]`` the world centres of spheres ``s0:s1`` at this state (once: ``stamp[s0] == t``)."""
     if stamp[s0] == t:
@@ -309,26 +309,26 @@ def _group(s0, s1, stamp, t, R, p, sph_joint, sph_c, world):
         world[s, 2] = R[j, 2, 0] * cx + R[j, 2, 1] * cy + R[j, 2, 2] * cz + p[j, 2]
 
 
-@njit(inline="always")
+@njit(group="spheres", inline="always")
 def _d2(world, a, b):
     """Squared distance between the world centres of spheres ``a`` and ``b`` [m^2]."""
     dx, dy, dz = world[a, 0] - world[b, 0], world[a, 1] - world[b, 1], world[a, 2] - world[b, 2]
     return dx * dx + dy * dy + dz * dz
 
 
-@njit(inline="always")
+@njit(group="spheres", inline="always")
 def _apart(world, a, b, r):
     """Are spheres' centres ``a``, ``b`` more than ``r`` apart (``r`` may be negative)?"""
     return r < 0.0 or _d2(world, a, b) > r * r
 
 
-@njit(inline="always")
+@njit(group="spheres", inline="always")
 def _overlap(world, a, b, r):
     """Are the centres less than ``r`` apart?"""
     return r > 0.0 and _d2(world, a, b) < r * r
 
 
-@njit(inline="always")
+@njit(group="spheres", inline="always")
 def _part_sd(x, y, z, o, pk, pR, pt, pp, pb, bc, br, thr):
     """Signed distance [m] from point (x, y, z) to obstacle part ``o``, scalar form of :func:`point_part`."""
     k = pk[o]
@@ -367,7 +367,7 @@ def _part_sd(x, y, z, o, pk, pR, pt, pp, pb, bc, br, thr):
     return math.sqrt(lx * lx + ly * ly + (lz - zz) * (lz - zz)) - pp[o, 0]
 
 
-@njit
+@njit(group="spheres")
 def _trees(a0, a1, b0, b1, sa, sb, gap, inner, stamp, t, R, p, sph_joint, sph_c, sph_r, sph_i, sph_child, world,
            cand):
     """Two sphere trees (coarse ranges ``a0:a1`` and ``b0:b1``; ``sa, sb``: their bounding balls):
@@ -409,7 +409,7 @@ def _trees(a0, a1, b0, b1, sa, sb, gap, inner, stamp, t, R, p, sph_joint, sph_c,
     return res
 
 
-@njit
+@njit(group="spheres")
 def _unpack(F, Ib):
     """Views of every segment of the buffers, once per batch (each view costs some 20 ns)."""
     nj, ns, ng, n_parts, nb, nsp = Ib[S_NJ], Ib[S_NS], Ib[S_NG], Ib[S_NP], Ib[S_NB], Ib[S_NSP]
@@ -437,7 +437,7 @@ def _unpack(F, Ib):
             bc, br, active, body_active, self_pairs, R, p, world, stamp, tick, cand)
 
 
-@njit
+@njit(group="spheres", warm="(f8[::1], f8, b1, f8[::1], i8[::1])")
 def classify(q, margin, scene_only, F, Ib):
     """The three-way answer (``VALID``, ``INVALID``, ``UNDECIDED``) of configuration ``q`` [rad].
 
@@ -452,7 +452,7 @@ def classify(q, margin, scene_only, F, Ib):
     return _classify(q, margin, scene_only, _unpack(F, Ib))
 
 
-@njit
+@njit(group="spheres")
 def _classify(q, margin, scene_only, U):
     """:func:`classify` on the unpacked buffers ``U`` (:func:`_unpack`)."""
     (nj, ns, ng, n_parts, nb, nsp, parent, kind, iq, R0, p0, axis, sph_c, sph_r, sph_i, sph_joint, sph_child,
@@ -543,7 +543,7 @@ def _classify(q, margin, scene_only, U):
     return UNDECIDED if undecided else VALID
 
 
-@njit
+@njit(group="spheres", warm="(f8[:, ::1], f8, b1, f8[::1], i8[::1], i8[::1], b1)")
 def classify_many(Q, margin, scene_only, F, Ib, out, stop_at_invalid):
     """:func:`classify` for every row of ``Q`` (n, nq) into ``out`` (n,); returns the rows done.
 
@@ -557,7 +557,7 @@ def classify_many(Q, margin, scene_only, F, Ib, out, stop_at_invalid):
     return Q.shape[0]
 
 
-@njit
+@njit(group="spheres", warm="(f8[::1], f8[::1], i8, i8[::1], i8, f8, f8[::1], i8[::1])")
 def classify_edge(q1, q2, nd, order, start, margin, F, Ib):
     """Scan the states OMPL's discrete motion check tests on the edge ``q1 -> q2``: the first not proven free.
 

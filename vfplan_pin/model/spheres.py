@@ -195,7 +195,7 @@ class _Solid:
         h = ConvexHull(V)
         self.kind, self.params, self.volume = kind, params, volume
         self.V = V[h.vertices]
-        self.A, self.b = h.equations[:, :3], -h.equations[:, 3]
+        self.A, self.b = np.ascontiguousarray(h.equations[:, :3]), np.ascontiguousarray(-h.equations[:, 3])
         e = np.sort(np.vstack([h.simplices[:, [0, 1]], h.simplices[:, [1, 2]], h.simplices[:, [0, 2]]]), axis=1)
         e = np.unique(e, axis=0)
         self.E0, self.E1 = V[e[:, 0]], V[e[:, 1]]
@@ -319,7 +319,7 @@ def _solid_of(geom) -> _Solid | None:
 
 # ----------------------------------------------------------------------
 # fitting: a k-d partition, one ball per cell over the geometry's part in it
-@njit
+@njit(group="spheres", warm="(f8[:, ::1], f8[:, ::1], f8[::1], i8, f8, f8, i8)")
 def _centre_search(pts, A, b, kind, r0, hl, rounds):
     """A shrinking pattern search for a small ``f(c) = max_v |v - c| - depth(c)``; returns ``(c, f)``.
 
@@ -351,7 +351,7 @@ def _centre_search(pts, A, b, kind, r0, hl, rounds):
     return c, best
 
 
-@njit
+@njit(group="spheres")
 def _f_centre(x, y, z, pts, A, b, kind, r0, hl):
     r2 = 0.0
     for i in range(pts.shape[0]):
