@@ -48,9 +48,9 @@ from vfplan_pin.engine.trace import Trace, result_from_trace
 from vfplan_pin.forces.ellipsoid_force import EllipsoidFieldForce
 from vfplan_pin.methods.vf import VirtualForcePlanner
 from vfplan_pin.model.collision import CollisionChecker
+from vfplan_pin.model.fast_validity import fast_validity
 from vfplan_pin.model.ik import solve_ik
 from vfplan_pin.model.obstacles import Obstacle
-from vfplan_pin.model.fast_validity import fast_validity
 from vfplan_pin.model.paths import certify_path, densify
 from vfplan_pin.model.robot import Robot
 
