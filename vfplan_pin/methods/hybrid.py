@@ -48,6 +48,7 @@ from vfplan_pin.engine.trace import Trace, result_from_trace
 from vfplan_pin.forces.ellipsoid_force import EllipsoidFieldForce
 from vfplan_pin.methods.vf import VirtualForcePlanner
 from vfplan_pin.model.collision import CollisionChecker
+from vfplan_pin.model.fast_validity import fast_validity
 from vfplan_pin.model.ik import solve_ik
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.paths import certify_path, densify
@@ -127,6 +128,9 @@ class HybridPlanner:
         self.vf = VirtualForcePlanner(robot, self.obstacles, self.config, allowed_contacts, checker=checker,
                                       field=field, method=self.method)
         self.checker = self.vf.checker  # one collision checker for the VF layer, OMPL and the checks
+        # the sphere filter of OMPL's checks and the certification: the robot's spheres fitted (or read from
+        # their cache) and their kernels compiled now, before any clock
+        fast_validity(self.checker)
         self._acc: dict = {}  # what the plan in progress spends (its HybridInfo at the end)
 
     def check_start(self, q, source: str = "<api>", key_path: str = "start") -> None:
@@ -246,7 +250,7 @@ class HybridPlanner:
         it is not checked again.
         """
         seg = densify(np.asarray(waypoints, float))
-        if not certified and certify_path(self.checker, seg):
+        if not certified and certify_path(self.checker, seg, spheres=True):
             return False
         data = self.robot.model.createData()
         trace.follow(seg, np.array([self.robot.ee_position(x, data) for x in seg]))
