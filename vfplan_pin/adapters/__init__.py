@@ -1,0 +1,1 @@
+"""Adapters at the edges: OMPL, Ruckig, Meshcat, matplotlib, the HTML report and the QP solvers."""

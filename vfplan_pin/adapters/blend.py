@@ -52,8 +52,10 @@ __all__ = ["BlendGeometry", "corner_geometry", "scurve_time", "scurve_half_integ
 
 
 def scurve_time(v: float, A: float, J: float) -> float:
-    """Duration [s] of the fastest velocity change by ``v`` [rad/s] from rest acceleration to rest acceleration,
-    with |acceleration| <= ``A`` and |jerk| <= ``J``."""
+    """Duration [s] of the fastest velocity change by ``v`` [rad/s].
+
+    From rest acceleration to rest acceleration, with |acceleration| <= ``A`` and |jerk| <= ``J``.
+    """
     v = abs(v)
     if v <= 0.0:
         return 0.0
@@ -103,8 +105,10 @@ def blend_speed_for_reach(d: float, A: float, J: float) -> float:
 
 
 def change_distance(v0: float, v1: float, A: float, J: float) -> float:
-    """Shortest distance [rad] over which a straight motion changes its speed from ``v0`` to ``v1`` [rad/s]
-    (zero acceleration at both ends): the symmetric S-curve's mean speed times its duration."""
+    """Shortest distance [rad] over which a straight motion changes its speed from ``v0`` to ``v1`` [rad/s].
+
+    With zero acceleration at both ends: the symmetric S-curve's mean speed times its duration.
+    """
     return 0.5 * (v0 + v1) * scurve_time(v1 - v0, A, J)
 
 

@@ -110,9 +110,12 @@ def _mark_targets(ax, target_steps: Sequence[int], *, label: bool = True) -> Non
 
 # ----------------------------------------------------------------------
 def plot_joint_angles(path: PlotTarget, result: PlanResult, robot: Robot, timed=None, limits=None) -> PlotTarget:
-    """Joint angles [deg] against the iteration, one line per joint (paper Fig. 7); with a timed trajectory
-    (a :class:`~vfplan_pin.adapters.timing.trajectory.TimedTrajectory`) and its ``limits``, a second panel: each joint's
-    timed velocity as a fraction of its limit against time [s], with the limits at +-1."""
+    """Joint angles [deg] against the iteration, one line per joint (paper Fig. 7).
+
+    With a timed trajectory (a :class:`~vfplan_pin.adapters.timing.trajectory.TimedTrajectory`) and its
+    ``limits``, a second panel: each joint's timed velocity as a fraction of its limit against time [s],
+    with the limits at +-1.
+    """
     with _style():
         two = timed is not None and limits is not None and len(timed.t) > 1
         fig = _figure(8.0, 7.4 if two else 4.2)
@@ -286,8 +289,9 @@ def plot_forces(path: PlotTarget, result: PlanResult) -> PlotTarget:
 
 def plot_pngs(result: PlanResult, robot: Robot, config: PlannerConfig,
               er_values: Sequence[float] = DEFAULT_ER_VALUES, timed=None, limits=None) -> dict[str, bytes]:
-    """The four PNGs in memory, ``{file name: PNG bytes}`` in :data:`PLOT_FILES` order (``timed`` and
-    ``limits``: see :func:`plot_joint_angles`).
+    """The four PNGs in memory, ``{file name: PNG bytes}`` in :data:`PLOT_FILES` order.
+
+    ``timed`` and ``limits``: see :func:`plot_joint_angles`.
 
     For an atomic result folder: ``write_result_dir(out, {**files, **plot_pngs(...)})``.
     """

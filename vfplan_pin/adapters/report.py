@@ -79,7 +79,7 @@ _UUID_NS = uuid.UUID("6f1c4a52-54a4-4b8e-9a33-2b8c1e0a7d10")
 
 
 def _meshcat() -> SimpleNamespace:
-    """meshcat's Python modules, imported without its pyzmq deprecation warning."""
+    """Meshcat's Python modules, imported without its pyzmq deprecation warning."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         import meshcat.animation as animation
@@ -363,152 +363,203 @@ def scene_commands(problem, result: PlanResult, *, max_frames: int = MAX_FRAMES,
         obstacle_motion: For a moving scene: step i -> {obstacle name: the world placement (4, 4) of
             each of its parts at that step}; the replay moves them with the arm, in sync.
     """
-    mc = _meshcat()
-    g, c = mc.g, mc.c
-    P = mc.Path
-    uid = _Uuids()
-    robot = problem.robot
-    model = robot.model
-    data = model.createData()
-    cmds: list = []
-    skipped: list[str] = []
-
-    def mat(color_key: str | Sequence[float], opacity: float = 1.0, **kw):
-        rgb = COLORS[color_key] if isinstance(color_key, str) else color_key
-        return g.MeshPhongMaterial(color=_hex(rgb), opacity=float(opacity), **kw)
-
-    def path_of(s: str):
-        return P(tuple(s.strip("/").split("/")))
-
-    def set_object(path: str, geom, material, matrix: np.ndarray | None = None, kind: str = "mesh") -> None:
-        obj = g.Points(geom, material) if kind == "points" else g.Mesh(geom, material)
-        uid(obj, geom, material)
-        cmds.append(c.SetObject(obj, path=path_of(path)))
-        if matrix is not None:
-            cmds.append(c.SetTransform(np.asarray(matrix, float), path_of(path)))
-
-    # ---- viewer set-up: no grid (the bench top is at z = 0), no axes, a fitted camera
-    cmds.append(c.SetProperty("visible", False, path_of("/Grid")))
-    cmds.append(c.SetProperty("visible", False, path_of("/Axes")))
-
-    # ---- obstacles
-    part_intr: dict[tuple[str, int], np.ndarray] = {}
-    for ob in problem.obstacles:
-        base = f"/meshcat/obstacles/{_safe(ob.name)}"
-        if ob.points is not None:
-            pts = np.asarray(ob.points, float)
-            if len(pts) > MAX_CLOUD_POINTS:
-                pts = pts[np.random.default_rng(0).choice(len(pts), MAX_CLOUD_POINTS, replace=False)]
-            col = np.tile(np.asarray(COLORS["points"], np.float32)[:, None], (1, len(pts)))
-            geom = g.PointsGeometry(pts.T.astype(np.float32), col)
-            set_object(f"{base}/points", geom, g.PointsMaterial(size=0.006), kind="points")
-            continue
-        for k, (shape, pl) in enumerate(zip(ob.shapes, ob.placements)):
-            conv = _shape_geometry(mc, shape)
-            if conv is None:
-                skipped.append(f"{ob.name}[{k}]")
-                continue
-            geom, intr = conv
-            set_object(f"{base}/part{k}", geom, mat("obstacle"), pl.homogeneous @ intr)
-            part_intr[(ob.name, k)] = intr
-
-    # ---- targets and the end-effector path
-    for k, t in enumerate(problem.targets):
-        m = np.eye(4)
-        m[:3, 3] = t.position
-        set_object(f"/meshcat/targets/t{k + 1}", g.Sphere(0.014), mat("target"), m)
-    if len(result.ee_path) >= 2:
-        ee = np.asarray(result.ee_path, float)
-        if len(ee) > 2000:
-            ee = ee[np.unique(np.round(np.linspace(0, len(ee) - 1, 2000)).astype(int))]
-        tube = _tube_mesh(ee, 0.005)
-        if tube is not None:
-            set_object("/meshcat/path/ee", g.TriangularMeshGeometry(*tube), mat("path"), np.eye(4))
-
-    # ---- robot links, grouped per joint (the groups are what the replay moves)
-    gm = robot.visual_model
-    if geometry not in ("auto", "visual", "collision"):
-        raise ValueError(f"geometry: expected 'auto', 'visual' or 'collision', got {geometry!r}")
-    if geometry == "collision":
-        gm = robot.collision_model
-    elif geometry == "auto":
-        n_tri = sum(int(getattr(go.geometry, "num_tris", 0)) for go in robot.visual_model.geometryObjects)
-        if n_tri > AUTO_VISUAL_TRIANGLES or len(robot.visual_model.geometryObjects) == 0:
-            gm = robot.collision_model
-    joint_path = {j: f"/meshcat/robot/{_safe(model.names[j])}" for j in range(model.njoints)}
-    for go in gm.geometryObjects:
-        conv = _shape_geometry(mc, go.geometry)
-        if conv is None:
-            skipped.append(go.name)
-            continue
-        geom, intr = conv
-        rgb = np.asarray(go.meshColor, float)[:3]
-        key = "link_dark" if float(np.sum(rgb)) < 1.5 else "link"
-        set_object(f"{joint_path[int(go.parentJoint)]}/{_safe(go.name)}", geom, mat(key),
-                   go.placement.homogeneous @ intr)
-
-    # ---- the covers: D_min and D_max on their joints
-    ell_paths = []
-    ell_dims = []
-    for k, e in enumerate(robot.ellipsoids):
-        f1, f2 = robot.ellipsoid_foci[k]
-        L = float(np.linalg.norm(f2 - f1))
-        u = (f2 - f1) / L
-        ref = np.array([0.0, 0.0, 1.0]) if abs(u[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-        v = np.cross(u, ref)
-        v /= np.linalg.norm(v)
-        w = np.cross(u, v)
-        m = np.eye(4)
-        m[:3, :3] = np.column_stack([u, v, w])
-        m[:3, 3] = 0.5 * (f1 + f2)
-        base = f"{joint_path[robot.ellipsoid_joint[k]]}/cover_{_safe(e.name)}"
-        cmds.append(c.SetTransform(m, path_of(base)))
-        a = 0.5 * L * e.kp
-        b = math.sqrt(max(a * a - 0.25 * L * L, 0.0))
-        set_object(f"{base}/dmin", g.Sphere(1.0), mat("dmin", OPACITY["dmin"], depthWrite=False),
-                   np.diag([a, b, b, 1.0]))
-        set_object(f"{base}/dmax", g.Sphere(1.0), mat("dmax", OPACITY["dmax"], depthWrite=False))
-        ell_paths.append(base)
-        ell_dims.append((L, float(e.kp)))
-
-    # ---- the initial pose, and the replay
+    sb = _SceneBuilder(problem)
+    sb.setup()
+    part_intr = sb.obstacles(problem.obstacles)
+    sb.targets_and_path(problem.targets, result)
+    joint_path = sb.robot_links(geometry)
+    ell_paths, ell_dims = sb.covers(joint_path)
     frames = _frames(result, max_frames)
-    active = _carrier_activity(problem, result)
     n_it = max(1, len(result.path) - 1)
     if duration_s is None:
         duration_s = min(20.0, max(5.0, n_it / 20.0))
     fps = max(1.0, n_it / float(duration_s))
-    anim = mc.a.Animation(default_framerate=fps)
-    root = SimpleNamespace(path=P(("meshcat",)))
-    moving = [j for j in range(1, model.njoints)]
-    positions = []
-    info: dict[str, Any] = {"it": [], "er": [], "clr": [], "act": []}
-    ell_names = [e.name for e in robot.ellipsoids]
-    clr = np.asarray(result.clearance_m, float)
-    for fi, i in enumerate(frames):
-        q = np.asarray(result.path[i], float)
-        pin.forwardKinematics(model, data, q)
-        fr = anim.at_frame(root, i)
-        for j in moving:
-            M = data.oMi[j].homogeneous
-            fr[joint_path[j][len("/meshcat/"):]].set_transform(M)
-            positions.append(data.oMi[j].translation.copy())
-            if fi == 0:
-                cmds.append(c.SetTransform(M, path_of(joint_path[j])))
-        for k in range(len(robot.ellipsoids)):  # the covers' tips, so the camera sees them whole
-            oMj = data.oMi[robot.ellipsoid_joint[k]]
+    anim, positions, info = sb.replay(result, frames, fps, joint_path, ell_paths, ell_dims, part_intr,
+                                      _carrier_activity(problem, result), obstacle_motion)
+    if camera is None:
+        target, offset = _camera(problem, result, np.array(positions), fov_deg, azimuth_deg, elevation_deg)
+    else:
+        target = np.asarray(camera[0], float)
+        offset = np.asarray(camera[1], float) - target
+    sb.camera(target, offset, fov_deg)
+    if len(frames) >= 2:
+        sb.cmds.append(_set_animation(sb.mc, anim, play=play))
+    info.update({
+        "fps": fps,
+        "iterations": int(max(0, len(result.path) - 1)),
+        "ellipsoids": [e.name for e in problem.robot.ellipsoids],
+        "targets": [int(s) for s in result.target_steps],
+    })
+    return Scene(commands=sb.cmds, frames=frames, fps=fps, info=info, skipped=sb.skipped)
+
+
+class _SceneBuilder:
+    """The meshcat commands of one scene, part by part (what :func:`scene_commands` assembles)."""
+
+    def __init__(self, problem):
+        self.mc = _meshcat()
+        self.g, self.c, self.P = self.mc.g, self.mc.c, self.mc.Path
+        self.uid = _Uuids()
+        self.robot = problem.robot
+        self.model = self.robot.model
+        self.data = self.model.createData()
+        self.cmds: list = []
+        self.skipped: list[str] = []
+
+    def mat(self, color_key: str | Sequence[float], opacity: float = 1.0, **kw):
+        rgb = COLORS[color_key] if isinstance(color_key, str) else color_key
+        return self.g.MeshPhongMaterial(color=_hex(rgb), opacity=float(opacity), **kw)
+
+    def path_of(self, s: str):
+        return self.P(tuple(s.strip("/").split("/")))
+
+    def set_object(self, path: str, geom, material, matrix: np.ndarray | None = None, kind: str = "mesh") -> None:
+        g = self.g
+        obj = g.Points(geom, material) if kind == "points" else g.Mesh(geom, material)
+        self.uid(obj, geom, material)
+        self.cmds.append(self.c.SetObject(obj, path=self.path_of(path)))
+        if matrix is not None:
+            self.cmds.append(self.c.SetTransform(np.asarray(matrix, float), self.path_of(path)))
+
+    def setup(self) -> None:
+        """The viewer: no grid (the bench top is at z = 0), no axes."""
+        self.cmds.append(self.c.SetProperty("visible", False, self.path_of("/Grid")))
+        self.cmds.append(self.c.SetProperty("visible", False, self.path_of("/Axes")))
+
+    def obstacles(self, obstacles) -> dict[tuple[str, int], np.ndarray]:
+        """Every obstacle part (clouds as points); each drawn part's shape-to-mesh transform."""
+        g = self.g
+        part_intr: dict[tuple[str, int], np.ndarray] = {}
+        for ob in obstacles:
+            base = f"/meshcat/obstacles/{_safe(ob.name)}"
+            if ob.points is not None:
+                pts = np.asarray(ob.points, float)
+                if len(pts) > MAX_CLOUD_POINTS:
+                    pts = pts[np.random.default_rng(0).choice(len(pts), MAX_CLOUD_POINTS, replace=False)]
+                col = np.tile(np.asarray(COLORS["points"], np.float32)[:, None], (1, len(pts)))
+                geom = g.PointsGeometry(pts.T.astype(np.float32), col)
+                self.set_object(f"{base}/points", geom, g.PointsMaterial(size=0.006), kind="points")
+                continue
+            for k, (shape, pl) in enumerate(zip(ob.shapes, ob.placements)):
+                conv = _shape_geometry(self.mc, shape)
+                if conv is None:
+                    self.skipped.append(f"{ob.name}[{k}]")
+                    continue
+                geom, intr = conv
+                self.set_object(f"{base}/part{k}", geom, self.mat("obstacle"), pl.homogeneous @ intr)
+                part_intr[(ob.name, k)] = intr
+        return part_intr
+
+    def targets_and_path(self, targets, result: PlanResult) -> None:
+        """The targets, and the end-effector path as a tube."""
+        for k, t in enumerate(targets):
+            m = np.eye(4)
+            m[:3, 3] = t.position
+            self.set_object(f"/meshcat/targets/t{k + 1}", self.g.Sphere(0.014), self.mat("target"), m)
+        if len(result.ee_path) >= 2:
+            ee = np.asarray(result.ee_path, float)
+            if len(ee) > 2000:
+                ee = ee[np.unique(np.round(np.linspace(0, len(ee) - 1, 2000)).astype(int))]
+            tube = _tube_mesh(ee, 0.005)
+            if tube is not None:
+                self.set_object("/meshcat/path/ee", self.g.TriangularMeshGeometry(*tube), self.mat("path"), np.eye(4))
+
+    def robot_links(self, geometry: str) -> dict[int, str]:
+        """The links, grouped per joint (the groups are what the replay moves); each joint's group path."""
+        robot, model = self.robot, self.model
+        gm = robot.visual_model
+        if geometry not in ("auto", "visual", "collision"):
+            raise ValueError(f"geometry: expected 'auto', 'visual' or 'collision', got {geometry!r}")
+        if geometry == "collision":
+            gm = robot.collision_model
+        elif geometry == "auto":
+            n_tri = sum(int(getattr(go.geometry, "num_tris", 0)) for go in robot.visual_model.geometryObjects)
+            if n_tri > AUTO_VISUAL_TRIANGLES or len(robot.visual_model.geometryObjects) == 0:
+                gm = robot.collision_model
+        joint_path = {j: f"/meshcat/robot/{_safe(model.names[j])}" for j in range(model.njoints)}
+        for go in gm.geometryObjects:
+            conv = _shape_geometry(self.mc, go.geometry)
+            if conv is None:
+                self.skipped.append(go.name)
+                continue
+            geom, intr = conv
+            rgb = np.asarray(go.meshColor, float)[:3]
+            key = "link_dark" if float(np.sum(rgb)) < 1.5 else "link"
+            self.set_object(f"{joint_path[int(go.parentJoint)]}/{_safe(go.name)}", geom, self.mat(key),
+                            go.placement.homogeneous @ intr)
+        return joint_path
+
+    def covers(self, joint_path: dict[int, str]) -> tuple[list[str], list[tuple[float, float]]]:
+        """The covers' D_min and D_max on their joints; each cover's path and (focal length [m], Kp)."""
+        robot, g = self.robot, self.g
+        ell_paths, ell_dims = [], []
+        for k, e in enumerate(robot.ellipsoids):
             f1, f2 = robot.ellipsoid_foci[k]
-            mid, half = 0.5 * (f1 + f2), 0.5 * ell_dims[k][1] * (f2 - f1)
-            positions += [oMj.act(mid + half), oMj.act(mid - half)]
-        if obstacle_motion is not None:
-            for oname, mats in obstacle_motion(i).items():
-                for k, M in enumerate(mats):
-                    pintr = part_intr.get((oname, k))
-                    if pintr is None:
-                        continue
+            L = float(np.linalg.norm(f2 - f1))
+            u = (f2 - f1) / L
+            ref = np.array([0.0, 0.0, 1.0]) if abs(u[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+            v = np.cross(u, ref)
+            v /= np.linalg.norm(v)
+            w = np.cross(u, v)
+            m = np.eye(4)
+            m[:3, :3] = np.column_stack([u, v, w])
+            m[:3, 3] = 0.5 * (f1 + f2)
+            base = f"{joint_path[robot.ellipsoid_joint[k]]}/cover_{_safe(e.name)}"
+            self.cmds.append(self.c.SetTransform(m, self.path_of(base)))
+            a = 0.5 * L * e.kp
+            b = math.sqrt(max(a * a - 0.25 * L * L, 0.0))
+            self.set_object(f"{base}/dmin", g.Sphere(1.0), self.mat("dmin", OPACITY["dmin"], depthWrite=False),
+                            np.diag([a, b, b, 1.0]))
+            self.set_object(f"{base}/dmax", g.Sphere(1.0), self.mat("dmax", OPACITY["dmax"], depthWrite=False))
+            ell_paths.append(base)
+            ell_dims.append((L, float(e.kp)))
+        return ell_paths, ell_dims
+
+    def replay(self, result: PlanResult, frames, fps: float, joint_path, ell_paths, ell_dims, part_intr, active,
+               obstacle_motion) -> tuple[Any, list[np.ndarray], dict[str, Any]]:
+        """The initial pose and the animation: ``(animation, points the camera must see, per-frame info)``."""
+        model, data, robot = self.model, self.data, self.robot
+        anim = self.mc.a.Animation(default_framerate=fps)
+        root = SimpleNamespace(path=self.P(("meshcat",)))
+        positions: list[np.ndarray] = []
+        info: dict[str, Any] = {"it": [], "er": [], "clr": [], "act": []}
+        ell_names = [e.name for e in robot.ellipsoids]
+        clr = np.asarray(result.clearance_m, float)
+        for fi, i in enumerate(frames):
+            pin.forwardKinematics(model, data, np.asarray(result.path[i], float))
+            fr = anim.at_frame(root, i)
+            for j in range(1, model.njoints):
+                M = data.oMi[j].homogeneous
+                fr[joint_path[j][len("/meshcat/"):]].set_transform(M)
+                positions.append(data.oMi[j].translation.copy())
+                if fi == 0:
+                    self.cmds.append(self.c.SetTransform(M, self.path_of(joint_path[j])))
+            for k in range(len(robot.ellipsoids)):  # the covers' tips, so the camera sees them whole
+                oMj = data.oMi[robot.ellipsoid_joint[k]]
+                f1, f2 = robot.ellipsoid_foci[k]
+                mid, half = 0.5 * (f1 + f2), 0.5 * ell_dims[k][1] * (f2 - f1)
+                positions += [oMj.act(mid + half), oMj.act(mid - half)]
+            if obstacle_motion is not None:
+                self._move_obstacles(fr, obstacle_motion(i), part_intr)
+            er = _pick(result.er, i) if i < len(result.path) else 0.0
+            on = active[min(i, len(active) - 1)] if len(active) else np.zeros(len(ell_paths), bool)
+            self._cover_frame(fr, fi, er, on, ell_paths, ell_dims)
+            info["it"].append(int(i))
+            info["er"].append(round(er, 4))
+            info["clr"].append(round(float(clr[i]) * 1e3, 2) if i < len(clr) and math.isfinite(clr[i]) else None)
+            info["act"].append([ell_names[k] for k in range(len(ell_paths)) if on[k]])
+        return anim, positions, info
+
+    @staticmethod
+    def _move_obstacles(fr, placements: Mapping[str, Sequence[np.ndarray]], part_intr) -> None:
+        for oname, mats in placements.items():
+            for k, M in enumerate(mats):
+                pintr = part_intr.get((oname, k))
+                if pintr is not None:
                     fr[f"obstacles/{_safe(oname)}/part{k}"].set_transform(np.asarray(M, float) @ pintr)
-        er = _pick(result.er, i) if i < len(result.path) else 0.0
-        on = active[min(i, len(active) - 1)] if len(active) else np.zeros(len(ell_paths), bool)
+
+    def _cover_frame(self, fr, fi: int, er: float, on, ell_paths, ell_dims) -> None:
+        """One frame of the covers: D_max's size from Er (eq (11)), the colours of the active ones."""
         for k, (base, (L, kp)) in enumerate(zip(ell_paths, ell_dims)):
             a = 0.5 * L * (kp + er)
             b = math.sqrt(max(a * a - 0.25 * L * L, 0.0))
@@ -521,46 +572,31 @@ def scene_commands(problem, result: PlanResult, *, max_frames: int = MAX_FRAMES,
                 o.set_property("material.color", "color", list(COLORS[k2]))
                 o.set_property("material.opacity", "number", OPACITY[k2])
             if fi == 0:
-                cmds.append(c.SetTransform(np.diag([a, b, b, 1.0]), path_of(f"{base}/dmax")))
-                cmds.append(c.SetProperty("visible", bool(er > 1e-3), path_of(f"{base}/dmax")))
-        info["it"].append(int(i))
-        info["er"].append(round(er, 4))
-        info["clr"].append(round(float(clr[i]) * 1e3, 2) if i < len(clr) and math.isfinite(clr[i]) else None)
-        info["act"].append([ell_names[k] for k in range(len(ell_paths)) if on[k]])
-    if camera is None:
-        target, offset = _camera(problem, result, np.array(positions), fov_deg, azimuth_deg, elevation_deg)
-    else:
-        target = np.asarray(camera[0], float)
-        offset = np.asarray(camera[1], float) - target
-    # meshcat's orbit controls always look at (and turn about) the world origin, and it has no command to
-    # move their target: so the scene moves instead, with the target at the origin
-    shift = np.eye(4)
-    shift[:3, 3] = -target
-    cmds.append(c.SetTransform(shift, path_of("/meshcat")))
-    cam_obj = path_of("/Cameras/default/rotated/<object>")
-    # the camera lives in meshcat's y-up frame "rotated" (world x, y, z -> x, z, -y)
-    cmds.append(c.SetProperty("position", [float(offset[0]), float(offset[2]), float(-offset[1])], cam_obj))
-    cmds.append(c.SetProperty("fov", float(fov_deg), cam_obj))
-    if len(frames) >= 2:
-        cmds.append(_set_animation(mc, anim, play=play))
-    info.update({
-        "fps": fps,
-        "iterations": int(max(0, len(result.path) - 1)),
-        "ellipsoids": ell_names,
-        "targets": [int(s) for s in result.target_steps],
-    })
-    return Scene(commands=cmds, frames=frames, fps=fps, info=info, skipped=skipped)
+                self.cmds.append(self.c.SetTransform(np.diag([a, b, b, 1.0]), self.path_of(f"{base}/dmax")))
+                self.cmds.append(self.c.SetProperty("visible", bool(er > 1e-3), self.path_of(f"{base}/dmax")))
+
+    def camera(self, target: np.ndarray, offset: np.ndarray, fov_deg: float) -> None:
+        """The camera ``offset`` [m] from ``target``, which is moved to the origin."""
+        # meshcat's orbit controls always look at (and turn about) the world origin, and it has no command to
+        # move their target: so the scene moves instead, with the target at the origin
+        shift = np.eye(4)
+        shift[:3, 3] = -target
+        self.cmds.append(self.c.SetTransform(shift, self.path_of("/meshcat")))
+        cam_obj = self.path_of("/Cameras/default/rotated/<object>")
+        # the camera lives in meshcat's y-up frame "rotated" (world x, y, z -> x, z, -y)
+        self.cmds.append(self.c.SetProperty("position", [float(offset[0]), float(offset[2]), float(-offset[1])],
+                                            cam_obj))
+        self.cmds.append(self.c.SetProperty("fov", float(fov_deg), cam_obj))
 
 
 def _set_animation(mc: SimpleNamespace, anim, *, play: bool):
-    """meshcat's SetAnimation, filed under its own path.
+    """Meshcat's SetAnimation, filed under its own path.
 
     A live meshcat server replays its scene tree to a new browser depth-first,
     and files a SetAnimation under its ``path``; meshcat's own (``""``, the root)
     would come first, before the objects it animates exist.  Under
     ``/vfplan_animation`` it comes after them.
     """
-
     base: Any = mc.c.SetAnimation
 
     class SetAnimationAt(base):

@@ -78,8 +78,9 @@ class ToppraReference:
 
 
 def toppra_reference(path, limits, spacing: float = DEFAULT_SPACING) -> ToppraReference:
-    """TOPP-RA on a spline through ``path`` densified at ``spacing`` [rad], under ``limits``' velocity and
-    acceleration (a :class:`~vfplan_pin.adapters.timing.limits.TimingLimits`).
+    """TOPP-RA on a spline through ``path`` densified at ``spacing`` [rad].
+
+    Under ``limits``' velocity and acceleration (a :class:`~vfplan_pin.adapters.timing.limits.TimingLimits`).
 
     Raises:
         ImportError: toppra is not installed (:data:`TOPPRA_MISSING`).

@@ -47,9 +47,11 @@ class ServerProcess:
 
     @property
     def pid(self) -> int:
+        """The viewer server's process id."""
         return self.proc.pid
 
     def alive(self) -> bool:
+        """Is the viewer server still running?"""
         return self.proc.poll() is None
 
     def stop(self, timeout_s: float = 5.0) -> None:

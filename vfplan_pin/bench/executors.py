@@ -254,6 +254,7 @@ class LocalExecutor(Executor):
     name = "local"
 
     def run(self, fn: Callable[[Any], Any], jobs: Sequence[Job]) -> Iterator[Outcome]:
+        """Run ``fn`` on every job, here or in the pool; each job's :class:`Outcome`, as jobs finish."""
         self.counts = c = JobCounts(len(jobs))
         if self.workers == 1 or len(jobs) <= 1:
             for i, job in enumerate(jobs):
@@ -383,13 +384,16 @@ class RayExecutor(Executor):
         self._owns_ray = False
 
     def describe(self) -> str:
+        """Where the jobs run, in words (for the results)."""
         return f"ray at {self.address}" if self.address else f"ray (local, num_cpus={self.workers})"
 
     def open(self) -> None:
+        """Connect to Ray (or start a local one)."""
         if self._ray is None:
             self._ray, self._owns_ray = self._start()
 
     def close(self) -> None:
+        """Shut down the Ray this executor started (a cluster it only joined is left running)."""
         if self._ray is not None and self._owns_ray:
             self._ray.shutdown()
         self._ray, self._owns_ray = None, False
@@ -419,6 +423,7 @@ class RayExecutor(Executor):
         return ray, True
 
     def run(self, fn: Callable[[Any], Any], jobs: Sequence[Job]) -> Iterator[Outcome]:
+        """Run ``fn`` on every job as Ray tasks; each job's :class:`Outcome`, as jobs finish."""
         self.counts = c = JobCounts(len(jobs))
         if not jobs:
             return

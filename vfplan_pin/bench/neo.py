@@ -270,7 +270,7 @@ def _rtb_from_urdf(urdf: str) -> Any:
 
 
 def rtb_robot(robot: Robot) -> Any:
-    """rtb's ``Robot`` of the same URDF as ``robot`` (cached per URDF; read from disk, no network)."""
+    """Rtb's ``Robot`` of the same URDF as ``robot`` (cached per URDF; read from disk, no network)."""
     return _rtb_from_urdf(str(_robot_urdf(robot)))
 
 
@@ -402,7 +402,7 @@ class NeoController:
         return np.asarray(self.ets.eval(self.rtb_q(q)))[:3, 3].copy()
 
     def ee_jacobian(self, q: np.ndarray) -> np.ndarray:
-        """rtb's 6 x n world-frame end-effector Jacobian (linear rows first), columns in Pinocchio order."""
+        """Rtb's 6 x n world-frame end-effector Jacobian (linear rows first), columns in Pinocchio order."""
         J = np.empty((6, self.n))
         J[:, self.perm] = self.ets.jacob0(self.rtb_q(q))
         return J

@@ -71,7 +71,7 @@ from vfplan_pin.config import (
 )
 from vfplan_pin.errors import ConfigError, InputError
 from vfplan_pin.io.result_dir import write_result_dir
-from vfplan_pin.params import Rule, rules_of
+from vfplan_pin.params import Rule, RuleViolation, rules_of
 
 __all__ = [
     "SECTIONS",
@@ -296,8 +296,9 @@ def _points(axes: list[Axis], seed: int, node) -> list[dict]:
 
 
 def _check_point(point: dict, node, keys: dict[str, str]) -> None:
-    """Every value of a point, as ``vfplan plan`` checks a scenario's ``planner:``: through the config
-    objects' rules, and an OMPL planner name by what OMPL offers.
+    """Check every value of a point as ``vfplan plan`` checks a scenario's ``planner:``.
+
+    Through the config objects' rules, and an OMPL planner name by what OMPL offers.
 
     ``node`` is the ``parameters`` mapping, ``keys`` its key of each canonical path.
     """
@@ -326,8 +327,6 @@ def _check_point(point: dict, node, keys: dict[str, str]) -> None:
 def load_sweep(path: str | Path, data_dir: str | None = None) -> SweepSpec:
     """Read and check a sweep file (every point included); raises :class:`InputError` naming the key."""
     from vfplan_pin.bench.mbm import OWN_METHODS
-    from vfplan_pin.io.moveit import MBM_ROBOTS, problem_archive, resolve_data_dir
-    from vfplan_pin.io.scenario import build_problem, load_scenario
     from vfplan_pin.io.schema import Node, load_yaml
 
     p = Path(path)
@@ -342,36 +341,66 @@ def load_sweep(path: str | Path, data_dir: str | None = None) -> SweepSpec:
     if len(set(methods)) != len(methods):
         raise root["methods"].fail("distinct methods", list(methods))
     base = p.resolve().parent
-    scenarios = []
-    if root.get("scenarios") is not None:
-        for n in root["scenarios"].sequence():
-            f = Path(n.string())
-            f = f if f.is_absolute() else base / f
-            if not f.is_file():
-                raise n.fail("a scenario file (relative to the sweep file)", str(f))
-            sc = load_scenario(f)  # its own errors name its own file
-            # robot, geometry, start, targets, a static scene: as vfplan plan checks them, before any run
-            build_problem(sc).require_static("a sweep (every point is planned, as vfplan plan does)")
-            scenarios.append(str(f))
+    scenarios = _scenario_files(root.get("scenarios"), base)
     if root.get("data") is not None:
         d = Path(root["data"].string())
         data_dir = data_dir or str(d if d.is_absolute() else base / d)
-    fams = []
-    if root.get("mbm") is not None:
-        for n in root["mbm"].sequence():
-            n.mapping({"robot", "family", "limit"})
-            robot = n["robot"].string(tuple(sorted(MBM_ROBOTS)))
-            try:
-                data = resolve_data_dir(data_dir, robot)
-                arch = problem_archive(robot, data)
-            except InputError as exc:
-                raise n["robot"].fail(f"MotionBenchMaker data for {robot} ({exc.expected})", exc.got) from None
-            family = n["family"].string(tuple(arch.families()))
-            limit = n["limit"].integer(min_value=1, max_value=100_000)
-            fams.append(MbmFamily(robot, family, limit, str(data), tuple(arch.indices(family)[:limit])))
+    fams = _mbm_families(root.get("mbm"), data_dir)
     if not scenarios and not fams:
         raise root.fail("scenarios or mbm: at least one problem")
     pn = root["parameters"].mapping()
+    axes, seen = _axes(pn)
+    n_points = math.prod(len(a.values) for a in axes if a.values is not None)  # counted before anything is built
+    n_points *= max({a.samples for a in axes if a.values is None}, default=1)
+    n_runs = n_points * (len(scenarios) + sum(len(f.indices) for f in fams))
+    if n_runs > MAX_RUNS:
+        raise pn.fail(f"at most {MAX_RUNS:,} runs (points x problems)", f"{n_points:,} points, {n_runs:,} runs")
+    points = _points(axes, seed, pn)
+    for pt in points:
+        _check_point(pt, pn, seen)
+    return SweepSpec(name=name, source=src, seed=seed, methods=methods, scenarios=tuple(scenarios),
+                     mbm=tuple(fams), axes=tuple(axes), points=tuple(points), budgets=_budgets(root.get("budgets")))
+
+
+def _scenario_files(node, base: Path) -> list[str]:
+    """The ``scenarios`` list: each file checked as ``vfplan plan`` checks it, before any run."""
+    from vfplan_pin.io.scenario import build_problem, load_scenario
+
+    out = []
+    for n in node.sequence() if node is not None else []:
+        f = Path(n.string())
+        f = f if f.is_absolute() else base / f
+        if not f.is_file():
+            raise n.fail("a scenario file (relative to the sweep file)", str(f))
+        sc = load_scenario(f)  # its own errors name its own file
+        # robot, geometry, start, targets, a static scene: as vfplan plan checks them, before any run
+        build_problem(sc).require_static("a sweep (every point is planned, as vfplan plan does)")
+        out.append(str(f))
+    return out
+
+
+def _mbm_families(node, data_dir: str | None) -> list[MbmFamily]:
+    """The ``mbm`` list: each family's data found and its first ``limit`` problems."""
+    from vfplan_pin.io.mbm_robots import MBM_ROBOTS
+    from vfplan_pin.io.moveit import problem_archive, resolve_data_dir
+
+    fams = []
+    for n in node.sequence() if node is not None else []:
+        n.mapping({"robot", "family", "limit"})
+        robot = n["robot"].string(tuple(sorted(MBM_ROBOTS)))
+        try:
+            data = resolve_data_dir(data_dir, robot)
+            arch = problem_archive(robot, data)
+        except InputError as exc:
+            raise n["robot"].fail(f"MotionBenchMaker data for {robot} ({exc.expected})", exc.got) from None
+        family = n["family"].string(tuple(arch.families()))
+        limit = n["limit"].integer(min_value=1, max_value=100_000)
+        fams.append(MbmFamily(robot, family, limit, str(data), tuple(arch.indices(family)[:limit])))
+    return fams
+
+
+def _axes(pn) -> tuple[list[Axis], dict[str, str]]:
+    """The ``parameters`` mapping: its axes, and the file's key of each canonical path."""
     axes = []
     seen: dict[str, str] = {}
     for key, child in pn.items():
@@ -385,28 +414,23 @@ def load_sweep(path: str | Path, data_dir: str | None = None) -> SweepSpec:
         axes.append(dataclasses.replace(_axis(child, canon), path=canon))
     if not axes:
         raise pn.fail("at least one parameter to sweep")
-    n_points = math.prod(len(a.values) for a in axes if a.values is not None)  # counted before anything is built
-    n_points *= max({a.samples for a in axes if a.values is None}, default=1)
-    n_runs = n_points * (len(scenarios) + sum(len(f.indices) for f in fams))
-    if n_runs > MAX_RUNS:
-        raise pn.fail(f"at most {MAX_RUNS:,} runs (points x problems)", f"{n_points:,} points, {n_runs:,} runs")
-    points = _points(axes, seed, pn)
-    for pt in points:
-        _check_point(pt, pn, seen)
-    budgets: dict[str, Any] = {}
-    if root.get("budgets") is not None:
-        bn = root["budgets"].mapping(set(_BUDGET_KEYS))
-        for k, child in bn.items():
-            if k in ("max_iterations",):
-                budgets[k] = child.integer(min_value=1, max_value=10_000_000)
-            elif k in ("ompl_iterations",):
-                budgets[k] = child.integer(min_value=0, max_value=1_000_000_000)
-            elif k == "max_replans":
-                budgets[k] = child.integer(min_value=0, max_value=100)
-            else:
-                budgets[k] = child.number(positive=True, max_value=1e5)
-    return SweepSpec(name=name, source=src, seed=seed, methods=methods, scenarios=tuple(scenarios),
-                     mbm=tuple(fams), axes=tuple(axes), points=tuple(points), budgets=budgets)
+    return axes, seen
+
+
+def _budgets(node) -> dict[str, Any]:
+    """The ``budgets`` mapping: each value by its :class:`~vfplan_pin.bench.mbm.BenchSettings` rule."""
+    from vfplan_pin.bench.mbm.settings import BenchSettings
+
+    if node is None:
+        return {}
+    rules = rules_of(BenchSettings)
+    out: dict[str, Any] = {}
+    for k, child in node.mapping(set(_BUDGET_KEYS)).items():
+        try:
+            out[k] = rules[k].coerce(child.value)
+        except RuleViolation:
+            raise child.fail(rules[k].expected(), child.value) from None
+    return out
 
 
 # ----------------------------------------------------------------------

@@ -32,6 +32,7 @@ DESCRIPTION_CHARS = 90
 
 
 def add_parser(sub) -> None:
+    """Add ``examples`` to the ``vfplan`` sub-command parsers."""
     pe = sub.add_parser("examples", help="list the shipped example scenarios; --copy DIR copies them out to edit")
     pe.add_argument("--copy", type=Path, default=None, metavar="DIR",
                     help="copy the scenario files into DIR (created if needed; existing files are never overwritten)")
@@ -56,6 +57,7 @@ def describe(path: Path) -> str:
 
 
 def cmd_examples(args: argparse.Namespace) -> int:
+    """Run ``vfplan examples``: list the shipped scenarios, or copy them into ``--copy DIR``."""
     files = example_files()
     if args.copy is None:
         width = max((len(f.name) for f in files), default=0)

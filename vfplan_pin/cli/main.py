@@ -47,7 +47,7 @@ class _Words(str):
 
 
 def usage_error(message: str, parser: argparse.ArgumentParser | None = None) -> UsageError:
-    """argparse's ``message`` as ``<command line>: --flag: what was expected (got ...)``."""
+    """Argparse's ``message`` as ``<command line>: --flag: what was expected (got ...)``."""
     msg = " ".join(str(message).split())
     m = _ARGUMENT_RE.match(msg)
     if m:

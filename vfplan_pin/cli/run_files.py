@@ -1,5 +1,7 @@
-"""The files of an online run (``vfplan run``): the command and the moving obstacles at the control rate; its
-summary lines about the goal and the clearance (one arm or several)."""
+"""The files of an online run (``vfplan run``): the command and the moving obstacles at the control rate.
+
+Also its summary lines about the goal and the clearance (one arm or several).
+"""
 
 from __future__ import annotations
 

@@ -82,8 +82,10 @@ def _reals(values: object, name: str) -> tuple[float, ...]:
 
 
 class MethodInfo(Protocol):
-    """What a method measured about its own run (a frozen dataclass of the method's, e.g.
-    :class:`vfplan_pin.methods.hybrid.HybridInfo`), carried by its :class:`PlanResult`."""
+    """What a method measured about its own run, carried by its :class:`PlanResult`.
+
+    A frozen dataclass of the method's, e.g. :class:`vfplan_pin.methods.hybrid.HybridInfo`.
+    """
 
     def metrics(self) -> dict[str, Any]:
         """Its fields as ``metrics.json`` keys (plain, JSON-safe values)."""
@@ -168,17 +170,22 @@ class PlanResult:
 
     @property
     def success(self) -> bool:
+        """Every target reached, in order, and collision-free."""
         return self.status is Status.REACHED and self.targets_reached == self.n_targets and self.collision_free
 
     @property
     def travel_distance_m(self) -> float:
+        """Length of the end-effector path [m]."""
         if len(self.ee_path) < 2:
             return 0.0
         return float(np.sum(np.linalg.norm(np.diff(self.ee_path, axis=0), axis=1)))
 
     @property
     def time_per_iteration_us(self) -> float | None:
-        """Median wall time of one timed iteration [us]; ``None`` when no step was an iteration of the VF loop
-        (a global path followed as it is: ``ompl``, ``hybrid``)."""
+        """Median wall time of one timed iteration [us].
+
+        ``None`` when no step was an iteration of the VF loop (a global path followed as it is: ``ompl``,
+        ``hybrid``).
+        """
         timed = self.step_times_s[self.step_times_s > 0.0] if len(self.step_times_s) else self.step_times_s
         return float(np.median(timed) * 1e6) if len(timed) else None

@@ -54,6 +54,7 @@ class Trace:
 
     @property
     def steps(self) -> int:
+        """Steps recorded (one fewer than states)."""
         return len(self.step_times_s)
 
     def start(self, q: np.ndarray) -> None:

@@ -52,7 +52,7 @@ import math
 import os
 import re
 import tarfile
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -220,9 +220,11 @@ class ProblemArchive:
         return list(self._families.get(family, []))
 
     def member(self, family: str, index: int, kind: str) -> str:
+        """The archive member name of one problem's scene or request."""
         return f"problems/{family}_{self.robot}/{kind}{index:04d}.yaml"
 
     def has(self, name: str) -> bool:
+        """Does the archive hold a member of this name?"""
         return self._member_name(name) is not None
 
     def _member_name(self, name: str) -> str | None:
@@ -367,20 +369,42 @@ def import_moveit(scene: str | Path | Mapping, request: str | Path | Mapping, ro
         raise _fail(rfile, "", "a MoveIt motion plan request (a mapping with start_state and goal_constraints)",
                     type(rdata).__name__)
 
-    # the robot's root at the origin: MoveIt's virtual joint must be the identity
     for data, file, key in ((sdata, sfile, "robot_state"), (rdata, rfile, "start_state")):
-        st = data.get(key) if isinstance(data, Mapping) else None
-        mdj = st.get("multi_dof_joint_state") if isinstance(st, Mapping) else None
-        tfs = mdj.get("transforms") if isinstance(mdj, Mapping) else None
-        for i, t in enumerate(tfs or []):
-            kp = f"{key}.multi_dof_joint_state.transforms[{i}]"
-            tr = _numbers(_get(t, "translation", file, kp), 3, file, f"{kp}.translation", "3 finite numbers")
-            rot = _numbers(_get(t, "rotation", file, kp), 4, file, f"{kp}.rotation", "4 finite numbers")
-            if max(abs(x) for x in tr) > 1e-9 or abs(abs(rot[3]) - 1.0) > 1e-9:
-                raise _fail(file, kp, "the identity (robot base at the origin; moving bases are not supported)",
-                            {"translation": tr, "rotation": rot})
+        _require_fixed_base(data, file, key)
+    obstacles = _obstacles(sdata, sfile)
+    start = _start(rdata, rfile, joints)
+    goal = _goal(rdata, rfile, joints)
 
-    # obstacles
+    if name is None:
+        name = Path(sfile.split(":")[-1]).stem if not sfile.startswith("<") else "moveit_problem"
+        name = name.replace("scene", "problem") if name.startswith("scene") else name
+    name = _NAME_RE.sub("_", name)[:200] or "moveit_problem"
+    return {
+        "name": name,
+        "description": description or f"MoveIt problem imported from {sfile} and {rfile}",
+        "robot": ref,
+        "start": start,
+        "obstacles": obstacles,
+        "targets": [{"configuration": [goal[j] for j in joints]}],
+    }
+
+
+def _require_fixed_base(data: Mapping, file: str, key: str) -> None:
+    """The robot's root at the origin: MoveIt's virtual joint (``key.multi_dof_joint_state``) must be the identity."""
+    st = data.get(key) if isinstance(data, Mapping) else None
+    mdj = st.get("multi_dof_joint_state") if isinstance(st, Mapping) else None
+    tfs = mdj.get("transforms") if isinstance(mdj, Mapping) else None
+    for i, t in enumerate(tfs or []):
+        kp = f"{key}.multi_dof_joint_state.transforms[{i}]"
+        tr = _numbers(_get(t, "translation", file, kp), 3, file, f"{kp}.translation", "3 finite numbers")
+        rot = _numbers(_get(t, "rotation", file, kp), 4, file, f"{kp}.rotation", "4 finite numbers")
+        if max(abs(x) for x in tr) > 1e-9 or abs(abs(rot[3]) - 1.0) > 1e-9:
+            raise _fail(file, kp, "the identity (robot base at the origin; moving bases are not supported)",
+                        {"translation": tr, "rotation": rot})
+
+
+def _obstacles(sdata: Mapping, sfile: str) -> list[dict]:
+    """The scene's collision objects as scenario obstacles (one per primitive)."""
     world = _get(sdata, "world", sfile, "", Mapping)
     cos = world.get("collision_objects") or []
     if not isinstance(cos, list):
@@ -388,68 +412,82 @@ def import_moveit(scene: str | Path | Mapping, request: str | Path | Mapping, ro
     obstacles: list[dict] = []
     used: set[str] = set()
     for i, co in enumerate(cos):
-        kp = f"world.collision_objects[{i}]"
-        if not isinstance(co, Mapping):
-            raise _fail(sfile, kp, "a collision object (a mapping)", type(co).__name__)
-        oid = _get(co, "id", sfile, kp)
-        if not isinstance(oid, (str, int)) or str(oid) == "":
-            raise _fail(sfile, f"{kp}.id", "a non-empty name", oid)
-        op = co.get("operation")
-        if op not in (None, 0, "ADD", "add"):
-            raise _fail(sfile, f"{kp}.operation", "ADD (0) or nothing", op)
-        for unsupported in ("meshes", "planes"):
-            if co.get(unsupported):
-                raise _fail(sfile, f"{kp}.{unsupported}", "no meshes or planes (only box, cylinder and sphere "
-                            "primitives are imported)", f"{len(co[unsupported])} {unsupported}")
-        hdr = co.get("header")
-        if isinstance(hdr, Mapping) and hdr.get("frame_id") not in (None, "", "world", "/world"):
-            raise _fail(sfile, f"{kp}.header.frame_id", "the world frame ('' or world)", hdr.get("frame_id"))
-        base = _pose(co["pose"], sfile, f"{kp}.pose") if co.get("pose") is not None else None
-        prims = co.get("primitives") or []
-        poses = co.get("primitive_poses") or []
-        if not isinstance(prims, list) or not isinstance(poses, list):
-            raise _fail(sfile, f"{kp}.primitives", "lists primitives and primitive_poses")
-        if len(prims) != len(poses):
-            raise _fail(sfile, f"{kp}.primitive_poses", f"one pose per primitive ({len(prims)})", len(poses))
-        for k, (pr, pp) in enumerate(zip(prims, poses)):
-            pkp = f"{kp}.primitives[{k}]"
-            ptype = _get(pr, "type", sfile, pkp)
-            if isinstance(ptype, int):  # shape_msgs/SolidPrimitive constants
-                ptype = {1: "box", 2: "sphere", 3: "cylinder", 4: "cone"}.get(ptype, ptype)
-            ptype = str(ptype).lower()
-            dims = _get(pr, "dimensions", sfile, pkp)
-            base_name = _NAME_RE.sub("_", str(oid))[:190] or "object"
-            oname = base_name if len(prims) == 1 else f"{base_name}_{k}"
-            j = 1
-            while oname in used:
-                oname, j = f"{base_name}_{k}_{j}", j + 1
-            used.add(oname)
-            ob: dict[str, Any] = {"name": oname, "type": ptype}
-            if ptype == "box":
-                ob["size"] = _numbers(dims, 3, sfile, f"{pkp}.dimensions",
-                                      "3 positive finite numbers (box full extents [m])", positive=True)
-            elif ptype == "cylinder":
-                h, r = _numbers(dims, 2, sfile, f"{pkp}.dimensions",
-                                "2 positive finite numbers (cylinder [height, radius] [m])", positive=True)
-                ob["radius"], ob["length"] = r, h
-            elif ptype == "sphere":
-                (r,) = _numbers(dims, 1, sfile, f"{pkp}.dimensions",
-                                "1 positive finite number (sphere [radius] [m])", positive=True)
-                ob["radius"] = r
-            else:
-                raise _fail(sfile, f"{pkp}.type", "a primitive type, one of: box, cylinder, sphere", ptype)
-            ppk = f"{kp}.primitive_poses[{k}]"
-            local = _pose(pp, sfile, ppk)
-            if base is None:  # as written (normalised by the scenario loader)
-                ob["position"] = [float(x) for x in pp["position"]]
-                ob["orientation"] = [float(x) for x in pp["orientation"]]
-            else:
-                w = base * local
-                ob["position"] = [float(x) for x in w.translation]
-                ob["orientation"] = _xyzw(w.rotation)
-            obstacles.append(ob)
+        obstacles += _collision_object(co, sfile, f"world.collision_objects[{i}]", used)
+    return obstacles
 
-    # start state
+
+def _collision_object(co: Any, sfile: str, kp: str, used: set[str]) -> list[dict]:
+    """One collision object's primitives as obstacles, named uniquely (``used``: the names taken)."""
+    if not isinstance(co, Mapping):
+        raise _fail(sfile, kp, "a collision object (a mapping)", type(co).__name__)
+    oid = _get(co, "id", sfile, kp)
+    if not isinstance(oid, (str, int)) or str(oid) == "":
+        raise _fail(sfile, f"{kp}.id", "a non-empty name", oid)
+    op = co.get("operation")
+    if op not in (None, 0, "ADD", "add"):
+        raise _fail(sfile, f"{kp}.operation", "ADD (0) or nothing", op)
+    for unsupported in ("meshes", "planes"):
+        if co.get(unsupported):
+            raise _fail(sfile, f"{kp}.{unsupported}", "no meshes or planes (only box, cylinder and sphere "
+                        "primitives are imported)", f"{len(co[unsupported])} {unsupported}")
+    hdr = co.get("header")
+    if isinstance(hdr, Mapping) and hdr.get("frame_id") not in (None, "", "world", "/world"):
+        raise _fail(sfile, f"{kp}.header.frame_id", "the world frame ('' or world)", hdr.get("frame_id"))
+    base = _pose(co["pose"], sfile, f"{kp}.pose") if co.get("pose") is not None else None
+    prims = co.get("primitives") or []
+    poses = co.get("primitive_poses") or []
+    if not isinstance(prims, list) or not isinstance(poses, list):
+        raise _fail(sfile, f"{kp}.primitives", "lists primitives and primitive_poses")
+    if len(prims) != len(poses):
+        raise _fail(sfile, f"{kp}.primitive_poses", f"one pose per primitive ({len(prims)})", len(poses))
+    out = []
+    base_name = _NAME_RE.sub("_", str(oid))[:190] or "object"
+    for k, (pr, pp) in enumerate(zip(prims, poses)):
+        oname = base_name if len(prims) == 1 else f"{base_name}_{k}"
+        j = 1
+        while oname in used:
+            oname, j = f"{base_name}_{k}_{j}", j + 1
+        used.add(oname)
+        ob = {"name": oname, **_primitive(pr, sfile, f"{kp}.primitives[{k}]")}
+        ppk = f"{kp}.primitive_poses[{k}]"
+        local = _pose(pp, sfile, ppk)
+        if base is None:  # as written (normalised by the scenario loader)
+            ob["position"] = [float(x) for x in pp["position"]]
+            ob["orientation"] = [float(x) for x in pp["orientation"]]
+        else:
+            w = base * local
+            ob["position"] = [float(x) for x in w.translation]
+            ob["orientation"] = _xyzw(w.rotation)
+        out.append(ob)
+    return out
+
+
+def _primitive(pr: Any, sfile: str, pkp: str) -> dict[str, Any]:
+    """A shape_msgs/SolidPrimitive as an obstacle's ``type`` and extents."""
+    ptype = _get(pr, "type", sfile, pkp)
+    if isinstance(ptype, int):  # shape_msgs/SolidPrimitive constants
+        ptype = {1: "box", 2: "sphere", 3: "cylinder", 4: "cone"}.get(ptype, ptype)
+    ptype = str(ptype).lower()
+    dims = _get(pr, "dimensions", sfile, pkp)
+    ob: dict[str, Any] = {"type": ptype}
+    if ptype == "box":
+        ob["size"] = _numbers(dims, 3, sfile, f"{pkp}.dimensions",
+                              "3 positive finite numbers (box full extents [m])", positive=True)
+    elif ptype == "cylinder":
+        h, r = _numbers(dims, 2, sfile, f"{pkp}.dimensions",
+                        "2 positive finite numbers (cylinder [height, radius] [m])", positive=True)
+        ob["radius"], ob["length"] = r, h
+    elif ptype == "sphere":
+        (r,) = _numbers(dims, 1, sfile, f"{pkp}.dimensions", "1 positive finite number (sphere [radius] [m])",
+                        positive=True)
+        ob["radius"] = r
+    else:
+        raise _fail(sfile, f"{pkp}.type", "a primitive type, one of: box, cylinder, sphere", ptype)
+    return ob
+
+
+def _start(rdata: Mapping, rfile: str, joints: Sequence[str]) -> list[float]:
+    """The request's start state, the planned joints in order [rad]."""
     st = _get(rdata, "start_state", rfile, "", Mapping)
     js = _get(st, "joint_state", rfile, "start_state", Mapping)
     names = _get(js, "name", rfile, "start_state.joint_state", list)
@@ -462,9 +500,11 @@ def import_moveit(scene: str | Path | Mapping, request: str | Path | Mapping, ro
     if missing:
         raise _fail(rfile, "start_state.joint_state.name", f"every planned joint ({', '.join(joints)})",
                     f"missing {', '.join(missing)}")
-    start = [given[j] for j in joints]
+    return [given[j] for j in joints]
 
-    # goal
+
+def _goal(rdata: Mapping, rfile: str, joints: Sequence[str]) -> dict[str, float]:
+    """The request's joint-space goal (its first constraint set), by joint name [rad]."""
     gcs = _get(rdata, "goal_constraints", rfile, "", list)
     if not gcs:
         raise _fail(rfile, "goal_constraints", "at least one goal constraint set")
@@ -484,19 +524,7 @@ def import_moveit(scene: str | Path | Mapping, request: str | Path | Mapping, ro
     if missing:
         raise _fail(rfile, "goal_constraints[0].joint_constraints",
                     f"a constraint for every planned joint ({', '.join(joints)})", f"missing {', '.join(missing)}")
-
-    if name is None:
-        name = Path(sfile.split(":")[-1]).stem if not sfile.startswith("<") else "moveit_problem"
-        name = name.replace("scene", "problem") if name.startswith("scene") else name
-    name = _NAME_RE.sub("_", name)[:200] or "moveit_problem"
-    return {
-        "name": name,
-        "description": description or f"MoveIt problem imported from {sfile} and {rfile}",
-        "robot": ref,
-        "start": start,
-        "obstacles": obstacles,
-        "targets": [{"configuration": [goal[j] for j in joints]}],
-    }
+    return goal
 
 
 def infer_robot(scene: Mapping, file: str = "<scene>") -> str:
@@ -550,7 +578,6 @@ def _same_file(a: Path, b: str | Path) -> bool:
 
 def _check_outputs(out: Path, robot_file: Path, inputs: list[str]) -> None:
     """``-o`` and the robot file beside it: new, or files import-moveit wrote, and none of the inputs."""
-
     for path, what in ((out, "the scenario file to write"), (robot_file, "the robot file written beside it")):
         if any(_same_file(path, i) for i in inputs) or any(path.resolve() == Path(i).resolve() for i in inputs):
             raise InputError("<command line>", "-o", f"{what}: not one of the inputs (the scene or the request)",

@@ -89,4 +89,5 @@ def trajectory_csv(robot: Robot, result: PlanResult) -> str:
 
 
 def metrics_json(metrics: dict) -> str:
+    """``metrics.json``'s text (no NaN or inf: those are ``null``)."""
     return json.dumps(metrics, indent=2, allow_nan=False) + "\n"

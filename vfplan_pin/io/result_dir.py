@@ -144,7 +144,7 @@ def write_result_dir(out_dir: Path, files: Mapping[str, str | bytes], flag: str 
 
 
 def out_path_arg(text: str) -> Path:
-    """argparse ``type=`` of an output flag: a path, refusing an empty one (``Path("")`` would be ``.``)."""
+    """Argparse ``type=`` of an output flag: a path, refusing an empty one (``Path("")`` would be ``.``)."""
     import argparse
 
     if not str(text).strip():
@@ -153,11 +153,12 @@ def out_path_arg(text: str) -> Path:
 
 
 def check_out_path(path: Path | str, flag: str = "--out") -> Path:
-    """Refuse an output path that can never be written: empty, ``.``, the working folder or one of its
-    parents, a filesystem root, or a path under a regular file.
+    """Refuse an output path that can never be written.
+
+    Empty, ``.``, the working folder or one of its parents, a filesystem root, or a path under a regular file.
 
     Raises:
-        OutputError: naming ``flag``.
+        vfplan_pin.errors.OutputError: naming ``flag``.
     """
     raw = str(path)
     if raw.strip() == "":
@@ -186,7 +187,7 @@ def check_out_file(path: Path | str, flag: str, ours: Callable[[bytes], bool], w
     recognises as vfplan's own (a header comment, a PNG's ``Software`` text).
 
     Raises:
-        OutputError: naming ``flag``: not a path of its own (:func:`check_out_path`), a folder, or a
+        vfplan_pin.errors.OutputError: naming ``flag``: not a path of its own (:func:`check_out_path`), a folder, or a
             file vfplan did not write.
     """
     p = check_out_path(path, flag)
@@ -216,7 +217,7 @@ def check_result_dir(out_dir: Path, flag: str = "--out") -> None:
     sub-folder, and it is refused: nothing is deleted).
 
     Raises:
-        OutputError: ``out_dir`` is not a path of its own (see :func:`check_out_path`), is a file, or
+        vfplan_pin.errors.OutputError: ``out_dir`` is not a path of its own (see :func:`check_out_path`), is a file, or
             is a folder that holds anything vfplan did not write there.
     """
     out_dir = check_out_path(out_dir, flag)

@@ -44,6 +44,7 @@ def robots_dir() -> Path:
 
 
 def robot_names() -> list[str]:
+    """The shipped robots, by name."""
     d = robots_dir()
     if not d.is_dir():
         return []
@@ -95,8 +96,11 @@ def _load_robot_cached(file: str, _mtime: int, explicit: bool) -> Robot:
 
 
 def _load_robot_file(f: Path, explicit: bool = True) -> Robot:
-    """``explicit``: the robot file was named by path (not by a shipped robot's name); only
-    then may its ``urdf:`` be an absolute path outside its folder."""
+    """Read a robot file.
+
+    ``explicit``: the robot file was named by path (not by a shipped robot's name); only then may its
+    ``urdf:`` be an absolute path outside its folder.
+    """
     src = str(f)
     root = Node(load_yaml(f, RobotError), src, "", RobotError)
     root.mapping({"name", "urdf", "srdf", "end_effector_frame", "vmax", "ellipsoids", "locked_joints",
@@ -179,8 +183,11 @@ def _load_robot_file(f: Path, explicit: bool = True) -> Robot:
 
 
 def _model_file(node: Node, robot_file: Path, explicit: bool, what: str) -> tuple[Path, list[str]]:
-    """A URDF or SRDF named by a robot file: ``example-robot-data:<path>``, a path inside the robot file's
-    folder, or (robot files named by path only) an absolute path.  Returns it and the mesh search folders."""
+    """A URDF or SRDF named by a robot file, and the mesh search folders.
+
+    ``example-robot-data:<path>``, a path inside the robot file's folder, or (robot files named by path
+    only) an absolute path.
+    """
     s = node.string()
     if s.startswith("example-robot-data:"):
         share = erd_share_dir()

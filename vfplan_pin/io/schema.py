@@ -76,8 +76,11 @@ def expanded_size(root: yaml.Node, limit: int = MAX_YAML_NODES) -> int:
 
 
 class _UniqueKeyLoader(yaml.SafeLoader):
-    """Safe YAML loader that rejects duplicate keys instead of silently overwriting, and documents
-    whose aliases expand to more than :data:`MAX_YAML_NODES` nodes."""
+    """Safe YAML loader that rejects duplicate keys and alias bombs.
+
+    Duplicate keys are refused instead of silently overwritten, and so are documents whose aliases expand
+    to more than :data:`MAX_YAML_NODES` nodes.
+    """
 
     def compose_document(self):
         node = super().compose_document()
@@ -161,6 +164,7 @@ class Node:
 
     # -- errors ---------------------------------------------------------
     def fail(self, expected: str, got: object = None) -> InputError:
+        """The error of this value: the file, the key path, what was expected and what was found."""
         return self.error(self.file, self.path, expected, got)
 
     def _child_path(self, key: str | int) -> str:
@@ -170,6 +174,7 @@ class Node:
 
     # -- mappings -------------------------------------------------------
     def mapping(self, allowed: set[str] | None = None) -> Node:
+        """This value as a mapping with string keys (only ``allowed`` ones, when given)."""
         if not isinstance(self.value, Mapping):
             raise self.fail("a mapping", _typename(self.value))
         for k in self.value:
@@ -187,6 +192,7 @@ class Node:
         return self
 
     def has(self, key: str) -> bool:
+        """Does this mapping have ``key``?"""
         return isinstance(self.value, Mapping) and key in self.value
 
     def __getitem__(self, key: str) -> Node:
@@ -196,18 +202,21 @@ class Node:
         return Node(self.value[key], self.file, self._child_path(key), self.error)
 
     def get(self, key: str) -> Node | None:
+        """The value at ``key``, or ``None`` if it is absent or empty."""
         self.mapping()
         if key not in self.value or self.value[key] is None:
             return None
         return Node(self.value[key], self.file, self._child_path(key), self.error)
 
     def items(self) -> Iterator[tuple[str, Node]]:
+        """The mapping's keys and values, each value as a node."""
         self.mapping()
         for k, v in self.value.items():
             yield k, Node(v, self.file, self._child_path(k), self.error)
 
     # -- sequences ------------------------------------------------------
     def sequence(self, min_len: int = 0, max_len: int | None = None) -> list[Node]:
+        """This value as a list of nodes, of ``min_len`` to ``max_len`` items."""
         if not isinstance(self.value, (list, tuple)):
             raise self.fail("a list", _typename(self.value))
         if len(self.value) < min_len:
@@ -218,6 +227,7 @@ class Node:
 
     # -- scalars --------------------------------------------------------
     def string(self, choices: tuple[str, ...] | None = None) -> str:
+        """This value as a non-empty string (one of ``choices``, when given)."""
         if not isinstance(self.value, str) or not self.value:
             raise self.fail("a non-empty string", _typename(self.value))
         if choices is not None and self.value not in choices:
@@ -225,6 +235,7 @@ class Node:
         return self.value
 
     def boolean(self) -> bool:
+        """This value as a boolean."""
         if not isinstance(self.value, bool):
             raise self.fail("true or false", _typename(self.value))
         return self.value
@@ -237,6 +248,7 @@ class Node:
         positive: bool = False,
         what: str = "a finite number",
     ) -> float:
+        """This value as a finite number, within the bounds given."""
         v = self.value
         if not _is_number(v) or not math.isfinite(float(v)):
             raise self.fail(what, v if _is_number(v) else _typename(v))
@@ -250,6 +262,7 @@ class Node:
         return v
 
     def integer(self, *, min_value: int | None = None, max_value: int | None = None) -> int:
+        """This value as an integer, within the bounds given."""
         v = self.value
         if isinstance(v, bool) or not isinstance(v, int):
             raise self.fail("an integer", v if _is_number(v) else _typename(v))

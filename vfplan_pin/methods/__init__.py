@@ -1,0 +1,1 @@
+"""The planning methods (each named in :data:`vfplan_pin.registry.METHODS`) and the online loop."""

@@ -179,6 +179,7 @@ class ArmArmChecker:
 
     @property
     def n_pairs(self) -> int:
+        """Number of arm-arm geometry pairs checked."""
         return len(self._functors)
 
     def _place(self, qs: Sequence[np.ndarray]) -> None:
@@ -198,8 +199,11 @@ class ArmArmChecker:
         return self.pair_bounds(qs)[0]
 
     def pair_bounds(self, qs: Sequence[np.ndarray]) -> tuple[ArmArmClearance, np.ndarray]:
-        """:meth:`clearance` at ``qs`` and a lower bound [m] of every pair's distance (exact for each pair
-        measured, its bounding spheres' gap for the others, which is no less than the least distance)."""
+        """:meth:`clearance` at ``qs`` and a lower bound [m] of every pair's distance.
+
+        Exact for each pair measured; its bounding spheres' gap for the others, which is no less than the
+        least distance.
+        """
         if not self._functors:
             return ArmArmClearance(math.inf, "", ""), np.zeros(0)
         self._place(qs)

@@ -121,16 +121,22 @@ def _sample_shape(geom, n: int, rng: np.random.Generator) -> np.ndarray:
 
 
 def _convex_hull(points: np.ndarray):
-    """Qhull's convex hull of ``points`` [m]: ``scipy.spatial`` is imported here, when a cover is fitted or
-    measured, not with the module (it takes about 0.3-0.9 s to import, more than any robot file needs)."""
+    """Qhull's convex hull of ``points`` [m].
+
+    ``scipy.spatial`` is imported here, when a cover is fitted or measured, not with the module (it takes
+    about 0.3-0.9 s to import, more than any robot file needs).
+    """
     from scipy.spatial import ConvexHull
 
     return ConvexHull(points)
 
 
 def _corners(geom) -> np.ndarray:
-    """Vertices of a box or hull, rims of a cylinder: an ellipsoid (convex) containing
-    them contains the whole shape (box, hull) or nearly (cylinder rims at 5 deg)."""
+    """Vertices of a box or hull, rims of a cylinder.
+
+    An ellipsoid (convex) containing them contains the whole shape (box, hull) or nearly (cylinder rims at
+    5 deg).
+    """
     if isinstance(geom, coal.Box):
         h = np.asarray(geom.halfSide, float)
         return np.array([[sx * h[0], sy * h[1], sz * h[2]] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
@@ -336,6 +342,7 @@ class CoverReport:
     fitted: bool = False
 
     def as_dict(self) -> dict:
+        """The report as plain data (tuples as lists), for JSON."""
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
 
 

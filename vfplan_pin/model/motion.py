@@ -175,13 +175,16 @@ class LinearMotion(Motion):
         _check_speeds(self, "LinearMotion.velocity", "LinearMotion.angular_velocity")
 
     def peak_speeds(self) -> tuple[float, float]:
+        """See :meth:`Motion.peak_speeds`."""
         return float(np.linalg.norm(self.velocity)), float(np.linalg.norm(self.angular_velocity))
 
     def displacement(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Motion.displacement`."""
         t = _check_time(t)
         return np.asarray(self.velocity) * t, pin.exp3(np.asarray(self.angular_velocity) * t)
 
     def twist(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Motion.twist`."""
         _check_time(t)
         return np.array(self.velocity), np.array(self.angular_velocity)
 
@@ -205,8 +208,12 @@ class SinusoidMotion(Motion):
     phase: float = 0.0
 
     def __post_init__(self) -> None:
-        """Raises: ConfigError: a bad amplitude, a period not in [MIN_PERIOD_S, MAX_MOTION_TIME_S], a bad phase,
-        a peak speed ``2 pi |A| / T`` above :data:`MAX_SPEED_M_S`."""
+        """Check the motion.
+
+        Raises:
+            ConfigError: a bad amplitude, a period not in [MIN_PERIOD_S, MAX_MOTION_TIME_S], a bad phase,
+                a peak speed ``2 pi |A| / T`` above :data:`MAX_SPEED_M_S`.
+        """
         object.__setattr__(self, "amplitude", _vec("SinusoidMotion.amplitude", self.amplitude, 3))
         if not (_real(self.period) and MIN_PERIOD_S <= float(self.period) <= MAX_MOTION_TIME_S):
             raise ConfigError("SinusoidMotion.period",
@@ -220,15 +227,18 @@ class SinusoidMotion(Motion):
         _check_speeds(self, "SinusoidMotion.period", "SinusoidMotion.period")
 
     def peak_speeds(self) -> tuple[float, float]:
+        """See :meth:`Motion.peak_speeds`."""
         return 2.0 * math.pi * float(np.linalg.norm(self.amplitude)) / self.period, 0.0
 
     def _angle(self, t: float) -> float:
         return 2.0 * math.pi * (_check_time(t) + self.phase) / self.period
 
     def displacement(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Motion.displacement`."""
         return np.asarray(self.amplitude) * math.sin(self._angle(t)), np.eye(3)
 
     def twist(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Motion.twist`."""
         omega = 2.0 * math.pi / self.period
         return np.asarray(self.amplitude) * (omega * math.cos(self._angle(t))), np.zeros(3)
 
@@ -325,6 +335,7 @@ class WaypointMotion(Motion):
         return lin, ang
 
     def peak_speeds(self) -> tuple[float, float]:
+        """See :meth:`Motion.peak_speeds`."""
         lin, ang = self._segment_speeds()
         return float(lin.max()), float(ang.max())
 
@@ -349,11 +360,13 @@ class WaypointMotion(Motion):
         return i, min(max((t - a) / (b - a), 0.0), 1.0), True
 
     def displacement(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Motion.displacement`."""
         i, s, _ = self._segment(t)
         p0, p1 = np.asarray(self.positions[i]), np.asarray(self.positions[i + 1])
         return p0 + s * (p1 - p0), pin.exp3(s * self._logs[i]) @ self._rotations[i]
 
     def twist(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Motion.twist`."""
         i, _, moving = self._segment(t)
         if not moving:
             return np.zeros(3), np.zeros(3)

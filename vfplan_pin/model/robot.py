@@ -112,6 +112,7 @@ class Robot:
 
     @property
     def nq(self) -> int:
+        """Number of planned joints."""
         return self.model.nq
 
     def ee_position(self, q: np.ndarray, data: pin.Data | None = None) -> np.ndarray:
@@ -121,6 +122,7 @@ class Robot:
         return data.oMi[self.ee_joint].act(self.ee_offset)
 
     def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
+        """Is ``q`` [rad] within the joint limits (to ``tol``)?"""
         q = np.asarray(q, float)
         return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
 

@@ -138,6 +138,7 @@ class PiecewiseLinearTrack:
         return min(max(i, 0), max(len(self.times) - 2, 0))
 
     def state(self, t: float, i: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Track.state`."""
         k = self._segment(t) if i is None else min(i, max(len(self.times) - 2, 0))
         if i is not None:
             return self.qs[i], (self.vel[k] if len(self.vel) else np.zeros(self.qs.shape[1]))
@@ -145,6 +146,7 @@ class PiecewiseLinearTrack:
         return self.qs[k] + s * (self.qs[k + 1] - self.qs[k]), self.vel[k]
 
     def velocity_bound(self, a: float, b: float, qd_a: np.ndarray, qd_b: np.ndarray) -> np.ndarray:
+        """See :meth:`Track.velocity_bound`."""
         return np.abs(self.vel[self._segment(0.5 * (a + b))])
 
 
@@ -214,8 +216,10 @@ def judge(times: Sequence[float] | np.ndarray,
         return full[i]
 
     def prove(a, b, ea, eb):
-        """Bisect ``[a, b]`` until proven clear or a contact is found: ``(contact time, pair)`` or
-        ``(None, the least proven bound)``."""
+        """Bisect ``[a, b]`` until proven clear or a contact is found.
+
+        Returns ``(contact time, pair)``, or ``(None, the least proven bound)``.
+        """
         low = math.inf
         stack = [(a, b, ea, eb)]
         while stack:

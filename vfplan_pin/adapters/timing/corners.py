@@ -90,8 +90,10 @@ def _polyline_distance(points: np.ndarray, poly: np.ndarray, chunk: int = 256) -
 
 
 def chord_deviation(path: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    """Per chord of the kept waypoints ``path[idx]``: the largest distance [rad] of the original waypoints
-    between its ends from it (0 for a chord between neighbours)."""
+    """Per chord of the kept waypoints ``path[idx]``: how far [rad] the waypoints between its ends are from it.
+
+    The largest distance of the original waypoints between the chord's ends (0 for a chord between neighbours).
+    """
     out = np.zeros(max(len(idx) - 1, 0))
     for k, (i, j) in enumerate(zip(idx[:-1], idx[1:], strict=True)):
         if j - i >= 2:

@@ -80,12 +80,15 @@ class TimingLimits:
 
     @property
     def nq(self) -> int:
+        """Number of joints."""
         return len(self.velocity)
 
     def scaled(self, velocity_scale: float = 1.0, acceleration_scale: float = 1.0) -> TimingLimits:
-        """These limits scaled like MoveIt's ``max_velocity_scaling_factor`` and
-        ``max_acceleration_scaling_factor`` (both in (0, 1]); jerk is scaled by
-        the acceleration factor, so the jerk ramps keep their duration."""
+        """These limits scaled like MoveIt's velocity and acceleration scaling factors.
+
+        As ``max_velocity_scaling_factor`` and ``max_acceleration_scaling_factor`` (both in (0, 1]); jerk
+        is scaled by the acceleration factor, so the jerk ramps keep their duration.
+        """
         vs = _scale("velocity_scale", velocity_scale)
         acs = _scale("acceleration_scale", acceleration_scale)
         src = self.source

@@ -227,9 +227,11 @@ class _Solver:
 
     def line(self, q0: np.ndarray, u: np.ndarray, length: float, v0: float, v1: float,
              scaled: tuple[float, float, float]) -> _Segment:
-        """Straight motion from ``q0`` along the unit direction ``u`` over ``length`` [rad], from speed ``v0``
-        to ``v1`` [rad/s] (zero acceleration at both ends), as one Ruckig DOF: the arc length along the chord,
-        with the chord's scaled limits ``scaled`` = (V, A, J) (exactly on the chord, time-optimal)."""
+        """Straight motion from ``q0`` along the unit direction ``u`` over ``length`` [rad], as one Ruckig DOF.
+
+        From speed ``v0`` to ``v1`` [rad/s] (zero acceleration at both ends): the arc length along the
+        chord, with the chord's scaled limits ``scaled`` = (V, A, J) (exactly on the chord, time-optimal).
+        """
         i1 = self.inp1
         i1.current_position, i1.current_velocity, i1.current_acceleration = [0.0], [float(v0)], [0.0]
         i1.target_position, i1.target_velocity, i1.target_acceleration = [float(length)], [float(v1)], [0.0]

@@ -54,9 +54,10 @@ def _time_rest(w: np.ndarray, solver: _Solver) -> list[_Segment]:
 
 
 def _time_blend(w: np.ndarray, solver: _Solver, deviation) -> list[_Segment]:
-    """Straight Ruckig segments along the chords, joined by jerk-limited corner blends
-    (:mod:`vfplan_pin.adapters.blend`); ``deviation``: how far each blend may pass from its corner [rad]
-    (a number or one per corner)."""
+    """Straight Ruckig segments along the chords, joined by jerk-limited corner blends (``adapters.blend``).
+
+    ``deviation``: how far each blend may pass from its corner [rad] (a number or one per corner).
+    """
     if len(w) < 3:
         return _time_rest(w, solver)
     geo = corner_geometry(w, solver.vmax, solver.amax, solver.jmax)
@@ -118,9 +119,11 @@ def _clearance(checker, q: np.ndarray, margin: float, stop_early: bool) -> float
 
 
 def _collides(checker, q: np.ndarray, margin: float) -> bool:
-    """Does any sample come within ``margin`` [m] (touch, for 0)?  Coal's boolean queries through the broad
-    phase when the checker has them (:meth:`~vfplan_pin.model.collision.CollisionChecker.in_collision`),
-    distances otherwise."""
+    """Does any sample come within ``margin`` [m] (touch, for 0)?
+
+    Coal's boolean queries through the broad phase when the checker has them
+    (:meth:`~vfplan_pin.model.collision.CollisionChecker.in_collision`), distances otherwise.
+    """
     test = getattr(checker, "in_collision", None)
     if test is None:
         return _clearance(checker, q, margin, stop_early=True) <= margin
@@ -272,8 +275,11 @@ def time_path(path, limits: TimingLimits, *, rate_hz: float = 250.0, checker=Non
 
 
 def _waypoint_times(segments: list[_Segment], knots: np.ndarray, kind: str, n: int) -> np.ndarray:
-    """When each waypoint is reached: rest-to-rest, the segment joins; a blend, the middle of its blend
-    (a corner passed at rest, where two chords meet)."""
+    """When each waypoint is reached.
+
+    Rest-to-rest: the segment joins; a blend: the middle of its blend (a corner passed at rest, where two
+    chords meet).
+    """
     if kind != "blend" or n < 3:
         return knots.copy()
     out = [0.0]

@@ -80,6 +80,7 @@ class TimedTrajectory:
 
     @property
     def nq(self) -> int:
+        """Number of joints."""
         return int(self.q.shape[1])
 
     @property
@@ -122,8 +123,10 @@ class TimedTrajectory:
         return {"max_velocity_ratio": rv, "max_acceleration_ratio": ra, "max_jerk_ratio": rj}
 
     def path_deviation(self, path: np.ndarray, rate_hz: float = 0.0) -> float:
-        """Distance [rad] between this trajectory and the polyline of ``path``, both ways
-        (:func:`path_deviation`), at ``rate_hz`` (default :data:`LIMIT_CHECK_RATE_HZ`)."""
+        """Distance [rad] between this trajectory and the polyline of ``path``, both ways (:func:`path_deviation`).
+
+        Sampled at ``rate_hz`` (default :data:`LIMIT_CHECK_RATE_HZ`).
+        """
         return path_deviation(self, path, rate_hz or LIMIT_CHECK_RATE_HZ)
 
     def limit_check(self, limits: TimingLimits, rate_hz: float = 0.0) -> dict:
@@ -194,8 +197,11 @@ def limit_check(traj: TimedTrajectory, limits: TimingLimits, rate_hz: float = LI
 
 
 def path_deviation(traj: TimedTrajectory, path, rate_hz: float = LIMIT_CHECK_RATE_HZ) -> float:
-    """Distance [rad, joint space] between the timed path, sampled at ``rate_hz``, and the planned ``path``,
-    both ways (the largest of: a sample to the planned polyline, a planned waypoint to the samples)."""
+    """Distance [rad, joint space] between the timed path, sampled at ``rate_hz``, and the planned ``path``.
+
+    Both ways: the largest of a sample's distance to the planned polyline and a planned waypoint's to the
+    samples.
+    """
     path = _dedupe(np.asarray(path, dtype=float))
     t = np.union1d(_grid(traj.duration_s, rate_hz), np.concatenate([traj._knots, traj.waypoint_times_s])
                    if traj._segments else [])  # and the joins and the corners
