@@ -13,6 +13,7 @@
     .venv/bin/python -m benchmarks startup [...]     # start-up time against `import numpy`; --compile (startup.py)
     .venv/bin/python -m benchmarks qp [...]          # the safety layer's QP solvers on recorded cycles (qp_solvers.py)
     .venv/bin/python -m benchmarks safety [...]      # vf with and without the safety layer, and NEO (safety_layer.py)
+    .venv/bin/python -m benchmarks tune [...]        # the online defaults, tuned on seed-1 problems (tune_online.py)
 
 Run from the repository root.  Everything after the benchmark's name goes to
 that benchmark (``python -m benchmarks mbm --help``).
@@ -48,6 +49,7 @@ SCRIPTS = {
     "startup": ("startup", "start-up of import vfplan_pin, vfplan --help and validate against import numpy"),
     "qp": ("qp_solvers", "the safety layer's QP solvers (proxsuite, daqp) on recorded cycles"),
     "safety": ("safety_layer", "the safety layer: vf with and without it, and NEO, on moving obstacles"),
+    "tune": ("tune_online", "vfplan run's online defaults tuned on problems the dynamic benchmark does not report"),
 }
 
 
@@ -195,6 +197,7 @@ COMMANDS = {
     "startup": SCRIPTS["startup"][1],
     "qp": SCRIPTS["qp"][1],
     "safety": SCRIPTS["safety"][1],
+    "tune": SCRIPTS["tune"][1],
     "soak": "random problems, every robot and method, independent dense checks",
 }
 

@@ -45,6 +45,12 @@ __all__ = [
     "PlannerConfig",
     "TimingOptions",
     "OnlineOptions",
+    "PROFILES",
+    "DEFAULT_PROFILE",
+    "PROFILE_FIELDS",
+    "ER_MODE_NAMES",
+    "QP_SOLVER_NAMES",
+    "profile_planner",
     "METHOD_NAMES",
     "TIMING_METHODS",
     "PAPER_DAMPING_TIME",
@@ -290,47 +296,141 @@ class TimingOptions:
         check_params(self)
 
 
+#: The online run's profiles (``OnlineOptions.profile``, ``vfplan run --profile``): each gives the value of
+#: every profile field of :class:`OnlineOptions` left unset (``None``) and of every planner constant a
+#: scenario's ``planner:`` block does not set (:func:`profile_planner`; dotted paths of
+#: :class:`PlannerConfig`).  ``online`` is the configuration that won the tuning runs (README, "Moving
+#: obstacles"); ``paper`` the paper's field constants (Kf 100 N < Katt 200 N) and ``vfplan run`` as it was
+#: before the safety layer (time scale 3, no look-ahead, Er from ``|v_rel|``, HaltGuard).
+PROFILES: dict[str, dict[str, dict[str, object]]] = {
+    "online": {"online": {"time_scale": 4.0, "extrapolate_s": 0.5, "safety": True, "er_mode": "approach"},
+               "planner": {"field.k_f": 300.0, "attraction.k_att": 100.0}},
+    "paper": {"online": {"time_scale": 3.0, "extrapolate_s": 0.0, "safety": False, "er_mode": "magnitude"},
+              "planner": {}},
+}
+#: The profile ``vfplan run`` uses when none is named.
+DEFAULT_PROFILE = "online"
+#: The ``online:`` fields a profile sets when they are left unset.
+PROFILE_FIELDS = ("time_scale", "extrapolate_s", "safety", "er_mode")
+#: Er of eq (10) among moving obstacles (:data:`vfplan_pin.forces.ellipsoid_force.ER_MODES`; a test keeps
+#: them equal).
+ER_MODE_NAMES = ("approach", "magnitude", "paper")
+#: The safety layer's QP solvers (:data:`vfplan_pin.adapters.qp.SOLVERS`; a test keeps them equal).
+QP_SOLVER_NAMES = ("daqp", "proxsuite")
+
+
+def profile_planner(profile: str, planner: PlannerConfig, chosen: frozenset[str] | None) -> PlannerConfig:
+    """``planner`` with ``profile``'s constants on every field not in ``chosen``.
+
+    Args:
+        profile: A name of :data:`PROFILES`.
+        planner: The planner parameters (a scenario's: its file's values, the defaults elsewhere).
+        chosen: The dotted field paths the scenario's ``planner:`` block set (``field.k_f``; a whole
+            nested object's name covers its fields); ``None``: every field was chosen (``planner``
+            is used as it is).
+
+    Raises:
+        ConfigError: an unknown profile.
+    """
+    if profile not in PROFILES:
+        raise ConfigError("OnlineOptions.profile", f"one of {', '.join(PROFILES)}", profile)
+    if chosen is None:
+        return planner
+    out = planner
+    for path, value in PROFILES[profile]["planner"].items():
+        parts = path.split(".")
+        if any(".".join(parts[:i]) in chosen for i in range(1, len(parts) + 1)):
+            continue
+        out = _with_path(out, parts, value)
+    return out
+
+
+def _with_path(obj, parts: list[str], value):
+    if len(parts) == 1:
+        return dataclasses.replace(obj, **{parts[0]: value})
+    return dataclasses.replace(obj, **{parts[0]: _with_path(getattr(obj, parts[0]), parts[1:], value)})
+
+
 @dataclass(frozen=True, kw_only=True)
 class OnlineOptions:
     """How ``vfplan run`` runs (:func:`vfplan_pin.methods.online.run_online`).
 
+    The fields of :data:`PROFILE_FIELDS` default to ``None``: the value of the named ``profile``
+    (:data:`PROFILES`), filled in when the object is made (so they are never ``None`` after).
+    ``dataclasses.replace`` keeps them; ``OnlineOptions(profile=...)`` takes a profile's.
+
     Attributes:
+        profile: ``online`` (default: the configuration that won the tuning runs) or ``paper``
+            (the paper's constants); also supplies the planner constants a scenario's ``planner:``
+            does not set (:func:`profile_planner`).
         rate_hz: Control rate [Hz] (one VF step and one Ruckig update per cycle).
         duration_s: Simulated time [s], at least one control period; the arm holds the goal once reached.
         predict_s: Let the field also see each moving obstacle this far ahead [s], from its known
             motion (0: only now).
         extrapolate_s: Let the field also see each moving obstacle where its present twist would take
             it in this time [s]: a constant-velocity guess from the sensor's view now (0: none).
-            At most one of ``predict_s`` and ``extrapolate_s``.
+            At most one of ``predict_s`` and ``extrapolate_s`` (a profile's look-ahead yields to a
+            ``predict_s`` that is set).
         check_rate_hz: Rate of the space-time Coal check [Hz] (a whole multiple of ``rate_hz``).
-        guard: Scale the desired velocity down to stop 1 cm short of the static scene or the arm
-            itself (:class:`~vfplan_pin.engine.online.HaltGuard`, as MoveIt Servo does).
+        guard: Without the safety layer: scale the desired velocity down to stop 1 cm short of the
+            static scene or the arm itself (:class:`~vfplan_pin.engine.online.HaltGuard`, as MoveIt
+            Servo does).
         replan_stall_s: When the end-effector has come no closer than
-            :data:`~vfplan_pin.methods.online.REPLAN_PROGRESS_M` to its target for this long [s],
+            :data:`~vfplan_pin.methods.online_loop.REPLAN_PROGRESS_M` to its target for this long [s],
             plan globally from the current command (the hybrid's replanning); 0: never.
         time_scale: Seconds of eq (15)'s pseudo-time per second of real time: each cycle
             integrates eq (15) over ``time_scale / rate_hz`` (at most 10 s) and the arm does that
             step in one period (V_max of eq (10) is scaled alike).
         velocity_scale: Fraction of the robot's velocity limits, (0, 1].
         acceleration_scale: Fraction of the robot's acceleration and jerk limits, (0, 1].
+        safety: Project each cycle's joint velocity onto the safety layer's constraints
+            (:mod:`vfplan_pin.engine.safety`: velocity dampers against every obstacle, the arm itself
+            and the other arms, joint limits) before the filter, which then brakes each joint on its
+            own (Ruckig's ``synchronization="none"``, as the layer's stopping distances assume); it
+            replaces the guard.
+        qp_solver: The layer's QP solver (:data:`QP_SOLVER_NAMES`; DAQP measured faster).
+        er_mode: Er of eq (10) among moving obstacles: ``approach`` (the relative velocity's component
+            towards the obstacle, 0 when receding), ``magnitude`` (``|v_rel|``) or ``paper`` (the
+            end-effector's own speed).
+        moving_di_m: The dampers' influence distance d_i for moving obstacles and other arms [m].
+        moving_ds_m: Their stopping distance d_s [m] (the clearance kept, before the braking margin).
+        moving_xi_m_s: Their gain xi [m/s] (the approach speed allowed at d = d_i).
     """
 
+    profile: str = param(DEFAULT_PROFILE, choices=tuple(PROFILES))
     rate_hz: float = param(250.0, gt=0.0, le=10_000.0, unit="Hz")
     duration_s: float = param(10.0, gt=0.0, le=MAX_ONLINE_DURATION_S, unit="s")
     predict_s: float = param(0.0, ge=0.0, le=10.0, unit="s")
-    extrapolate_s: float = param(0.0, ge=0.0, le=10.0, unit="s")
+    extrapolate_s: float = param(None, kind="number", ge=0.0, le=10.0, unit="s")
     check_rate_hz: float = param(1000.0, gt=0.0, le=100_000.0, unit="Hz")
     guard: bool = param(True)
     replan_stall_s: float = param(0.0, ge=0.0, le=600.0, unit="s")
-    time_scale: float = param(3.0, gt=0.0, le=1000.0)
+    time_scale: float = param(None, kind="number", gt=0.0, le=1000.0)
     velocity_scale: float = param(1.0, gt=0.0, le=1.0)
     acceleration_scale: float = param(1.0, gt=0.0, le=1.0)
+    safety: bool = param(None, kind="boolean")
+    qp_solver: str = param("daqp", choices=QP_SOLVER_NAMES)
+    er_mode: str = param(None, kind="string", choices=ER_MODE_NAMES)
+    moving_di_m: float = param(0.3, gt=0.0, le=2.0, unit="m")
+    moving_ds_m: float = param(0.05, ge=0.0, lt=1.0, unit="m")
+    moving_xi_m_s: float = param(1.0, gt=0.0, le=10.0, unit="m/s")
 
     def __post_init__(self) -> None:
+        check_params(self)
+        prof = PROFILES[self.profile]["online"]
+        for name in PROFILE_FIELDS:
+            if getattr(self, name) is None:
+                value = prof[name]
+                if name == "extrapolate_s" and self.predict_s > 0:
+                    value = 0.0  # the profile's look-ahead yields to a prediction asked for
+                object.__setattr__(self, name, value)
         check_params(self)
         if self.predict_s > 0 and self.extrapolate_s > 0:
             raise ConfigError("OnlineOptions.extrapolate_s", "0 when predict_s is set (one ghost per obstacle)",
                               self.extrapolate_s)
+        if not self.moving_di_m > self.moving_ds_m:
+            raise ConfigError("OnlineOptions.moving_di_m", f"an influence distance > moving_ds_m = "
+                              f"{self.moving_ds_m:g} m", self.moving_di_m)
         ratio = self.check_rate_hz / self.rate_hz
         if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-9:
             raise ConfigError("OnlineOptions.check_rate_hz",

@@ -43,7 +43,7 @@ from vfplan_pin.engine.build import build_engine
 from vfplan_pin.engine.online import COST_PARTS, HaltGuard, OnlineStepper
 from vfplan_pin.engine.problem import Problem
 from vfplan_pin.engine.result import PlanResult, Status
-from vfplan_pin.engine.safety import QPSolver, SafetyLayer, SafetyParams, build_safety_layer
+from vfplan_pin.engine.safety import DamperParams, QPSolver, SafetyLayer, SafetyParams, build_safety_layer
 from vfplan_pin.engine.trace import Trace, result_from_trace
 from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces.ellipsoid_force import EllipsoidFieldForce
@@ -194,7 +194,7 @@ class OnlineResult:
 
 def run_online(problem: Problem, options: OnlineOptions | None = None,
                config: PlannerConfig | None = None, *, safety: SafetyParams | None = None,
-               qp_solver: str | QPSolver | None = None, er_mode: str = "magnitude") -> OnlineResult:
+               qp_solver: str | QPSolver | None = None, er_mode: str | None = None) -> OnlineResult:
     """Run the arm of ``problem`` online through its moving scene (see the module docstring).
 
     Args:
@@ -211,6 +211,11 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
         er_mode: Er of eq (10) among moving obstacles (:data:`vfplan_pin.forces.ellipsoid_force.ER_MODES`).
     """
     opt = options or OnlineOptions()
+    if safety is None and opt.safety:
+        safety = safety_params(opt)
+    er_mode = er_mode or opt.er_mode
+    if qp_solver is None:
+        qp_solver = opt.qp_solver
     robot = problem.robot
     check_motions([ob.spec for ob in problem.obstacles], opt)
     period = opt.period_s
@@ -382,6 +387,12 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
                                **({"guard_halts": guard.halts, "guard_slowdowns": guard.slowdowns}
                                   if guard is not None else {}),
                                **(_layer_extra(layer, layer_cost) if layer is not None else {})})
+
+
+def safety_params(opt: OnlineOptions) -> SafetyParams:
+    """The safety layer's constants of ``opt``: its moving-obstacle dampers (also the other arms')."""
+    moving = DamperParams(di=opt.moving_di_m, ds=opt.moving_ds_m, xi=opt.moving_xi_m_s, max_margin=opt.moving_di_m)
+    return SafetyParams(moving=moving, arms=moving)
 
 
 def _layer_extra(layer: SafetyLayer, cost: np.ndarray) -> dict:
