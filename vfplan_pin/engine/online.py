@@ -41,21 +41,22 @@ from vfplan_pin.forces.arguments import number, vector
 
 __all__ = ["OnlineStepper", "CycleCost", "COST_PARTS", "HaltGuard"]
 
-#: The parts of a cycle's cost, in order (seconds each).
-COST_PARTS = ("scene", "kinematics", "distances", "forces", "dynamics", "filter", "guard")
+#: The parts of a cycle's cost, in order (seconds each): moving the scene (and the ghosts of a look-ahead);
+#: the stepper's kinematics, distances, forces and eq (15) dynamics; the command filter; HaltGuard; the
+#: safety layer (its kinematics, rows and QP); the other arms' capsules (several arms); and the rest of
+#: the cycle's wall time (the loop's own bookkeeping), so that the parts add up to the cycle.
+COST_PARTS = ("scene", "kinematics", "distances", "forces", "dynamics", "filter", "guard", "safety", "arms",
+              "other")
 
 
 @dataclass
 class CycleCost:
-    """Wall time of one cycle's parts [s] (``scene``, ``filter`` and ``guard`` are filled by the caller)."""
+    """Wall time of one cycle's stepper parts [s] (the loop measures the other parts of :data:`COST_PARTS`)."""
 
-    scene: float = 0.0
     kinematics: float = 0.0
     distances: float = 0.0
     forces: float = 0.0
     dynamics: float = 0.0
-    filter: float = 0.0
-    guard: float = 0.0
 
 
 class HaltGuard:

@@ -1,23 +1,15 @@
 """Several arms online in one cell (``vfplan run`` on a scenario with ``arms:``): all stepped in the same cycle.
 
-Each control cycle of period T (simulated real time t = k T), for arms A, B, ...:
-
-1. the scene's obstacles are moved, in place, to where they are at t (one
-   :class:`~vfplan_pin.model.scene_motion.MovingScene`, shared: every arm's
-   field hears of the moves and reads the twists);
-2. every arm's links are moved, in place, to where that arm is at t: the
-   capsules along its ellipsoid covers (:class:`~vfplan_pin.model.arms.ArmCapsules`,
-   from its kinematics at its commanded (q, qd)), which are moving obstacles
-   for every other arm's field, with their twists (Er of eq (10) relative to the
-   other arm's link);
-3. one virtual-force step per arm at its commanded state
-   (:class:`~vfplan_pin.engine.online.OnlineStepper`, eq (15));
-4. one Ruckig online update per arm
-   (:class:`~vfplan_pin.adapters.online_filter.OnlineFilter`).
-
-All arms see each other at the same t (steps 2-3 read the state at the start
-of the cycle), so the order of the arms does not matter.  No Coal object or
-Pinocchio Data is allocated per cycle.
+The loop is the one driver of every online run (:mod:`~vfplan_pin.methods.online_loop`,
+one arm being N = 1): every arm's field also sees every other arm's ellipsoid covers as
+moving capsules (:class:`~vfplan_pin.model.arms.ArmCapsules`, with their twists, Er of
+eq (10) relative to the other arm's link); with the safety layer, every other arm is a
+set of damper pairs like any obstacle
+(:class:`~vfplan_pin.engine.safety.dampers.ArmDamper`: its witness points move at that
+arm's commanded ``J qd``).  Every option applies to every arm (look-ahead, Er mode, the
+layer or the guard, the limit scales); ``replan_stall_s`` is refused (its global plan
+would not see the other arms).  All arms see each other at the same t, so the order of
+the arms does not matter.
 
 After the run, the judge, at ``check_rate_hz`` (Coal, exact): each arm at t
 against the scene at t, self-collision included (the arm's own
@@ -27,40 +19,34 @@ geometry of each arm against every one of each other arm
 (:class:`~vfplan_pin.model.arms.ArmArmChecker`; meshes as their convex hulls,
 conservative).  A touch at any sampled time is status ``collision`` with its
 time and pair (``arm:link`` vs ``arm:link`` or an obstacle).
-
-Not done here: ``predict_s`` > 0 (the ghosts of the one-arm run) is refused.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from vfplan_pin.adapters.online_filter import OnlineFilter, RuckigTrack
-from vfplan_pin.adapters.timing import TimingLimits
+from vfplan_pin.adapters.online_filter import RuckigTrack
 from vfplan_pin.config import OnlineOptions, PlannerConfig
-from vfplan_pin.engine.build import build_engine
-from vfplan_pin.engine.online import COST_PARTS, OnlineStepper
-from vfplan_pin.engine.problem import Problem
-from vfplan_pin.engine.result import Status, Target
-from vfplan_pin.errors import ConfigError
-from vfplan_pin.forces.ellipsoid_force import EllipsoidFieldForce
-from vfplan_pin.forces.proximity import ObstacleProximity
+from vfplan_pin.engine.online import COST_PARTS
+from vfplan_pin.engine.result import Status
+from vfplan_pin.engine.safety import SafetyParams
 from vfplan_pin.io.multi_arm import MultiProblem
-from vfplan_pin.methods.online import check_motions, warm_up
-from vfplan_pin.model.arms import ArmArmChecker, ArmCapsules
+from vfplan_pin.methods.online import check_motions, obstacle_poses, online_config, safety_params
+from vfplan_pin.methods.online_loop import drive
+from vfplan_pin.model.arms import ArmArmChecker
 from vfplan_pin.model.collision import geometry_reach
 from vfplan_pin.model.scene_motion import MovingScene
 from vfplan_pin.model.space_time import PiecewiseLinearTrack, SpaceTime, Track, judge, space_time_check
 
 __all__ = ["ArmRun", "MultiOnlineResult", "run_online_multi", "arm_arm_check", "MULTI_COST_PARTS"]
 
-#: The parts of a multi-arm cycle's cost, in order (seconds each; the arms' parts summed over the arms).
-MULTI_COST_PARTS = ("scene", "arm_obstacles") + COST_PARTS[1:6]  # no guard for several arms
+#: The parts of a multi-arm cycle's cost, in order (seconds each; the arms' parts summed over the arms): the
+#: one driver's (:data:`~vfplan_pin.engine.online.COST_PARTS`; ``arms`` moves the arms' capsules).
+MULTI_COST_PARTS = COST_PARTS
 
 
 def arm_arm_check(checker: ArmArmChecker, times: np.ndarray, qs: list[np.ndarray],
@@ -125,6 +111,7 @@ class ArmRun:
     n_targets: int
     at_goal_at_end: bool
     tolerance_m: float = 0.0
+    extra: dict = field(default_factory=dict)
 
     @property
     def status(self) -> Status:
@@ -202,7 +189,7 @@ class MultiOnlineResult:
                               "reached_once": a.time_to_goal_s is not None,
                               "targets_reached": a.targets_reached, "targets": a.n_targets,
                               "final_error_m": fin(a.final_error_m), "at_goal_at_end": a.at_goal_at_end,
-                              **st(a.check)} for a in self.arms},
+                              **st(a.check), **a.extra} for a in self.arms},
             "arm_arm": st(self.arm_arm),
             "check_rate_hz": self.options.check_rate_hz,
             "check_samples": self.arm_arm.samples,
@@ -219,167 +206,47 @@ class MultiOnlineResult:
         }
 
 
-class _Arm:
-    """One arm's loop state: its capsules (obstacles for the others), field, stepper, filter, records."""
-
-    others: list[_Arm]
-    offsets: list[int]
-    twists: np.ndarray
-    prox: ObstacleProximity
-    limits: TimingLimits
-    targets: list[Target]
-    stepper: OnlineStepper
-    filt: OnlineFilter
-    Q: np.ndarray
-    QD: np.ndarray
-    QDD: np.ndarray
-    fine: np.ndarray
-    fine_qd: np.ndarray
-    wanted: np.ndarray
-    track: RuckigTrack
-    t_goal: float | None
-    moved: list[int]
-
-    def __init__(self, name: str, problem: Problem, capsules: ArmCapsules):
-        self.name = name
-        self.problem = problem
-        self.robot = problem.robot
-        self.capsules = capsules
-
-
 def run_online_multi(problem: MultiProblem, options: OnlineOptions | None = None,
-                     config: PlannerConfig | None = None) -> MultiOnlineResult:
-    """Run every arm of ``problem`` online in the same cycles (see the module docstring).
+                     config: PlannerConfig | None = None, *, safety: SafetyParams | None = None) -> MultiOnlineResult:
+    """Run every arm of ``problem`` online in the same cycles (the one driver,
+    :func:`~vfplan_pin.methods.online_loop.drive`; see the module docstring).
 
     Args:
         problem: A built multi-arm scenario.
-        options: Rate, duration, check rate, limit scales (``predict_s`` must be 0).
-        config: Field, attraction and dynamics parameters (default the scenario's; the ellipsoid
-            field whatever its ``method``).
+        options: As for one arm (every option applies to every arm; ``replan_stall_s`` must be 0).
+        config: Field, attraction and dynamics parameters, used as they are (default the scenario's,
+            with the profile's constants where its ``planner:`` leaves them free; the ellipsoid field
+            whatever its ``method``).
+        safety: The safety layer's constants (default from ``options``); given, the layer is on.
 
     Raises:
-        ConfigError: ``options.predict_s`` > 0 (not implemented for several arms).
+        ConfigError: ``options.replan_stall_s`` > 0 (its global plan would not see the other arms).
     """
     opt = options or OnlineOptions()
+    if safety is not None and not opt.safety:
+        opt = dataclasses.replace(opt, safety=True)
     check_motions([ob.spec for ob in problem.obstacles], opt)
-    if opt.predict_s > 0:
-        raise ConfigError("OnlineOptions.predict_s", "0 for a multi-arm scenario (no prediction there yet)",
-                          opt.predict_s)
     scenario = problem.scenario
-    period = opt.period_s
-    base = config or scenario.planner
-    cfg = base.replace(dynamics=dataclasses.replace(base.dynamics, dt=opt.time_scale * period))
+    cfg = online_config(scenario.planner, getattr(scenario, "planner_keys", None), opt, config)
     obstacles = problem.obstacles
-    n_scene = len(obstacles)
-    arms = [_Arm(name, p, ArmCapsules(name, p.robot, p.start)) for name, p in zip(problem.names, problem.arms)]
-    scene = MovingScene(obstacles)
-
-    # each arm's field: the scene, then every other arm's capsules (in arm order)
-    for a in arms:
-        others = [b for b in arms if b is not a]
-        a.others = others
-        a.offsets = []
-        field_obs = list(obstacles)
-        for b in others:
-            a.offsets.append(len(field_obs))
-            field_obs.extend(b.capsules.obstacles)
-        engine = build_engine(a.robot, field_obs, cfg, scenario.allowed_contacts, a.problem.checker,
-                              field=EllipsoidFieldForce)
-        fieldf = engine.assembly.field
-        assert isinstance(fieldf, EllipsoidFieldForce)  # built with field=EllipsoidFieldForce
-        a.twists = np.zeros((len(field_obs), 9))
-        a.twists[:n_scene] = scene.twists
-        fieldf.enable_relative_velocity(a.twists, vmax=opt.time_scale * float(a.robot.vmax))
-        a.prox = fieldf.proximity
-        a.limits = TimingLimits.for_robot(a.robot, opt.velocity_scale, opt.acceleration_scale)
-        start = np.asarray(a.problem.start, float)
-        a.targets = list(a.problem.targets)
-        a.stepper = OnlineStepper(engine, start, a.targets, period, np.asarray(a.limits.velocity),
-                                  np.asarray(a.limits.acceleration))
-        a.filt = OnlineFilter(a.limits, period, start)
-    for a in arms:
-        for b, off in zip(a.others, a.offsets):
-            a.twists[off:off + len(b.capsules.obstacles)] = b.capsules.twists
-        a.prox.obstacles_moved(list(range(n_scene, len(a.twists))))
-
-    class _SceneRelay:
-        """Passes the scene's moves and twists on to every arm's field."""
-
-        def obstacles_moved(self, indices) -> None:
-            for a in arms:
-                a.twists[:n_scene] = scene.twists
-                a.prox.obstacles_moved(indices)
-
-    scene.attach(_SceneRelay())
-    w0 = time.perf_counter()
-    for a in arms:  # before t = 0: nothing of it counts in a cycle
-        warm_up(a.stepper, a.filt, None, [scene], np.asarray(a.problem.start, float), a.targets, period, a.limits)
-        a.capsules.update(np.asarray(a.problem.start, float), np.zeros(a.robot.nq))
-    warm_s = time.perf_counter() - w0
-
-    n = int(round(opt.duration_s * opt.rate_hz))
-    sub = int(round(opt.check_rate_hz / opt.rate_hz))
-    for a in arms:
-        nq = a.robot.nq
-        a.Q, a.QD, a.QDD = np.empty((n + 1, nq)), np.zeros((n + 1, nq)), np.zeros((n + 1, nq))
-        a.Q[0] = a.problem.start
-        a.fine = np.empty((n * sub + 1, nq))
-        a.fine[0] = a.problem.start
-        a.fine_qd = np.zeros((n * sub + 1, nq))
-        a.wanted = np.zeros((n, nq))
-        a.t_goal = None
-        a.moved = list(range(n_scene, len(a.twists)))
-    cost = np.zeros((n, len(MULTI_COST_PARTS)))
-    wall = np.zeros(n)
-    clock = time.perf_counter
-    for k in range(n):
-        t = k * period
-        row = cost[k]
-        c0 = clock()
-        scene.update(t)
-        c1 = clock()
-        for b in arms:  # every arm's links where it is now (its commanded state at the start of the cycle)
-            b.capsules.update(b.filt.q, b.filt.qd)
-        for a in arms:
-            for b, off in zip(a.others, a.offsets):
-                a.twists[off:off + len(b.capsules.obstacles)] = b.capsules.twists
-            a.prox.obstacles_moved(a.moved)
-        c2 = clock()
-        row[0] = c1 - c0
-        row[1] = c2 - c1
-        qd_des = []
-        for a in arms:
-            qd_des.append(a.stepper.step(k, a.filt.q, a.filt.qd))
-            sc = a.stepper.cost
-            row[2] += sc.kinematics
-            row[3] += sc.distances
-            row[4] += sc.forces
-            row[5] += sc.dynamics
-        for a, qdd in zip(arms, qd_des):
-            f0 = clock()
-            a.filt.update(qdd)
-            row[6] += clock() - f0
-            a.wanted[k] = qdd
-            if a.stepper.reached and a.t_goal is None:
-                a.t_goal = t
-            a.Q[k + 1], a.QD[k + 1], a.QDD[k + 1] = a.filt.q, a.filt.qd, a.filt.qdd
-            at = k * sub
-            for j in range(1, sub):
-                a.fine[at + j], a.fine_qd[at + j] = a.filt.within_cycle_state(j * period / sub)
-            a.fine[at + sub] = a.filt.q
-            a.fine_qd[at + sub] = a.filt.qd
-        wall[k] = clock() - c0
+    run = drive(problem.names, problem.arms, obstacles, opt, [cfg] * len(problem.arms),
+                safety or safety_params(opt))
+    arms = run.arms
+    n, sub, period = run.n, run.sub, run.period
     times = np.arange(n + 1) * period
     fine_t = np.arange(n * sub + 1) * (period / sub)
     # the judge, after the loop
     runs: list[ArmRun] = []
+    tracks: list[Track] = []
     for a in arms:
         checker = a.problem.checker
         assert checker is not None  # build_problem builds it
         check_scene = MovingScene(obstacles)
         check_scene.attach(checker)
-        a.track = RuckigTrack(a.limits, period, (a.Q[:-1], a.QD[:-1], a.QDD[:-1]), a.wanted, a.fine, a.fine_qd)
-        st = space_time_check(checker, check_scene, fine_t, a.fine, a.track)
+        track = RuckigTrack(a.limits, period, (a.Q[:-1], a.QD[:-1], a.QDD[:-1]), a.wanted, a.fine, a.fine_qd,
+                            synchronization=a.synchronization)
+        tracks.append(track)
+        st = space_time_check(checker, check_scene, fine_t, a.fine, track)
         check_scene.update(0.0)
         st.min_pair = (f"{a.name}:{st.min_pair[0]}", _obstacle_or_link(a.name, st.min_pair[1], obstacles))
         if st.collision_pair is not None:
@@ -392,19 +259,11 @@ def run_online_multi(problem: MultiProblem, options: OnlineOptions | None = None
                            qdd=a.QDD, time_to_goal_s=a.t_goal, check=st, final_error_m=final_err,
                            targets_reached=reached_n, n_targets=len(a.targets),
                            at_goal_at_end=final_err <= float(a.targets[-1].tolerance),
-                           tolerance_m=float(a.targets[-1].tolerance)))
-    scene.update(0.0)
-    for a in arms:
-        a.capsules.update(np.asarray(a.problem.start, float), np.zeros(a.robot.nq))
+                           tolerance_m=float(a.targets[-1].tolerance), extra=a.extra()))
     aa = arm_arm_check(ArmArmChecker(problem.names, [a.robot for a in arms]), fine_t, [a.fine for a in arms],
-                       [a.track for a in arms])
+                       tracks)
     moving = [ob for ob in obstacles if ob.spec.motion is not None]
-    poses = np.zeros((len(moving), n + 1, 7))
-    for i, ob in enumerate(moving):
-        for k, t in enumerate(times):
-            p = ob.spec.pose_at(float(t))
-            poses[i, k, :3] = p.position
-            poses[i, k, 3:] = p.quaternion
+    poses = obstacle_poses(moving, times)
     hits = [(r.check.collision_time_s, r.check.collision_pair) for r in runs if r.check.collision_time_s is not None]
     if aa.collision_time_s is not None:
         hits.append((aa.collision_time_s, aa.collision_pair))
@@ -431,10 +290,11 @@ def run_online_multi(problem: MultiProblem, options: OnlineOptions | None = None
             opt.duration_s, ", ".join(f"{r.name} {r.final_error_m * 1000:.1f} mm from its target at the end"
                                       for r in missing))
     return MultiOnlineResult(status=status, message=msg, times=times, arms=runs, arm_arm=aa,
-                             obstacle_names=[ob.name for ob in moving], obstacle_poses=poses, cost_s=cost,
-                             cycle_wall_s=wall, period_s=period, options=opt,
+                             obstacle_names=[ob.name for ob in moving], obstacle_poses=poses, cost_s=run.cost,
+                             cycle_wall_s=run.cost.sum(axis=1), period_s=period, options=opt,
                              extra={"arm_obstacles": "capsules along each other arm's ellipsoid covers "
-                                                     "(radius the cover's minor semi-axis)", "warm_up_s": warm_s})
+                                                     "(radius the cover's minor semi-axis)", "warm_up_s": run.warm_s,
+                                    "field": {"k_f": cfg.field.k_f, "k_att": cfg.attraction.k_att}})
 
 
 def _obstacle_or_link(arm: str, name: str, obstacles) -> str:

@@ -90,7 +90,8 @@ def build_safety_layer(robot: Robot, obstacles: Sequence[Obstacle], solver: QPSo
                        velocity_limit: np.ndarray, acceleration_limit: np.ndarray, jerk_limit: np.ndarray,
                        period_s: float, twists: np.ndarray | None = None,
                        allowed_contacts: Iterable[tuple[str, str]] = (), others: Sequence[SafetyCycle] = (),
-                       params: SafetyParams | None = None, soft_solver: QPSolver | None = None) -> SafetyLayer:
+                       params: SafetyParams | None = None, soft_solver: QPSolver | None = None,
+                       cycle: SafetyCycle | None = None) -> SafetyLayer:
     """The safety layer of one arm (see the module docstring).
 
     Args:
@@ -105,9 +106,12 @@ def build_safety_layer(robot: Robot, obstacles: Sequence[Obstacle], solver: QPSo
         params: The constants.
         soft_solver: A second solver for the layer's soft QP when the dampers conflict (see
             :class:`~vfplan_pin.engine.safety.layer.SafetyLayer`).
+        cycle: The arm's cycle, made beforehand (several arms: each arm's is made first, so that every
+            other arm's :class:`ArmDamper` can read it); default a new one from the limits.
     """
     p = params or SafetyParams()
-    cycle = SafetyCycle(robot, velocity_limit, acceleration_limit, jerk_limit, period_s, p.latency_s)
+    if cycle is None:
+        cycle = SafetyCycle(robot, velocity_limit, acceleration_limit, jerk_limit, period_s, p.latency_s)
     members: list[SafetyLimit] = []
     if obstacles:  # one member for the scene (one pass over its pairs), the constants per obstacle
         members.append(ObstacleDamper(robot, obstacles, p.static, moving_params=p.moving, twists=twists,
