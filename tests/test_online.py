@@ -128,14 +128,19 @@ def test_run_reaches_and_checks_in_space_time():
     pb = build_problem(load_scenario(SCENARIOS / "dynamic_panda_walker.yaml"))
     walker = next(ob for ob in pb.obstacles if ob.spec.motion is not None)
     tf_ids = [id(tf) for tf in walker.transforms]
-    r = run_online(pb, OnlineOptions(duration_s=3.0))
+    r = run_online(pb, OnlineOptions(duration_s=4.0))
     m = r.metrics()
     assert m["status"] == "reached" and m["success"], m["message"]
-    assert m["time_to_goal_s"] is not None and m["time_to_goal_s"] < 3.0
-    assert m["check_samples"] == 3001  # 1 kHz over 3 s
+    assert m["time_to_goal_s"] is not None and m["time_to_goal_s"] < 4.0
+    assert m["check_samples"] == 4001  # 1 kHz over 4 s
     assert m["min_clearance_m"] > 0
-    assert set(m["cycle_cost_us"]) == {"scene", "kinematics", "distances", "forces", "dynamics", "filter", "guard"}
-    assert m["cycles"] == 750 and m["missed_cycles"] >= 0
+    assert set(m["cycle_cost_us"]) == {"scene", "kinematics", "distances", "forces", "dynamics", "filter", "guard",
+                                       "safety", "arms", "other"}
+    assert m["cycles"] == 1000 and m["missed_cycles"] >= 0
+    # the parts add up to the cycle; the default (online profile) runs the safety layer, not the guard
+    np.testing.assert_allclose(r.cost_s.sum(axis=1), r.cycle_s)
+    assert m["cycle_cost_us"]["safety"]["median"] > 0 and m["cycle_cost_us"]["guard"]["p99"] == 0
+    assert m["safety"]["cycles"] == 1000
     assert m["cycle_time_us"]["p99"] >= m["cycle_time_us"]["median"] > 0
     assert [id(tf) for tf in walker.transforms] == tf_ids  # moved in place, never rebuilt
     # the command keeps the velocity limits
@@ -168,8 +173,9 @@ def test_a_touch_is_status_collision_with_its_time_and_pair():
 
 def test_predict_adds_the_future_for_the_field_only():
     pb = build_problem(parse_scenario(_ram_scene(1.0), source="<ram>"))
-    r0 = run_online(pb, OnlineOptions(duration_s=1.0))
-    r1 = run_online(pb, OnlineOptions(duration_s=1.0, predict_s=0.5))
+    r0 = run_online(pb, OnlineOptions(duration_s=1.0, extrapolate_s=0.0))
+    r1 = run_online(pb, OnlineOptions(duration_s=1.0, predict_s=0.5))  # the profile's look-ahead yields to it
+    assert r1.options.extrapolate_s == 0.0
     assert r1.metrics()["predict_s"] == 0.5
     # the same judge: the obstacles at t, not the predicted ones
     assert r0.check.samples == r1.check.samples == 1001
@@ -178,16 +184,16 @@ def test_predict_adds_the_future_for_the_field_only():
 
 def test_cli_run_writes_the_files(tmp_path, capsys):
     out = tmp_path / "run"
-    rc = main(["run", str(SCENARIOS / "dynamic_panda_walker.yaml"), "--duration", "2.5", "--out", str(out),
+    rc = main(["run", str(SCENARIOS / "dynamic_panda_walker.yaml"), "--duration", "4", "--out", str(out),
                "--quiet"])
     assert rc == 0
     m = json.loads((out / "metrics.json").read_text())
     assert m["status"] == "reached" and m["method"] == "vf-online"
     head = (out / "timed_trajectory.csv").read_text().splitlines()
-    assert head[0].startswith("t,q_panda_joint1") and len(head) == 1 + 626
+    assert head[0].startswith("t,q_panda_joint1") and len(head) == 1 + 1001
     obs = (out / "obstacles.csv").read_text().splitlines()
     assert obs[0] == "t,name,x,y,z,qx,qy,qz,qw" and obs[1].split(",")[1] == "walker"
-    assert len(obs) == 1 + 626
+    assert len(obs) == 1 + 1001
 
 
 @pytest.mark.parametrize("flags, key", [
@@ -197,6 +203,13 @@ def test_cli_run_writes_the_files(tmp_path, capsys):
     (["--rate", "300", "--check-rate", "1000"], "--check-rate"),
     (["--time-scale", "nan"], "--time-scale"),
     (["--velocity-scale", "2"], "--velocity-scale"),
+    (["--profile", "fast"], "--profile"),
+    (["--qp-solver", "osqp"], "--qp-solver"),
+    (["--er-mode", "sideways"], "--er-mode"),
+    (["--damper-di", "0.04"], "--damper-di"),  # not beyond d_s (0.05 m)
+    (["--damper-ds", "-1"], "--damper-ds"),
+    (["--damper-xi", "0"], "--damper-xi"),
+    (["--predict", "0.5", "--extrapolate", "0.5"], "--extrapolate"),
 ])
 def test_cli_run_bad_flags(tmp_path, capsys, flags, key):
     out = tmp_path / "run"

@@ -136,7 +136,7 @@ def test_other_arm_capsules_follow_after_a_cycle():
 
 def test_capsules_in_the_field_move_each_cycle(monkeypatch):
     """Inside the loop the left arm's field sees the right arm's capsules where the right arm's FK puts them."""
-    import vfplan_pin.methods.online_multi as om
+    import vfplan_pin.methods.online_loop as om
 
     seen = []
     real = ArmCapsules.update

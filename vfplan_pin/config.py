@@ -429,8 +429,8 @@ class OnlineOptions:
             raise ConfigError("OnlineOptions.extrapolate_s", "0 when predict_s is set (one ghost per obstacle)",
                               self.extrapolate_s)
         if not self.moving_di_m > self.moving_ds_m:
-            raise ConfigError("OnlineOptions.moving_di_m", f"an influence distance > moving_ds_m = "
-                              f"{self.moving_ds_m:g} m", self.moving_di_m)
+            raise ConfigError("OnlineOptions.moving_di_m", f"an influence distance > the stopping distance d_s "
+                              f"({self.moving_ds_m:g} m)", self.moving_di_m)
         ratio = self.check_rate_hz / self.rate_hz
         if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-9:
             raise ConfigError("OnlineOptions.check_rate_hz",

@@ -14,7 +14,7 @@ COMMAND_LINE = "<command line>"
 
 
 def options_from_flags(cls: type, args: argparse.Namespace, flags: dict[str, tuple[str, str]],
-                       base: Any = None) -> Any:
+                       base: Any = None, fields: dict[str, Any] | None = None) -> Any:
     """A config object from command-line flags, checked by the object's own declared rules.
 
     Args:
@@ -22,6 +22,9 @@ def options_from_flags(cls: type, args: argparse.Namespace, flags: dict[str, tup
         args: The parsed flags.
         flags: Field name -> ``(argparse attribute, flag)`` of the flags that set it.
         base: The object the flags change (default: ``cls()``).
+        fields: Without ``base``: field values the flags go on top of (e.g. those a file set), the
+            object made anew from them (so that the fields a class fills from others, such as a
+            profile's, are filled from the result).
 
     Raises:
         InputError: ``<command line>: --flag: expected ...``, for the first value its rule refuses.
@@ -30,7 +33,7 @@ def options_from_flags(cls: type, args: argparse.Namespace, flags: dict[str, tup
 
     changes = {key: getattr(args, attr) for key, (attr, _) in flags.items() if getattr(args, attr) is not None}
     try:
-        return dataclasses.replace(base, **changes) if base is not None else cls(**changes)
+        return dataclasses.replace(base, **changes) if base is not None else cls(**{**(fields or {}), **changes})
     except ConfigError as exc:
         flag = flags[exc.field][1] if exc.field in flags else exc.key
         raise InputError(COMMAND_LINE, flag, exc.expected, exc.got) from None

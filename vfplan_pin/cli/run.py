@@ -18,7 +18,7 @@ import numpy as np
 from vfplan_pin.cli.common import COMMAND_LINE, options_from_flags
 from vfplan_pin.cli.run_files import clearance_text, goal_text, obstacles_csv, trajectory_csv
 from vfplan_pin.cli.run_multi import cmd_run_multi
-from vfplan_pin.config import OnlineOptions
+from vfplan_pin.config import DEFAULT_PROFILE, ER_MODE_NAMES, PROFILES, QP_SOLVER_NAMES, OnlineOptions
 from vfplan_pin.errors import ConfigError, InputError
 from vfplan_pin.io.result_dir import check_result_dir, out_path_arg, write_result_dir
 
@@ -29,7 +29,19 @@ RUN_FLAGS = {"rate_hz": ("rate", "--rate"), "duration_s": ("duration", "--durati
              "predict_s": ("predict", "--predict"), "extrapolate_s": ("extrapolate", "--extrapolate"),
              "check_rate_hz": ("check_rate", "--check-rate"), "replan_stall_s": ("replan_stall", "--replan-stall"),
              "time_scale": ("time_scale", "--time-scale"), "velocity_scale": ("velocity_scale", "--velocity-scale"),
-             "acceleration_scale": ("acceleration_scale", "--acceleration-scale")}
+             "acceleration_scale": ("acceleration_scale", "--acceleration-scale"), "profile": ("profile", "--profile"),
+             "safety": ("safety", "--safety"), "qp_solver": ("qp_solver", "--qp-solver"),
+             "er_mode": ("er_mode", "--er-mode"), "moving_di_m": ("damper_di", "--damper-di"),
+             "moving_ds_m": ("damper_ds", "--damper-ds"), "moving_xi_m_s": ("damper_xi", "--damper-xi")}
+
+
+def _profile_default(name: str) -> str:
+    """``(default: online P, paper Q)``: a profile field's default in each profile, for its help."""
+    return "default: " + ", ".join(f"{p} {_word(v['online'][name])}" for p, v in PROFILES.items())
+
+
+def _word(v: object) -> str:
+    return ("on" if v else "off") if isinstance(v, bool) else f"{v:g}" if isinstance(v, float) else str(v)
 
 
 def add_parser(sub) -> None:
@@ -39,20 +51,40 @@ def add_parser(sub) -> None:
     pr.add_argument("scenario", type=Path)
     pr.add_argument("--out", type=out_path_arg, default=None,
                     help="result folder (default results/<scenario name>-run/)")
+    pr.add_argument("--profile", default=None, metavar="NAME",
+                    help=f"the constants' profile: {', '.join(PROFILES)} (default {DEFAULT_PROFILE}: the "
+                         "configuration that won the tuning runs; paper: the paper's field constants, Kf 100 N, "
+                         "Katt 200 N, and no safety layer); a scenario's planner: and online: keys override it")
+    pr.add_argument("--safety", action=argparse.BooleanOptionalAction, default=None,
+                    help="project each cycle's velocity onto the safety layer's dampers (moving and static "
+                         f"obstacles, the arm itself, other arms) and joint limits by one QP ({_profile_default('safety')})")
+    pr.add_argument("--qp-solver", default=None, metavar="NAME",
+                    help=f"the safety layer's QP solver: {', '.join(QP_SOLVER_NAMES)} (default daqp)")
+    pr.add_argument("--er-mode", default=None, metavar="MODE",
+                    help=f"Er of eq (10) among moving obstacles: {', '.join(ER_MODE_NAMES)} (approach: the speed "
+                         f"towards the obstacle, 0 when receding; magnitude: |v_rel|; paper: the end-effector's "
+                         f"speed; {_profile_default('er_mode')})")
+    pr.add_argument("--damper-di", type=float, default=None, metavar="M",
+                    help="the safety layer's influence distance d_i for moving obstacles and other arms [m] "
+                         "(default 0.3)")
+    pr.add_argument("--damper-ds", type=float, default=None, metavar="M",
+                    help="its stopping distance d_s [m] (default 0.05)")
+    pr.add_argument("--damper-xi", type=float, default=None, metavar="M_S",
+                    help="its gain xi: the approach speed allowed at d_i [m/s] (default 1)")
     pr.add_argument("--rate", type=float, default=None, help="control rate [Hz] (default 250)")
     pr.add_argument("--duration", type=float, default=None, help="simulated time [s] (default 10)")
     pr.add_argument("--predict", type=float, default=None, metavar="S",
                     help="let the field also see each moving obstacle S seconds ahead (default 0: only now)")
     pr.add_argument("--extrapolate", type=float, default=None, metavar="S",
                     help="let the field also see each moving obstacle where its present velocity takes it in S "
-                         "seconds (a sensor's constant-velocity guess; default 0)")
+                         f"seconds (a sensor's constant-velocity guess; {_profile_default('extrapolate_s')})")
     pr.add_argument("--replan-stall", type=float, default=None, metavar="S",
                     help="plan globally (OMPL) from the current state when the arm has not come 1 cm closer for "
                          "S seconds (default 0: never)")
     pr.add_argument("--check-rate", type=float, default=None,
                     help="rate of the space-time Coal check [Hz], a multiple of --rate (default 1000)")
     pr.add_argument("--time-scale", type=float, default=None,
-                    help="seconds of eq (15)'s pseudo-time per real second (default 3)")
+                    help=f"seconds of eq (15)'s pseudo-time per real second ({_profile_default('time_scale')})")
     pr.add_argument("--velocity-scale", type=float, default=None, help="fraction of the velocity limits, (0, 1]")
     pr.add_argument("--acceleration-scale", type=float, default=None,
                     help="fraction of the acceleration and jerk limits, (0, 1]")
@@ -61,9 +93,11 @@ def add_parser(sub) -> None:
     pr.set_defaults(func=cmd_run)
 
 
-def _options(args: argparse.Namespace, base: OnlineOptions | None = None) -> OnlineOptions:
-    """The run's options: the scenario's ``online:`` (``base``), with the flags given on top."""
-    return options_from_flags(OnlineOptions, args, RUN_FLAGS, base=base)
+def _options(args: argparse.Namespace, scenario=None) -> OnlineOptions:
+    """The run's options: the profile (``--profile``, else the scenario's ``online.profile``, else the default)
+    supplies every field that neither the scenario's ``online:`` nor a flag sets."""
+    fields = {} if scenario is None else {k: getattr(scenario.online, k) for k in scenario.online_keys}
+    return options_from_flags(OnlineOptions, args, RUN_FLAGS, fields=fields)
 
 
 def _check_motions(specs, options) -> None:
@@ -107,7 +141,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         check_result_dir(args.out)  # nothing of the user's replaced: refused before any work
     _options(args)  # every flag checked before the file is read
     scenario = load_scenario(args.scenario)
-    options = _options(args, scenario.online)
+    options = _options(args, scenario)
     out = args.out or Path("results") / f"{scenario.name}-run"
     check_result_dir(out)
     _check_motions(scenario.obstacles, options)
@@ -130,7 +164,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         ttg = metrics["time_to_goal_s"]
         print("\n".join([
             f"scenario   {scenario.name} ({problem.robot.name}, vf online at {options.rate_hz:g} Hz, "
-            f"{options.duration_s:g} s" + (f", predicting {options.predict_s:g} s" if options.predict_s else "") + ")",
+            f"{options.duration_s:g} s" + (f", predicting {options.predict_s:g} s" if options.predict_s else "")
+            + f"; profile {options.profile}, safety layer {'on' if options.safety else 'off'}, Er {options.er_mode}"
+            + (f", extrapolating {options.extrapolate_s:g} s" if options.extrapolate_s else "") + ")",
             f"status     {result.status}: {result.message}" + ("" if result.success else "  [not a success]"),
             "goal       " + goal_text(ttg, metrics["at_goal_at_end"], metrics["final_error_m"],
                                       problem.targets[-1].tolerance),

@@ -36,6 +36,9 @@ class Problem:
         targets: End-effector targets, visited in order (joint-space goals carry their configuration).
         checker: The exact collision checker of this robot and scene, built once and shared.
         planner: The planner parameters the problem asks for (a scenario's ``planner:``).
+        planner_keys: The fields of ``planner`` its scenario's ``planner:`` set (dotted paths): an online
+            run's profile supplies the others (:func:`~vfplan_pin.config.profile_planner`); ``None``:
+            every field was chosen, ``planner`` is used as it is.
         allowed_contacts: (link, obstacle) pairs allowed to touch, beyond the robot's own.
         name: The problem's name (a scenario's; names the default result folder).
         source: Where it came from (a file name, or ``"<api>"``), for messages.
@@ -49,6 +52,7 @@ class Problem:
     targets: tuple[Target, ...]
     checker: CollisionChecker | None = None
     planner: PlannerConfig = field(default_factory=PlannerConfig)
+    planner_keys: frozenset[str] | None = None
     allowed_contacts: tuple[tuple[str, str], ...] = ()
     name: str = "problem"
     source: str = "<api>"

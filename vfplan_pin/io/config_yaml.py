@@ -22,7 +22,7 @@ from vfplan_pin.errors import ConfigError
 from vfplan_pin.io.schema import Node
 from vfplan_pin.params import RuleViolation, flat_nested, nested_of, rules_of
 
-__all__ = ["config_from_node", "planner_config_from_node"]
+__all__ = ["config_from_node", "planner_config_from_node", "keys_set"]
 
 C = TypeVar("C")
 
@@ -46,6 +46,26 @@ def config_from_node(cls: type[C], node: Node | None) -> C:
     except ConfigError as exc:  # a rule over several fields (the class's __post_init__)
         child = where.get(exc.field)
         raise (child or node).fail(exc.expected, exc.got) from None
+
+
+def keys_set(cls: type, node: Node | None) -> frozenset[str]:
+    """The dotted field paths of ``cls`` a mapping sets (``field.k_f``; a flat object's keys under its own
+    name, ``termination.max_iterations``; a null value is an absent key).  Read after
+    :func:`config_from_node` accepted ``node`` (its keys are known then)."""
+    if node is None or node.value is None:
+        return frozenset()
+    subs = nested_of(cls)
+    flat = {name: subs[name] for name in flat_nested(cls)}
+    flat_keys = {key: name for name, sub in flat.items() for key in (*rules_of(sub), *nested_of(sub))}
+    out: set[str] = set()
+    for key, child in node.items():
+        if child.value is None:
+            continue
+        path = f"{flat_keys[key]}.{key}" if key in flat_keys else key
+        out.add(path)
+        if key in subs and key not in flat:
+            out |= {f"{key}.{k}" for k in keys_set(subs[key], child)}
+    return frozenset(out)
 
 
 def _read(cls: type, node: Node) -> tuple[dict[str, Any], dict[str, Node]]:

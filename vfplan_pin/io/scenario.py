@@ -19,7 +19,7 @@ from vfplan_pin.config import OnlineOptions, PlannerConfig, TimingOptions
 from vfplan_pin.engine.problem import Problem
 from vfplan_pin.engine.result import Target
 from vfplan_pin.errors import ConfigError, ScenarioError
-from vfplan_pin.io.config_yaml import config_from_node, planner_config_from_node
+from vfplan_pin.io.config_yaml import config_from_node, keys_set, planner_config_from_node
 from vfplan_pin.io.robot_file import load_robot
 from vfplan_pin.io.schema import Node, load_yaml
 from vfplan_pin.model.collision import CollisionChecker
@@ -106,6 +106,12 @@ class Scenario:
             :func:`vfplan_pin.io.multi_arm.build_multi_problem`).
         start_key: The key the file gave the start with, ``start`` [rad] or ``start_deg`` [deg]
             (errors about the start name it, in its unit).
+        planner_keys: The dotted paths of the :class:`~vfplan_pin.config.PlannerConfig` fields the file's
+            ``planner:`` set (``field.k_f``): an online run's profile supplies the others
+            (:func:`~vfplan_pin.config.profile_planner`); ``None``: every field was chosen (a
+            scenario made in Python, whose ``planner`` is used as it is).
+        online_keys: The :class:`~vfplan_pin.config.OnlineOptions` fields the file's ``online:`` set
+            (``vfplan run --profile`` keeps them and takes the named profile's for the others).
     """
 
     name: str
@@ -122,6 +128,8 @@ class Scenario:
     source: str = "<api>"
     arms: tuple[ArmSpec, ...] = ()
     start_key: str = "start"
+    planner_keys: frozenset[str] | None = None
+    online_keys: frozenset[str] = frozenset()
 
     def moving_obstacles(self) -> list[int]:
         """Indices of the obstacles that carry a ``motion`` (empty: a static scene)."""
@@ -193,7 +201,9 @@ def parse_scenario(data: object, source: str = "<api>", base_dir: Path | None = 
     online = config_from_node(OnlineOptions, root.get("online"))
     return Scenario(name=name, robot=robot, start=start, obstacles=tuple(obstacles), targets=tuple(targets),
                     planner=planner, allowed_contacts=tuple(allowed), paper_reference=ref,
-                    description=desc, timing=timing, online=online, source=source, arms=arms, start_key=start_key)
+                    description=desc, timing=timing, online=online, source=source, arms=arms, start_key=start_key,
+                    planner_keys=keys_set(PlannerConfig, root.get("planner")),
+                    online_keys=keys_set(OnlineOptions, root.get("online")))
 
 
 def _parse_start(node: Node) -> tuple[float, ...]:
@@ -460,5 +470,6 @@ def build_problem(scenario: Scenario, *, robot: Robot | None = None, key_prefix:
                 raise ScenarioError(src, f"{kp}targets[{i}].configuration",
                                     "a goal configuration free of collision (self-collision included)", c.describe())
     return Problem(scenario=scenario, robot=robot, obstacles=obstacles, start=q, targets=scenario.targets,
-                   checker=checker, planner=scenario.planner, allowed_contacts=tuple(scenario.allowed_contacts),
+                   checker=checker, planner=scenario.planner, planner_keys=scenario.planner_keys,
+                   allowed_contacts=tuple(scenario.allowed_contacts),
                    name=scenario.name, source=src, moving=tuple(scenario.moving_obstacles()))

@@ -173,6 +173,7 @@ class OnlineResult:
             "duration_s": self.options.duration_s,
             "predict_s": self.options.predict_s,
             "extrapolate_s": self.options.extrapolate_s,
+            "options": dataclasses.asdict(self.options),
             "time_to_goal_s": fin(self.time_to_goal_s),
             "reached_once": self.reached_once,
             "at_goal_at_end": self.at_goal_at_end,

@@ -185,6 +185,7 @@ class MultiOnlineResult:
             "message": self.message,
             "rate_hz": self.options.rate_hz,
             "duration_s": self.options.duration_s,
+            "options": dataclasses.asdict(self.options),
             "arms": {a.name: {"robot": a.robot, "status": str(a.status), "time_to_goal_s": fin(a.time_to_goal_s),
                               "reached_once": a.time_to_goal_s is not None,
                               "targets_reached": a.targets_reached, "targets": a.n_targets,
