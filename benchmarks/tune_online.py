@@ -30,22 +30,24 @@ import numpy as np
 from vfplan_pin.bench import dynamic as dyn
 from vfplan_pin.bench.dynamic_problems import make_family
 
-_B = {"time_scale": 4.0}
+#: Every configuration sets every field it is about (none is left to a profile, whose values are tuned here).
+_B = {"time_scale": 4.0, "safety": False, "er_mode": "magnitude", "extrapolate_s": 0.0}
 _S = {**_B, "safety": True}
+_SA = {**_S, "er_mode": "approach", "extrapolate_s": 0.5}
 #: The configurations tried: name -> OnlineOptions fields.
 CONFIGS: dict[str, dict] = {
     "vf-extrapolate": {**_B, "extrapolate_s": 0.5},
-    "safe-mag-x0": {**_S, "er_mode": "magnitude"},
-    "safe-mag-x05": {**_S, "er_mode": "magnitude", "extrapolate_s": 0.5},
+    "safe-mag-x0": _S,
+    "safe-mag-x05": {**_S, "extrapolate_s": 0.5},
     "safe-app-x0": {**_S, "er_mode": "approach"},
-    "safe-app-x05": {**_S, "er_mode": "approach", "extrapolate_s": 0.5},
-    "safe-app-x05-ts3": {**_S, "er_mode": "approach", "extrapolate_s": 0.5, "time_scale": 3.0},
-    "safe-app-x05-ts6": {**_S, "er_mode": "approach", "extrapolate_s": 0.5, "time_scale": 6.0},
-    "safe-app-x05-di04": {**_S, "er_mode": "approach", "extrapolate_s": 0.5, "moving_di_m": 0.4},
-    "safe-app-x05-ds08": {**_S, "er_mode": "approach", "extrapolate_s": 0.5, "moving_ds_m": 0.08},
-    "safe-app-x05-xi2": {**_S, "er_mode": "approach", "extrapolate_s": 0.5, "moving_xi_m_s": 2.0},
-    "safe-app-x05-xi05": {**_S, "er_mode": "approach", "extrapolate_s": 0.5, "moving_xi_m_s": 0.5},
-    "safe-mag-x05-di04": {**_S, "er_mode": "magnitude", "extrapolate_s": 0.5, "moving_di_m": 0.4},
+    "safe-app-x05": _SA,
+    "safe-app-x05-ts3": {**_SA, "time_scale": 3.0},
+    "safe-app-x05-ts6": {**_SA, "time_scale": 6.0},
+    "safe-app-x05-di04": {**_SA, "moving_di_m": 0.4},
+    "safe-app-x05-ds08": {**_SA, "moving_ds_m": 0.08},
+    "safe-app-x05-xi2": {**_SA, "moving_xi_m_s": 2.0},
+    "safe-app-x05-xi05": {**_SA, "moving_xi_m_s": 0.5},
+    "vf-app-x05": {**_B, "er_mode": "approach", "extrapolate_s": 0.5},
 }
 FAMILIES = ("random", "ready-crossing")
 

@@ -427,6 +427,7 @@ def test_pendulum_top_stays_at_its_pivot():
     assert worst < 4e-3
     np.testing.assert_allclose(spec.pose_at(1.0).position, spec.pose.position, atol=1e-9)  # hanging at t = 1 s
     np.testing.assert_allclose(spec.pose_at(5.0).position, spec.pose_at(1.0).position, atol=1e-9)  # period 4 s
+    np.testing.assert_allclose(spec.pose_at(20.0).position, spec.pose_at(0.0).position, atol=1e-9)  # rests after 8 s
 
 
 def test_readme_motion_example_parses():

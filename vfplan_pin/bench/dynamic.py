@@ -8,14 +8,17 @@
 * the ``vf`` methods (:data:`VF_METHODS`, one line each: the
   :class:`~vfplan_pin.methods.online.OnlineOptions` fields it changes):
   :func:`~vfplan_pin.methods.online.run_online` with the problems' field
-  constants (Kf 300 N, Katt 100 N) at time scale 4; ``vf``: the planner sees
+  constants (Kf 300 N, Katt 100 N); ``vf-safe``: ``vfplan run``'s defaults (the
+  ``online`` profile: the safety layer, Er from the approach speed, its look-ahead
+  and time scale; nothing set); the others the ``paper`` profile's online options
+  (no safety layer, HaltGuard, Er from ``|v_rel|``) at time scale 4: ``vf``: the planner sees
   the obstacles only as they are now; ``vf-extrapolate``: the field also sees
   each moving obstacle where its present velocity takes it in
   :data:`LOOK_AHEAD_S` (sensor data only); ``vf-predict``: the same from the
   known motion (reported apart: it knows the future); ``vf-replan``:
   ``vf-extrapolate`` with the hybrid's global replanning from the current state
-  when it stalls (:data:`REPLAN_STALL_S`); ``vf-paper``: the paper's constants
-  at ``vfplan run``'s default time scale;
+  when it stalls (:data:`REPLAN_STALL_S`); ``vf-paper``: ``vfplan run --profile paper``
+  (the paper's field constants, its time scale);
 * ``plan-once``: the hybrid planner on the scene frozen at t = 0, timed
   (``blend``) and executed open loop, ignoring the motion;
 * ``ompl-replan``: RRTConnect from the current commanded state to the goal
@@ -28,8 +31,9 @@
 
 **Judge**, the same for all: the robot at t against the obstacles at t, Coal's
 exact signed distance with self-collision, at 1 kHz
-(:func:`~vfplan_pin.methods.online.space_time_check`).  Success: the
-end-effector came within the tolerance, and nothing ever touched.  A collision's
+(:func:`~vfplan_pin.methods.online.space_time_check`).  Success is ``vfplan run``'s
+rule: the end-effector came within the tolerance, it is within it at the end
+(held), and nothing ever touched; ``reached`` (once) is reported beside it.  A collision's
 kind (the arm moving towards what it touched, or at rest / receding) and its
 pair's class (moving obstacle, static, self) come from
 :func:`~vfplan_pin.bench.dynamic_contact.contact_kind`.  The summary
@@ -88,14 +92,17 @@ class VfMethod:
     paper_constants: bool = False
 
 
-_TS = {"time_scale": ONLINE_TIME_SCALE}
+#: The ``vf`` methods before the safety layer: the ``paper`` profile's online options (no layer, HaltGuard, Er
+#: from ``|v_rel|``) at the benchmark's time scale, with the problems' field constants.
+_TS = {"profile": "paper", "time_scale": ONLINE_TIME_SCALE}
 #: The ``vf`` methods, one line each (adding a configuration is one more line here).
 VF_METHODS: dict[str, VfMethod] = {
+    "vf-safe": VfMethod({}),
     "vf": VfMethod(_TS),
     "vf-extrapolate": VfMethod({**_TS, "extrapolate_s": LOOK_AHEAD_S}),
     "vf-predict": VfMethod({**_TS, "predict_s": LOOK_AHEAD_S}),
     "vf-replan": VfMethod({**_TS, "extrapolate_s": LOOK_AHEAD_S, "replan_stall_s": REPLAN_STALL_S}),
-    "vf-paper": VfMethod({}, paper_constants=True),
+    "vf-paper": VfMethod({"profile": "paper"}, paper_constants=True),
 }
 METHODS = (*VF_METHODS, "plan-once", "ompl-replan", "neo")
 
@@ -163,6 +170,9 @@ def _record(pb: Problem, times, qs, cycle_s, chk, extra=None, fine=None) -> dict
     from vfplan_pin.bench.dynamic_contact import contact_kind
 
     t_goal = _reach_time(pb, times, qs)
+    tgt = pb.targets[-1]
+    held = bool(np.linalg.norm(pb.robot.ee_position(np.asarray(qs[-1], float)) - np.asarray(tgt.position))
+                <= float(tgt.tolerance))
     cyc = np.asarray(cycle_s, float) * 1e6
     period = float(times[1] - times[0]) if len(times) > 1 else 0.0
     collided = chk.collision_time_s is not None
@@ -171,8 +181,9 @@ def _record(pb: Problem, times, qs, cycle_s, chk, extra=None, fine=None) -> dict
         contact = contact_kind(pb, fine[0], fine[1], chk.collision_time_s, tuple(chk.collision_pair))
     moving_clr = _moving_clearance(pb, fine[0], fine[1]) if fine is not None else None
     return {
-        "success": bool(t_goal is not None and not collided),
+        "success": bool(t_goal is not None and held and not collided),
         "reached": t_goal is not None,
+        "held": held,
         "collision": collided,
         "collision_time_s": chk.collision_time_s,
         "collision_pair": list(chk.collision_pair) if chk.collision_pair else None,
@@ -203,7 +214,8 @@ def run_method(dp: DynamicProblem, method: str, *, rate_hz: float = 250.0, durat
                        config=PlannerConfig() if vm.paper_constants else None)
         fine_t = np.arange(len(r.check.clearance_m)) * (1.0 / check_rate_hz)
         rec = _record(pb, r.times, r.q, r.cycle_s, r.check,
-                      {k: r.extra[k] for k in ("replans", "replans_found", "guard_halts") if k in r.extra},
+                      {**{k: r.extra[k] for k in ("replans", "replans_found", "guard_halts", "safety", "safety_cost_us")
+                          if k in r.extra}, "status": str(r.status), "cost_us": _cost_split(r.cost_s)},
                       fine=(fine_t, _fine_of_online(r, sub)))
     elif method == "plan-once":
         rec = _plan_once(dp, pb, rate_hz, duration_s, sub)
@@ -223,6 +235,15 @@ def run_method(dp: DynamicProblem, method: str, *, rate_hz: float = 250.0, durat
         raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     return {"family": dp.family, "robot": dp.robot, "index": dp.index, "kind": dp.kind, "speed": dp.speed,
             "band": speed_band(dp.speed), "method": method, "wall_s": time.perf_counter() - t0, **rec}
+
+
+def _cost_split(cost_s: np.ndarray) -> dict:
+    """Per part of :data:`~vfplan_pin.engine.online.COST_PARTS`, the run's median and p99 [us]."""
+    from vfplan_pin.engine.online import COST_PARTS
+
+    us = np.asarray(cost_s, float) * 1e6
+    return {name: {"median": float(np.median(us[:, i])), "p99": float(np.percentile(us[:, i], 99))}
+            for i, name in enumerate(COST_PARTS)} if len(us) else {}
 
 
 def _fine_of_online(r, sub: int) -> np.ndarray:
@@ -424,7 +445,7 @@ def main(argv: list[str] | None = None) -> int:
                         fh.write(json.dumps(rec) + "\n")
                     c = rec["contact"] or {}
                     print(f"{fam:<14} {rb} #{dp.index:<3} {dp.kind:<9} {dp.speed:4.2f} m/s {m:<14} "
-                          f"{'ok ' if rec['success'] else 'COL' if rec['collision'] else 'nr '} "
+                          f"{'ok ' if rec['success'] else 'COL' if rec['collision'] else 'nh ' if rec['reached'] else 'nr '} "
                           f"{(c.get('kind') or '') + '/' + (c.get('with') or '') if c else '':<24} "
                           f"ttg {_f(rec['time_to_goal_s'], 2):>5} clr {rec['min_clearance_m'] * 1e3:6.1f} mm "
                           f"p99 {_f(rec['cycle_p99_us'], 0):>6} us  ({rec['wall_s']:.1f} s)", flush=True)

@@ -1,6 +1,8 @@
 """The dynamic benchmark's summary (``summary.md``): per family and robot, each method against NEO in the same records.
 
-Per family and robot, one row per method: success; collisions, split by kind
+Per family and robot, one row per method: success (``vfplan run``'s rule: reached, held at
+the end, nothing touched), the runs that reached the goal once without touching anything
+and those of them not held at the end; collisions, split by kind
 (the arm moving ``towards`` what it touched, or ``at rest or receding``; see
 :mod:`vfplan_pin.bench.dynamic_contact`) and by what was touched (the moving
 obstacle, the static scene, the arm itself); runs that ended neither reached nor
@@ -8,8 +10,9 @@ touching; the median time to goal and the median minimum clearance of the
 successes (to anything, and to the moving obstacle alone); the median over
 runs of each run's cycle-time p99, and the missed cycles (compute time over the
 period) summed over runs; the ``vs NEO`` columns divide by NEO's figure from
-the same records.  Then success per speed band, and
-issue 23's targets (:func:`targets_table`), each marked met or missed.
+the same records.  Then success per speed band, the ``vf`` methods' cycle cost split
+(the safety layer's part among them), and issue 23's targets (:func:`targets_table`),
+each marked met or missed.
 """
 
 from __future__ import annotations
@@ -76,6 +79,9 @@ class _Stats:
         touched = [_touched(r) for r in cols]
         self.moving, self.static, self.self_ = (touched.count(k) for k in ("moving", "static", "self"))
         self.not_reached = sum((not r["reached"]) and not r["collision"] for r in rs)
+        # records before the success rule of vfplan run (reached and held) have no "held": reached counts
+        self.reached = sum(bool(r["reached"]) and not r["collision"] for r in rs)
+        self.not_held = sum(bool(r["reached"]) and not r["collision"] and not r.get("held", True) for r in rs)
         self.ttg = _median([r["time_to_goal_s"] for r in rs if r["success"]])
         self.clearance_mm = _median([r["min_clearance_m"] * 1e3 for r in rs if r["success"]])
         self.moving_mm = _median([r["min_clearance_moving_m"] * 1e3 for r in rs
@@ -110,16 +116,18 @@ def summarise(records: Sequence[dict], order: Sequence[str] = ()) -> str:
         neo = st.get("neo")
         n_prob = len({r["index"] for r in rs})
         lines += [f"### {fam}: {rb} ({n_prob} problems)", "",
-                  "| method | success | vs NEO | collisions | towards | at rest or receding | with the moving "
+                  "| method | success (reached and held) | vs NEO | reached once, nothing touched | not held | "
+                  "collisions | towards | at rest or receding | with the moving "
                   "obstacle | static | self | not reached | median time to goal [s] | vs NEO | median min clearance "
                   "of successes [mm] | vs NEO | to the moving obstacle [mm] | cycle p99 [us] (median over runs) "
                   "| vs NEO | missed cycles |",
-                  "|---|" + "---|" * 17]
+                  "|---|" + "---|" * 19]
         for m in methods:
             s = st[m]
             towards = f"{s.towards}" + (f" (+{s.unknown} unknown)" if s.unknown else "")
             lines.append(
-                f"| {m} | {s.ok}/{s.n} | {_ratio(s.ok, neo.ok if neo else None)} | {s.col} | {towards} | {s.rest} | "
+                f"| {m} | {s.ok}/{s.n} | {_ratio(s.ok, neo.ok if neo else None)} | {s.reached} | {s.not_held} | "
+                f"{s.col} | {towards} | {s.rest} | "
                 f"{s.moving} | {s.static} | {s.self_} | {s.not_reached} | {_f(s.ttg, 2)} | "
                 f"{_ratio(s.ttg, neo.ttg if neo else None)} | {_f(s.clearance_mm, 1)} | "
                 f"{_ratio(s.clearance_mm, neo.clearance_mm if neo else None)} | {_f(s.moving_mm, 1)} | "
@@ -141,9 +149,30 @@ def summarise(records: Sequence[dict], order: Sequence[str] = ()) -> str:
                     b = [r for r in mr if r["kind"] == k]
                     cells.append(f"{sum(r['success'] for r in b)}/{len(b)}")
             lines.append(f"| {m} | " + " | ".join(cells) + " |")
+        lines += _cost_table(rs, methods)
         lines.append("")
     lines += targets_table(records, order)
     return "\n".join(lines)
+
+
+def _cost_table(rs: Sequence[dict], methods: Sequence[str]) -> list[str]:
+    """The cycle's cost split of the ``vf`` methods: per part, the median over runs of each run's median and p99."""
+    have = [m for m in methods if any(r["method"] == m and r.get("cost_us") for r in rs)]
+    if not have:
+        return []
+    parts = list(next(r["cost_us"] for r in rs if r.get("cost_us")))
+    out = ["", "Cycle cost split [us], median over runs of each run's median / p99 (the parts add up to the cycle; "
+           "`safety` is the safety layer):", "",
+           "| method | " + " | ".join(parts) + " | cycle p99 |", "|---|" + "---|" * (len(parts) + 1)]
+    for m in have:
+        mr = [r for r in rs if r["method"] == m and r.get("cost_us")]
+        cells = []
+        for p in parts:
+            med = _median([r["cost_us"][p]["median"] for r in mr])
+            p99 = _median([r["cost_us"][p]["p99"] for r in mr])
+            cells.append(f"{_f(med, 0)} / {_f(p99, 0)}")
+        out.append(f"| {m} | " + " | ".join(cells) + f" | {_f(_median([r['cycle_p99_us'] for r in mr]), 0)} |")
+    return out
 
 
 _Check = Callable[[_Stats, _Stats], tuple[str, bool | None]]
