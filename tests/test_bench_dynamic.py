@@ -72,7 +72,7 @@ def test_run_method_records(ur5_problems):
 
 def _rec(m, i, ttg, p99, ok=True, col=False, family="random", contact=None, clr=0.02):
     return {"family": family, "robot": "ur5", "index": i, "kind": "crossing", "speed": 0.5, "band": "0.4-0.7",
-            "method": m, "success": ok, "reached": ok or col, "collision": col, "time_to_goal_s": ttg,
+            "method": m, "success": ok, "reached": ok or col, "held": ok, "collision": col, "time_to_goal_s": ttg,
             "min_clearance_m": clr, "min_clearance_moving_m": 2 * clr, "cycle_p99_us": p99, "missed_cycles": 0,
             "contact": contact,
             "collision_pair": ["forearm_link", "mover"] if col else None}
@@ -92,13 +92,13 @@ def test_summary_ratios_are_against_neo_in_the_same_records():
           _rec("ompl-replan", 1, 3.0, 9000.0)]
     text = dynamic.summarise(rs)
     cells = _row(text, "vf")
-    assert cells[1] == "2/2" and cells[2] == "1.00" and cells[3] == "0"
-    assert cells[10] == "2.50" and cells[11] == "0.50"  # 2.5 / median(6, 4)
-    assert cells[12] == "30.0" and cells[13] == "1.50"  # median(20, 40) mm / NEO's 20 mm
-    assert cells[14] == "60.0"  # to the moving obstacle: median(40, 80) mm
-    assert cells[15] == "150" and cells[16] == "0.25"  # 150 / median(500, 700)
+    assert cells[1] == "2/2" and cells[2] == "1.00" and cells[3:6] == ["2", "0", "0"]  # reached once, not held
+    assert cells[12] == "2.50" and cells[13] == "0.50"  # 2.5 / median(6, 4)
+    assert cells[14] == "30.0" and cells[15] == "1.50"  # median(20, 40) mm / NEO's 20 mm
+    assert cells[16] == "60.0"  # to the moving obstacle: median(40, 80) mm
+    assert cells[17] == "150" and cells[18] == "0.25"  # 150 / median(500, 700)
     om = _row(text, "ompl-replan")
-    assert om[3:9] == ["1", "1", "0", "1", "0", "0"]  # one collision: towards, with the moving obstacle
+    assert om[3:11] == ["1", "0", "1", "1", "0", "1", "0", "0"]  # one collision: towards, with the moving obstacle
 
 
 def test_collision_kinds_and_targets_are_counted():
@@ -110,8 +110,8 @@ def test_collision_kinds_and_targets_are_counted():
     rs[-1]["collision_pair"] = ["wrist_1_link", "forearm_link"]
     text = dynamic.summarise(rs)
     cells = _row(text, "vf", "ready-crossing")
-    assert cells[1] == "2/4" and cells[2] == "0.50" and cells[3] == "2"
-    assert cells[4] == "0 (+1 unknown)" and cells[5] == "1" and cells[6:9] == ["1", "0", "1"]
+    assert cells[1] == "2/4" and cells[2] == "0.50" and cells[3:5] == ["2", "0"] and cells[5] == "2"
+    assert cells[6] == "0 (+1 unknown)" and cells[7] == "1" and cells[8:11] == ["1", "0", "1"]
     targets = [ln for ln in text.splitlines() if ln.startswith("| ready-crossing | ur5 |")]
     by = {ln.split("|")[3].strip(): [c.strip() for c in ln.strip("|").split("|")] for ln in targets}
     assert by["success >= NEO's"][3] == "4/4" and by["success >= NEO's"][4] == "2/4 missed"
@@ -233,3 +233,10 @@ def test_online_trajectory_reconstruction_matches_the_judge():
     chk = dynamic._judge(pb, np.arange(len(fq)) * 1e-3, fq)
     assert np.abs(chk.clearance_m - r.check.clearance_m).max() < 1e-4
     assert np.ptp(r.q[:, 0]) > 0.01  # the arm moved: the comparison means something
+
+
+def test_reached_but_not_held_is_not_a_success():
+    rs = [_rec("neo", 0, 5.0, 600.0), _rec("vf", 0, 3.0, 200.0), _rec("vf", 1, 3.0, 200.0, ok=False)]
+    rs[-1].update(reached=True, held=False)  # reached once, pushed off by the end: vfplan run's not_held
+    cells = _row(dynamic.summarise(rs), "vf")
+    assert cells[1] == "1/2" and cells[3:6] == ["2", "1", "0"]  # success, reached once, not held, collisions

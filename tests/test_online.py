@@ -253,10 +253,13 @@ TRAP = {
 }
 
 
-def test_stall_replanning_hands_a_plan_over():
+def test_stall_replanning_hands_a_plan_over(monkeypatch):
     """Without progress for replan_stall_s, OMPL plans from the current command (IK goal, the scene now);
     the plan reaches the loop after its own wall time and changes where the arm goes.  (Whether that
     recovers trapped runs is measured by the dynamic benchmark's vf-replan: on its set, it does not.)"""
+    from vfplan_pin.methods import online_loop
+
+    monkeypatch.setattr(online_loop._StallReplanner, "latency_s", 0.2)  # not the plan's wall time: load-free
     pb = build_problem(parse_scenario(TRAP, source="<trap>"))
     alone = run_online(pb, OnlineOptions(duration_s=6.0))
     assert "replans" not in alone.extra

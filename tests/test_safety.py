@@ -439,7 +439,7 @@ def test_escape_the_arm_steps_aside_lets_the_box_pass_and_returns():
     from vfplan_pin.methods.online import OnlineOptions, run_online
 
     pb, r, ee = _escape_problem()
-    opt = OnlineOptions(rate_hz=250, duration_s=10.0, time_scale=3.0)
+    opt = OnlineOptions(rate_hz=250, duration_s=10.0, time_scale=3.0, profile="paper")  # paper: no layer
     res = run_online(pb, opt, safety=SafetyParams())
     assert res.check.collision_time_s is None, res.message
     err = np.array([np.linalg.norm(r.ee_position(q) - ee) for q in res.q])

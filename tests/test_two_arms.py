@@ -185,9 +185,11 @@ def test_space_time_finds_arm_arm_collision_with_pair():
 
 def test_shipped_two_arm_scene_reaches():
     """Both arms reach their goals (at 8.6 s and 8.9 s) and nothing touches; at 10 s they are still settling
-    (they come back within the tolerance later: 20 s holds), which is reported as not held, not a success."""
+    (they come back within the tolerance later: 20 s holds), which is reported as not held, not a success.
+
+    The paper profile: with the online profile the right arm is trapped (README, "Moving obstacles")."""
     mp = build_multi_problem(parse_scenario(_data(), source=str(SCENE)))
-    res = run_online_multi(mp, OnlineOptions(duration_s=10.0, time_scale=2.0, check_rate_hz=250.0))
+    res = run_online_multi(mp, OnlineOptions(duration_s=10.0, time_scale=2.0, check_rate_hz=250.0, profile="paper"))
     assert all(a.time_to_goal_s is not None for a in res.arms), res.message
     assert res.status in (Status.REACHED, Status.NOT_HELD), res.message
     assert res.success == all(a.at_goal_at_end for a in res.arms)

@@ -444,8 +444,9 @@ def main(argv: list[str] | None = None) -> int:
                     with runs.open("a") as fh:
                         fh.write(json.dumps(rec) + "\n")
                     c = rec["contact"] or {}
-                    print(f"{fam:<14} {rb} #{dp.index:<3} {dp.kind:<9} {dp.speed:4.2f} m/s {m:<14} "
-                          f"{'ok ' if rec['success'] else 'COL' if rec['collision'] else 'nh ' if rec['reached'] else 'nr '} "
+                    tag = ("ok " if rec["success"] else "COL" if rec["collision"] else
+                           "nh " if rec["reached"] else "nr ")
+                    print(f"{fam:<14} {rb} #{dp.index:<3} {dp.kind:<9} {dp.speed:4.2f} m/s {m:<14} {tag} "
                           f"{(c.get('kind') or '') + '/' + (c.get('with') or '') if c else '':<24} "
                           f"ttg {_f(rec['time_to_goal_s'], 2):>5} clr {rec['min_clearance_m'] * 1e3:6.1f} mm "
                           f"p99 {_f(rec['cycle_p99_us'], 0):>6} us  ({rec['wall_s']:.1f} s)", flush=True)

@@ -56,8 +56,9 @@ def add_parser(sub) -> None:
                          "configuration that won the tuning runs; paper: the paper's field constants, Kf 100 N, "
                          "Katt 200 N, and no safety layer); a scenario's planner: and online: keys override it")
     pr.add_argument("--safety", action=argparse.BooleanOptionalAction, default=None,
-                    help="project each cycle's velocity onto the safety layer's dampers (moving and static "
-                         f"obstacles, the arm itself, other arms) and joint limits by one QP ({_profile_default('safety')})")
+                    help="project each cycle's velocity onto the safety layer's dampers (moving and "
+                         "static obstacles, the arm itself, other arms) and joint limits by one QP "
+                         f"({_profile_default('safety')})")
     pr.add_argument("--qp-solver", default=None, metavar="NAME",
                     help=f"the safety layer's QP solver: {', '.join(QP_SOLVER_NAMES)} (default daqp)")
     pr.add_argument("--er-mode", default=None, metavar="MODE",

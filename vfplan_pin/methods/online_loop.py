@@ -408,7 +408,13 @@ class _StallReplanner:
     that many cycles later (a planner thread beside the control loop), and it counts in no cycle's
     cost.  Its waypoints then become the stepper's intermediate targets, springs at each waypoint
     (:meth:`~vfplan_pin.engine.online.OnlineStepper.retarget`).
+
+    Attributes:
+        latency_s: When set, the hand-over waits this long [s] instead of the plan's wall time, so a
+            run does not depend on the machine's load (tests set it; ``None``: the wall time).
     """
+
+    latency_s: float | None = None
 
     def __init__(self, problem: Problem, opt: OnlineOptions, period: float):
         self.problem = problem
@@ -467,7 +473,8 @@ class _StallReplanner:
         self.plan_times.append(wall)
         if ok:
             self.found += 1
-            self.pending = (k + 1 + int(math.ceil(wall / self.period)), tg, rests)
+            delay = wall if self.latency_s is None else self.latency_s
+            self.pending = (k + 1 + int(math.ceil(delay / self.period)), tg, rests)
 
     def summary(self) -> dict:
         return {"replans": self.replans, "replans_found": self.found,
