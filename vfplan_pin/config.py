@@ -96,11 +96,17 @@ class AttractionParams:
         k_att: Force limit Katt [N].
         k_s: Shape constant Ks [1/m] (paper: 10 per mm = 1e4 per m).
         k_zero: Small positive constant Kzero [-].
+        capture_radius_m: Within this distance [m] of the target, |F_att| of eq (2) is scaled by
+            ``S_t / capture_radius_m``: it falls linearly to zero at the target (a quadratic
+            potential near the goal, as in Khatib's conic-quadratic switch), so an arm that holds
+            its goal online settles instead of chattering about it under eq (2)'s near-constant
+            pull.  0 (default): eq (2) as in the paper.  The ``online`` profile sets it.
     """
 
     k_att: float = param(200.0, gt=0.0, unit="N")
     k_s: float = param(1.0e4, gt=0.0, unit="1/m")
     k_zero: float = param(1.0e-3, gt=0.0)
+    capture_radius_m: float = param(0.0, ge=0.0, le=1.0, unit="m")
 
     def __post_init__(self) -> None:
         check_params(self)
@@ -304,7 +310,7 @@ class TimingOptions:
 #: before the safety layer (time scale 3, no look-ahead, Er from ``|v_rel|``, HaltGuard).
 PROFILES: dict[str, dict[str, dict[str, object]]] = {
     "online": {"online": {"time_scale": 4.0, "extrapolate_s": 0.5, "safety": True, "er_mode": "approach"},
-               "planner": {"field.k_f": 300.0, "attraction.k_att": 100.0}},
+               "planner": {"field.k_f": 300.0, "attraction.k_att": 100.0, "attraction.capture_radius_m": 0.02}},
     "paper": {"online": {"time_scale": 3.0, "extrapolate_s": 0.0, "safety": False, "er_mode": "magnitude"},
               "planner": {}},
 }

@@ -40,7 +40,9 @@ def attraction_magnitude(s_t: float, params: AttractionParams) -> float:
     Written as ``K_att * K_zero / (K_zero + exp(-K_s S_t))``, which equals eq (2)
     and never overflows.  It rises from ``K_att K_zero / (1 + K_zero)`` at the
     target to ``K_att`` far away; half of ``K_att`` is reached at
-    ``S_t = ln(1/K_zero) / K_s`` (0.69 mm with the paper preset).  A negative
+    ``S_t = ln(1/K_zero) / K_s`` (0.69 mm with the paper preset).  Within
+    ``params.capture_radius_m`` of the target it is scaled by ``S_t / capture_radius_m``
+    (:class:`~vfplan_pin.config.AttractionParams`).  A negative
     ``s_t`` counts as 0, ``+inf`` gives ``K_att``; NaN raises :class:`ConfigError`.
     """
     s = float(s_t)
@@ -50,8 +52,11 @@ def attraction_magnitude(s_t: float, params: AttractionParams) -> float:
 
 
 def _magnitude(s_t: float, params: AttractionParams) -> float:
-    e = math.exp(-params.k_s * max(s_t, 0.0))
-    return params.k_att * params.k_zero / (params.k_zero + e)
+    s = max(s_t, 0.0)
+    e = math.exp(-params.k_s * s)
+    m = params.k_att * params.k_zero / (params.k_zero + e)
+    r = params.capture_radius_m
+    return m * (s / r) if s < r else m  # inside the capture radius: linear to zero at the target
 
 
 def attractive_force(p_target: np.ndarray, p_ee: np.ndarray, params: AttractionParams) -> np.ndarray:
