@@ -68,9 +68,10 @@ def test_a_scenarios_planner_block_overrides_either_profile_key_by_key(tmp_path)
     assert online["field"] == {"k_f": 150.0, "k_att": PROFILES["online"]["planner"]["attraction.k_att"]}
     paper = _run(tmp_path, scene, "--profile", "paper")
     assert paper["field"] == {"k_f": 150.0, "k_att": 200.0}
-    # a whole nested block set covers its fields: the profile fills none of them
-    whole = _run(tmp_path, _scene(planner={"attraction": {"k_s": 1.0e4}}))
-    assert whole["field"] == {"k_f": PROFILES["online"]["planner"]["field.k_f"], "k_att": 200.0}
+    # a nested block sets its own keys only: the profile fills the block's others
+    part = _run(tmp_path, _scene(planner={"attraction": {"k_s": 1.0e4}}))
+    assert part["field"] == {"k_f": PROFILES["online"]["planner"]["field.k_f"],
+                             "k_att": PROFILES["online"]["planner"]["attraction.k_att"]}
 
 
 def test_a_scenarios_online_block_names_a_profile_and_keeps_its_keys_under_another(tmp_path):
@@ -88,7 +89,7 @@ def test_a_scenarios_online_block_names_a_profile_and_keeps_its_keys_under_anoth
 def test_the_scenario_records_the_keys_it_set():
     sc = parse_scenario(_scene(planner={"max_iterations": 5, "field": {"k_f": 120.0}, "seed": None},
                                online={"er_mode": "magnitude"}), source="s.yaml")
-    assert sc.planner_keys == frozenset({"termination.max_iterations", "field", "field.k_f"})
+    assert sc.planner_keys == frozenset({"termination.max_iterations", "field.k_f"})
     assert sc.online_keys == frozenset({"er_mode"})
     assert parse_scenario(_scene(), source="s.yaml").planner_keys == frozenset()
 

@@ -331,8 +331,8 @@ def profile_planner(profile: str, planner: PlannerConfig, chosen: frozenset[str]
     Args:
         profile: A name of :data:`PROFILES`.
         planner: The planner parameters (a scenario's: its file's values, the defaults elsewhere).
-        chosen: The dotted field paths the scenario's ``planner:`` block set (``field.k_f``; a whole
-            nested object's name covers its fields); ``None``: every field was chosen (``planner``
+        chosen: The dotted field paths the scenario's ``planner:`` block set (``field.k_f``; a nested
+            block names only the keys it sets); ``None``: every field was chosen (``planner``
             is used as it is).
 
     Raises:

@@ -50,7 +50,8 @@ def config_from_node(cls: type[C], node: Node | None) -> C:
 
 def keys_set(cls: type, node: Node | None) -> frozenset[str]:
     """The dotted field paths of ``cls`` a mapping sets (``field.k_f``; a flat object's keys under its own
-    name, ``termination.max_iterations``; a null value is an absent key).  Read after
+    name, ``termination.max_iterations``; a null value is an absent key).  A nested block names the keys
+    it sets, not itself: ``attraction: {k_att: 100}`` leaves ``attraction.capture_radius_m`` unset.  Read after
     :func:`config_from_node` accepted ``node`` (its keys are known then)."""
     if node is None or node.value is None:
         return frozenset()
@@ -61,10 +62,10 @@ def keys_set(cls: type, node: Node | None) -> frozenset[str]:
     for key, child in node.items():
         if child.value is None:
             continue
-        path = f"{flat_keys[key]}.{key}" if key in flat_keys else key
-        out.add(path)
-        if key in subs and key not in flat:
+        if key in subs and key not in flat:  # a nested block sets its own keys only, not the whole object
             out |= {f"{key}.{k}" for k in keys_set(subs[key], child)}
+        else:
+            out.add(f"{flat_keys[key]}.{key}" if key in flat_keys else key)
     return frozenset(out)
 
 
