@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from vfplan_pin.config import AttractionParams, OnlineOptions, PlannerConfig
+from vfplan_pin.config import PROFILES, AttractionParams, OnlineOptions, PlannerConfig
 from vfplan_pin.forces.eq01_04_attraction import attraction_magnitude
 from vfplan_pin.io.scenario import build_problem, parse_scenario
 from vfplan_pin.methods.online import run_online
@@ -47,5 +47,5 @@ def _hold_error(capture: float) -> tuple[float, float]:
 def test_the_capture_radius_holds_the_goal_where_eq2_chatters():
     chatter, reached = _hold_error(0.0)
     assert reached <= 0.005 < chatter  # eq (2) alone: it gets there, then swings out of the tolerance
-    held, _ = _hold_error(0.02)
+    held, _ = _hold_error(PROFILES["online"]["planner"]["attraction.capture_radius_m"])  # the online profile's
     assert held <= 0.005

@@ -310,7 +310,7 @@ class TimingOptions:
 #: before the safety layer (time scale 3, no look-ahead, Er from ``|v_rel|``, HaltGuard).
 PROFILES: dict[str, dict[str, dict[str, object]]] = {
     "online": {"online": {"time_scale": 4.0, "extrapolate_s": 0.5, "safety": True, "er_mode": "approach"},
-               "planner": {"field.k_f": 300.0, "attraction.k_att": 100.0, "attraction.capture_radius_m": 0.02}},
+               "planner": {"field.k_f": 300.0, "attraction.k_att": 100.0, "attraction.capture_radius_m": 0.005}},
     "paper": {"online": {"time_scale": 3.0, "extrapolate_s": 0.0, "safety": False, "er_mode": "magnitude"},
               "planner": {}},
 }
