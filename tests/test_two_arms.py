@@ -199,3 +199,24 @@ def test_shipped_two_arm_scene_reaches():
     assert all(v["reached_once"] for v in m["arms"].values())
     assert set(m["arms"]) == {"left", "right"}
     assert m["arm_arm"]["min_clearance_m"] > 0.0
+
+
+def test_every_online_option_applies_to_every_arm():
+    """One driver for N arms: the safety layer (with a damper for the other arm), its QP solver, the guard
+    without it, and the look-ahead are per arm; the stall replanning is refused for several arms."""
+    from vfplan_pin.errors import ConfigError
+
+    mp = build_multi_problem(parse_scenario(_data(), source=str(SCENE)))
+    on = run_online_multi(mp, OnlineOptions(duration_s=0.5, safety=True, qp_solver="daqp", extrapolate_s=0.5,
+                                            check_rate_hz=250.0)).metrics()
+    n = on["cycles"]
+    for name in ("left", "right"):
+        arm = on["arms"][name]
+        assert arm["safety"]["cycles"] == n and arm["qp_solver"] == "daqp"
+        assert "guard_halts" not in arm  # the layer replaces the guard
+    assert on["options"]["extrapolate_s"] == 0.5
+    off = run_online_multi(mp, OnlineOptions(duration_s=0.5, safety=False, check_rate_hz=250.0)).metrics()
+    for name in ("left", "right"):
+        assert "safety" not in off["arms"][name] and "guard_halts" in off["arms"][name]
+    with pytest.raises(ConfigError, match="replan_stall_s"):
+        run_online_multi(mp, OnlineOptions(duration_s=0.5, replan_stall_s=1.0))
