@@ -159,6 +159,7 @@ class ArmLoop:
             others=[b.cycle for b in others if b.cycle is not None], cycle=self.cycle)
 
     def allocate(self, n: int, sub: int) -> None:
+        """Allocate the records of ``n`` cycles with ``sub`` check samples each, the start in row 0."""
         nq = self.robot.nq
         self.Q, self.QD, self.QDD = np.empty((n + 1, nq)), np.zeros((n + 1, nq)), np.zeros((n + 1, nq))
         self.Q[0] = self.start
@@ -229,6 +230,9 @@ def drive(names: Sequence[str], problems: Sequence[Problem], obstacles: list[Obs
           configs: Sequence[PlannerConfig], safety: SafetyParams | None = None) -> Drive:
     """Run every arm online through the shared moving scene ``obstacles`` (see the module docstring).
 
+    The steps: the arms and their fields (:func:`_set_up`), everything a first cycle does for the
+    first time (:func:`_warm_all`), then :func:`_cycle` once per control cycle.
+
     Args:
         names: The arms' names.
         problems: One one-arm problem per arm, over ``obstacles``.
@@ -236,6 +240,9 @@ def drive(names: Sequence[str], problems: Sequence[Problem], obstacles: list[Obs
         opt: The run's options (every one applies to every arm).
         configs: Each arm's planner parameters (its eq (15) step already the cycle's).
         safety: The safety layer's constants when ``opt.safety`` (default from ``opt``).
+
+    Returns:
+        The arms with their records, and each cycle's cost.
 
     Raises:
         ConfigError: ``opt.replan_stall_s`` > 0 with several arms (the global plan would not see the others).
@@ -246,10 +253,50 @@ def drive(names: Sequence[str], problems: Sequence[Problem], obstacles: list[Obs
                           "would not see the other arms)", opt.replan_stall_s)
     period = opt.period_s
     arms = [ArmLoop(nm, p, c, opt, period, several) for nm, p, c in zip(names, problems, configs, strict=True)]
-    n_scene = len(obstacles)
-    # the fields' shared scene: the obstacles now, and (a look-ahead) each moving one's ghost
+    scenes = _set_up(arms, obstacles, opt, problems[0].source, safety)
+    warm_s = _warm_all(arms, scenes, len(obstacles), period)
+
+    n = int(round(opt.duration_s * opt.rate_hz))
+    sub = int(round(opt.check_rate_hz / opt.rate_hz))
+    for a in arms:
+        a.allocate(n, sub)
+    cost = np.zeros((n, len(COST_PARTS)))
+    for k in range(n):
+        _cycle(k, k * period, cost[k], arms, scenes, several, opt.safety, sub)
+    scenes[0].update(0.0)  # leave the scene as built
+    if several:
+        for a in arms:
+            assert a.capsules is not None
+            a.capsules.update(a.start, np.zeros(a.robot.nq))
+    return Drive(arms=arms, cost=cost, n=n, sub=sub, period=period, warm_s=warm_s)
+
+
+class _Relay:
+    """Passes a shared scene's moves and twists on to every arm's field (ghosts after the obstacles)."""
+
+    def __init__(self, sc: MovingScene, offset: int, arms: list[ArmLoop]):
+        self.scene, self.offset, self.arms = sc, offset, arms
+
+    def obstacles_moved(self, indices) -> None:
+        """Copy the scene's twists into every arm's field and tell its proximity which obstacles moved."""
+        off, m = self.offset, len(self.scene.obstacles)
+        moved = [off + i for i in indices]
+        for a in self.arms:
+            a.twists[off:off + m] = self.scene.twists
+            a.prox.obstacles_moved(moved)
+
+
+def _set_up(arms: list[ArmLoop], obstacles: list[Obstacle], opt: OnlineOptions, source: str,
+            safety: SafetyParams | None) -> list[MovingScene]:
+    """Build every arm's field and safety layer over the shared scene, and relay the scene's moves to them.
+
+    The fields' shared scene is the obstacles now and, with a look-ahead (``predict_s`` or
+    ``extrapolate_s``), one ghost of each moving obstacle after them.
+
+    Returns:
+        The moving scenes: the obstacles' and, with a look-ahead, the ghosts'.
+    """
     ahead = opt.predict_s or opt.extrapolate_s
-    source = problems[0].source
     ghosts = [build_obstacle(dataclasses.replace(ob.spec, name=f"{ob.name}@+{ahead:g}s"), source)
               for ob in obstacles if ob.spec.motion is not None] if ahead > 0 else []
     scene = MovingScene(obstacles)
@@ -264,29 +311,24 @@ def drive(names: Sequence[str], problems: Sequence[Problem], obstacles: list[Obs
             a.make_cycle(params)
         for a in arms:
             a.build_layer(params, [b for b in arms if b is not a], scene.twists)
+    scene.attach(_Relay(scene, 0, arms))
+    if scene_ahead is None:
+        return [scene]
+    scene_ahead.attach(_Relay(scene_ahead, len(obstacles), arms))
+    return [scene, scene_ahead]
 
-    class _Relay:
-        """Passes a shared scene's moves and twists on to every arm's field (ghosts after the obstacles)."""
 
-        def __init__(self, sc: MovingScene, offset: int):
-            self.scene, self.offset = sc, offset
+def _warm_all(arms: list[ArmLoop], scenes: list[MovingScene], n_scene: int, period: float) -> float:
+    """Fill every arm's twists, then warm its stepper, filter, guard, cycle and layer up before t = 0.
 
-        def obstacles_moved(self, indices) -> None:
-            off, m = self.offset, len(self.scene.obstacles)
-            moved = [off + i for i in indices]
-            for a in arms:
-                a.twists[off:off + m] = self.scene.twists
-                a.prox.obstacles_moved(moved)
-
-    scene.attach(_Relay(scene, 0))
-    if scene_ahead is not None:
-        scene_ahead.attach(_Relay(scene_ahead, n_scene))
-    scenes = [scene] + ([scene_ahead] if scene_ahead is not None else [])
+    Returns:
+        The warm-up's wall time [s].
+    """
     w0 = time.perf_counter()
     for a in arms:  # the shared twists, then the other arms' capsules
-        a.twists[:n_scene] = scene.twists
-        if scene_ahead is not None:
-            a.twists[n_scene:len(shared)] = scene_ahead.twists
+        a.twists[:n_scene] = scenes[0].twists
+        if len(scenes) > 1:
+            a.twists[n_scene:n_scene + len(scenes[1].obstacles)] = scenes[1].twists
     for a in arms:
         a.others_moved()
     for a in arms:  # before t = 0: nothing of it counts in a cycle
@@ -297,79 +339,69 @@ def drive(names: Sequence[str], problems: Sequence[Problem], obstacles: list[Obs
     for a in arms:
         if a.layer is not None:
             a.layer.warm_up(a.start)
-    warm_s = time.perf_counter() - w0
+    return time.perf_counter() - w0
 
-    n = int(round(opt.duration_s * opt.rate_hz))
-    sub = int(round(opt.check_rate_hz / opt.rate_hz))
-    for a in arms:
-        a.allocate(n, sub)
-    cost = np.zeros((n, len(COST_PARTS)))
+
+_I_SCENE, _I_ARMS, _I_KIN, _I_DIST, _I_FORCE, _I_DYN = (_PART["scene"], _PART["arms"], _PART["kinematics"],
+                                                        _PART["distances"], _PART["forces"], _PART["dynamics"])
+_I_GUARD, _I_SAFETY, _I_FILTER, _I_OTHER = _PART["guard"], _PART["safety"], _PART["filter"], _PART["other"]
+
+
+def _cycle(k: int, t: float, row: np.ndarray, arms: list[ArmLoop], scenes: list[MovingScene], several: bool,
+           safety: bool, sub: int) -> None:
+    """One control cycle ``k`` at ``t`` [s] (steps 1 to 6 of the module docstring), its cost into ``row`` [s]."""
     clock = time.perf_counter
-    P = _PART
-    i_scene, i_arms, i_kin, i_dist, i_force, i_dyn = (P["scene"], P["arms"], P["kinematics"], P["distances"],
-                                                      P["forces"], P["dynamics"])
-    i_guard, i_safety, i_filter, i_other = P["guard"], P["safety"], P["filter"], P["other"]
-    for k in range(n):
-        t = k * period
-        row = cost[k]
-        c0 = clock()
-        scene.update(t)
-        if scene_ahead is not None:
-            scene_ahead.update(t)
-        c1 = clock()
-        row[i_scene] = c1 - c0
-        if several:  # every arm's links where it is now (its commanded state at the start of the cycle)
-            for b in arms:
-                assert b.capsules is not None
-                b.capsules.update(b.filt.q, b.filt.qd)
-            for a in arms:
-                a.others_moved()
-            row[i_arms] = clock() - c1
-        desired = []
+    c0 = clock()
+    for sc in scenes:
+        sc.update(t)
+    c1 = clock()
+    row[_I_SCENE] = c1 - c0
+    if several:  # every arm's links where it is now (its commanded state at the start of the cycle)
+        for b in arms:
+            assert b.capsules is not None
+            b.capsules.update(b.filt.q, b.filt.qd)
         for a in arms:
-            qd_des = a.stepper.step(k, a.filt.q, a.filt.qd)
-            sc = a.stepper.cost
-            row[i_kin] += sc.kinematics
-            row[i_dist] += sc.distances
-            row[i_force] += sc.forces
-            row[i_dyn] += sc.dynamics
-            if a.guard is not None:
-                g0 = clock()
-                f = a.guard.scale(a.filt.q, qd_des)
-                if f < 1.0:
-                    qd_des *= f
-                row[i_guard] += clock() - g0
-            desired.append(qd_des)
-        if opt.safety:  # every arm's kinematics first: the arm dampers read the others' cycles
-            for a in arms:
-                assert a.layer is not None
-                a.layer.update(a.filt.q, a.filt.qd, a.filt.qdd, t)
-            for j, a in enumerate(arms):
-                assert a.layer is not None
-                s0 = clock()
-                a.layer.build()
-                desired[j] = a.layer.project(desired[j])
-                lc = a.layer.cost
-                a.layer_cost[k] = (lc.kinematics, lc.rows, lc.qp)
-                row[i_safety] += lc.kinematics + (clock() - s0)
-        for a, qd_des in zip(arms, desired, strict=True):
-            f0 = clock()
-            a.filt.update(qd_des)
-            row[i_filter] += clock() - f0
-            a.wanted[k] = qd_des
-            if a.stepper.reached and a.t_goal is None:
-                a.t_goal = t
-        row[i_other] = max(0.0, (clock() - c0) - float(row.sum()))
-        for a in arms:  # the stall replanner runs beside the loop (its plan counts in no cycle)
-            if a.replanner is not None and not a.stepper.reached:
-                a.replanner.cycle(k, t, a.filt.q, a.stepper)
-            a.record(k, sub)
-    scene.update(0.0)  # leave the scene as built
-    if several:
+            a.others_moved()
+        row[_I_ARMS] = clock() - c1
+    desired = []
+    for a in arms:
+        qd_des = a.stepper.step(k, a.filt.q, a.filt.qd)
+        cs = a.stepper.cost
+        row[_I_KIN] += cs.kinematics
+        row[_I_DIST] += cs.distances
+        row[_I_FORCE] += cs.forces
+        row[_I_DYN] += cs.dynamics
+        if a.guard is not None:
+            g0 = clock()
+            f = a.guard.scale(a.filt.q, qd_des)
+            if f < 1.0:
+                qd_des *= f
+            row[_I_GUARD] += clock() - g0
+        desired.append(qd_des)
+    if safety:  # every arm's kinematics first: the arm dampers read the others' cycles
         for a in arms:
-            assert a.capsules is not None
-            a.capsules.update(a.start, np.zeros(a.robot.nq))
-    return Drive(arms=arms, cost=cost, n=n, sub=sub, period=period, warm_s=warm_s)
+            assert a.layer is not None
+            a.layer.update(a.filt.q, a.filt.qd, a.filt.qdd, t)
+        for j, a in enumerate(arms):
+            assert a.layer is not None
+            s0 = clock()
+            a.layer.build()
+            desired[j] = a.layer.project(desired[j])
+            lc = a.layer.cost
+            a.layer_cost[k] = (lc.kinematics, lc.rows, lc.qp)
+            row[_I_SAFETY] += lc.kinematics + (clock() - s0)
+    for a, qd_des in zip(arms, desired, strict=True):
+        f0 = clock()
+        a.filt.update(qd_des)
+        row[_I_FILTER] += clock() - f0
+        a.wanted[k] = qd_des
+        if a.stepper.reached and a.t_goal is None:
+            a.t_goal = t
+    row[_I_OTHER] = max(0.0, (clock() - c0) - float(row.sum()))
+    for a in arms:  # the stall replanner runs beside the loop (its plan counts in no cycle)
+        if a.replanner is not None and not a.stepper.reached:
+            a.replanner.cycle(k, t, a.filt.q, a.stepper)
+        a.record(k, sub)
 
 
 def warm_up(stepper: OnlineStepper, filt: OnlineFilter, guard: HaltGuard | None, scenes: list[MovingScene],
