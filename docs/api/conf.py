@@ -78,5 +78,41 @@ def _literal_norms(app, what, name, obj, options, lines: list[str]) -> None:
         lines[i] = "``".join(_NORM.sub(r"\\|\1\\|", p) if k % 2 == 0 else p for k, p in enumerate(parts))
 
 
+# Napoleon reads an attribute's or a constant's one-line docstring ``"type: text"`` as a type before a
+# colon (``#: Largest time accepted in a motion [s]: about 11.6 days.`` would give the type "Largest time
+# accepted in a motion [s]", then a reference to it).  Our docstrings never write a type there (the
+# annotation is the type): keep them as they were written.
+_ATTRIBUTE_KINDS = {"attribute", "data", "property"}
+_written: dict[str, list[str]] = {}
+
+
+def _keep_attribute_text(app, what, name, obj, options, lines: list[str]) -> None:
+    if what in _ATTRIBUTE_KINDS:
+        _written[name] = list(lines)
+
+
+def _restore_attribute_text(app, what, name, obj, options, lines: list[str]) -> None:
+    written = _written.pop(name, None)
+    if written is not None and any(line.lstrip().startswith(":type:") for line in lines):
+        lines[:] = written
+
+
+# Several names in one entry (``Q, QD, QDD: The command ...`` under Attributes or Args) become the field
+# ``:ivar Q, QD, QDD:``, which Sphinx reads as a type "Q, QD," and a name "QDD": write the names without
+# the spaces, so that they stay one name.
+_FIELD = re.compile(r"^(\s*:(?:ivar|vartype|param|type|keyword|kwtype) )([^:`]+?)(:)")
+
+
+def _one_name_per_field(app, what, name, obj, options, lines: list[str]) -> None:
+    for i, line in enumerate(lines):
+        m = _FIELD.match(line)
+        if m and ", " in m.group(2):
+            lines[i] = m.group(1) + m.group(2).replace(", ", ",") + line[m.end(2):]
+
+
 def setup(app):
+    # napoleon's own handler runs at the default priority, 500
+    app.connect("autodoc-process-docstring", _keep_attribute_text, priority=400)
+    app.connect("autodoc-process-docstring", _restore_attribute_text, priority=600)
+    app.connect("autodoc-process-docstring", _one_name_per_field, priority=600)
     app.connect("autodoc-process-docstring", _literal_norms)
