@@ -254,6 +254,31 @@ def judge(times: Sequence[float] | np.ndarray,
                          collision_time_s=hit[0], collision_pair=hit[1], clearance_m=clr, min_sampled_m=best[0],
                          refined=refined, sound=True)
     # 2. no contact: tighten the bound where it is more than the tolerance below the least distance
+    low = _tighten(ts, lbs, best, at, check, bound, tolerance, max_tightening)
+    return SpaceTime(samples=m, min_clearance_m=low, min_time_s=best[1], min_pair=best[2], clearance_m=clr,
+                     min_sampled_m=best[0], refined=refined, sound=True)
+
+
+def _tighten(ts: np.ndarray, lbs: np.ndarray, best: list, at: Callable, check: Callable, bound: Callable,
+             tolerance: float, max_tightening: int) -> float:
+    """Step 2 of :func:`judge`: raise the proven bound where it is more than ``tolerance`` below the least distance.
+
+    The grid intervals whose bound (``lbs``, from the least distances) is too low are bounded again
+    pair by pair; those still too low are bisected, lowest bound first, until the lowest is within
+    the tolerance, an interval is :data:`MIN_INTERVAL_S` short or ``max_tightening`` exact checks are
+    spent.
+
+    Args:
+        ts: The grid [s].
+        lbs: Each grid interval's bound [m] (updated in place).
+        best: ``[least distance [m], its time [s], its pair]`` so far, lowered by ``check`` as it goes.
+        at, check, bound: :func:`judge`'s grid time with its pairs, exact check, and pair-by-pair bound.
+        tolerance: How far the reported bound may be below the least measured distance [m].
+        max_tightening: Most exact checks spent.
+
+    Returns:
+        The proven lower bound of the clearance over the whole run [m].
+    """
     heap: list = []
     spent = 0
     for i in np.flatnonzero(lbs < best[0] - tolerance).tolist():
@@ -266,7 +291,7 @@ def judge(times: Sequence[float] | np.ndarray,
             heap.append((lbs[i], i, float(ts[i]), float(ts[i + 1]), ea, eb))
             lbs[i] = math.inf  # its pieces are in the heap now
     heapq.heapify(heap)
-    counter = m
+    counter = len(ts)
     while heap and heap[0][0] < best[0] - tolerance and spent < max_tightening:
         lb, _, a, b, ea, eb = heap[0]
         if b - a <= MIN_INTERVAL_S:
@@ -278,9 +303,7 @@ def judge(times: Sequence[float] | np.ndarray,
         for u, v, eu, ev in ((a, t_m, ea, em), (t_m, b, em, eb)):
             heapq.heappush(heap, (bound(u, eu, v, ev), counter, u, v, eu, ev))
             counter += 1
-    low = min([best[0], float(lbs.min()) if len(lbs) else math.inf] + ([heap[0][0]] if heap else []))
-    return SpaceTime(samples=m, min_clearance_m=low, min_time_s=best[1], min_pair=best[2], clearance_m=clr,
-                     min_sampled_m=best[0], refined=refined, sound=True)
+    return min([best[0], float(lbs.min()) if len(lbs) else math.inf] + ([heap[0][0]] if heap else []))
 
 
 def space_time_check(checker, scene, times: np.ndarray, qs: np.ndarray, track: Track | None = None,
