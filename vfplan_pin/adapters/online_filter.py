@@ -103,8 +103,9 @@ class OnlineFilter:
 
 
 class RuckigTrack:
-    """An online run's command at any time, for the space-time judge
-    (:class:`~vfplan_pin.model.space_time.Track`).
+    """An online run's command at any time, for the space-time judge.
+
+    A :class:`~vfplan_pin.model.space_time.Track`.
 
     At a grid time, the samples the loop recorded; between them, Ruckig's trajectory of that
     cycle computed again offline (``calculate``) from the cycle's start state and target

@@ -95,8 +95,11 @@ def add_parser(sub) -> None:
 
 
 def _options(args: argparse.Namespace, scenario=None) -> OnlineOptions:
-    """The run's options: the profile (``--profile``, else the scenario's ``online.profile``, else the default)
-    supplies every field that neither the scenario's ``online:`` nor a flag sets."""
+    """Build the run's :class:`~vfplan_pin.config.OnlineOptions` from the scenario and the flags.
+
+    The profile (``--profile``, else the scenario's ``online.profile``, else the default) supplies
+    every field that neither the scenario's ``online:`` nor a flag sets.
+    """
     fields = {} if scenario is None else {k: getattr(scenario.online, k) for k in scenario.online_keys}
     return options_from_flags(OnlineOptions, args, RUN_FLAGS, fields=fields)
 

@@ -49,10 +49,13 @@ def config_from_node(cls: type[C], node: Node | None) -> C:
 
 
 def keys_set(cls: type, node: Node | None) -> frozenset[str]:
-    """The dotted field paths of ``cls`` a mapping sets (``field.k_f``; a flat object's keys under its own
-    name, ``termination.max_iterations``; a null value is an absent key).  A nested block names the keys
-    it sets, not itself: ``attraction: {k_att: 100}`` leaves ``attraction.capture_radius_m`` unset.  Read after
-    :func:`config_from_node` accepted ``node`` (its keys are known then)."""
+    """List the dotted field paths of ``cls`` that a mapping sets.
+
+    ``field.k_f``; a flat object's keys under its own name, ``termination.max_iterations``; a null
+    value is an absent key.  A nested block names the keys it sets, not itself:
+    ``attraction: {k_att: 100}`` leaves ``attraction.capture_radius_m`` unset.  Read after
+    :func:`config_from_node` accepted ``node`` (its keys are known then).
+    """
     if node is None or node.value is None:
         return frozenset()
     subs = nested_of(cls)

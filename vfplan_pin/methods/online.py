@@ -283,8 +283,11 @@ def run_online(problem: Problem, options: OnlineOptions | None = None,
 
 def online_config(planner: PlannerConfig, chosen: frozenset[str] | None, opt: OnlineOptions,
                   config: PlannerConfig | None = None) -> PlannerConfig:
-    """The planner parameters of an online run: ``config`` as it is, else ``planner`` with ``opt.profile``'s
-    constants where ``chosen`` (the fields a scenario set) leaves them free; eq (15)'s step the cycle's."""
+    """Choose the planner parameters of an online run.
+
+    ``config`` as it is, else ``planner`` with ``opt.profile``'s constants where ``chosen`` (the
+    fields a scenario set) leaves them free; eq (15)'s step the cycle's (``time_scale`` periods) [s].
+    """
     base = config if config is not None else profile_planner(opt.profile, planner, chosen)
     return base.replace(dynamics=dataclasses.replace(base.dynamics, dt=opt.time_scale * opt.period_s))
 
@@ -307,8 +310,9 @@ def safety_params(opt: OnlineOptions) -> SafetyParams:
 
 
 def check_motions(specs, options: OnlineOptions) -> None:
-    """Refuse a scene whose sinusoids the check would sample fewer than
-    :data:`~vfplan_pin.model.motion.CHECK_SAMPLES_PER_PERIOD` times per period.
+    """Refuse a scene whose sinusoids the check would sample too sparsely.
+
+    Fewer than :data:`~vfplan_pin.model.motion.CHECK_SAMPLES_PER_PERIOD` samples per period.
 
     Args:
         specs: The scene's :class:`~vfplan_pin.model.obstacles.ObstacleSpec` s.

@@ -51,8 +51,10 @@ MULTI_COST_PARTS = COST_PARTS
 
 def arm_arm_check(checker: ArmArmChecker, times: np.ndarray, qs: list[np.ndarray],
                   tracks: list[Track] | None = None) -> SpaceTime:
-    """Exact arm-arm clearance at every time of the run, arm a at ``qs[a][i]`` [rad] at ``times[i]`` [s]
-    (pairs ``arm:link``), sound between the samples (:func:`~vfplan_pin.model.space_time.judge`).
+    """Exact arm-arm clearance at every time of the run, sound between the samples.
+
+    Arm a is at ``qs[a][i]`` [rad] at ``times[i]`` [s]; pairs are named ``arm:link``
+    (:func:`~vfplan_pin.model.space_time.judge`).
 
     A point of geometry i of arm a moves at most ``R_a[i] . |qd_a|``
     (:func:`~vfplan_pin.model.collision.geometry_reach`), so the distance of a pair of two arms'
@@ -115,8 +117,11 @@ class ArmRun:
 
     @property
     def status(self) -> Status:
-        """``collision``, ``reached`` (reached and at the goal at the end), ``not_held`` (reached, away
-        from the goal at the end) or ``not_reached``."""
+        """The run's outcome.
+
+        ``collision``, ``reached`` (reached and at the goal at the end), ``not_held`` (reached, away
+        from the goal at the end) or ``not_reached``.
+        """
         if self.check.collision_time_s is not None:
             return Status.COLLISION
         if self.time_to_goal_s is None:
@@ -209,8 +214,9 @@ class MultiOnlineResult:
 
 def run_online_multi(problem: MultiProblem, options: OnlineOptions | None = None,
                      config: PlannerConfig | None = None, *, safety: SafetyParams | None = None) -> MultiOnlineResult:
-    """Run every arm of ``problem`` online in the same cycles (the one driver,
-    :func:`~vfplan_pin.methods.online_loop.drive`; see the module docstring).
+    """Run every arm of ``problem`` online in the same cycles.
+
+    The one driver, :func:`~vfplan_pin.methods.online_loop.drive`; see the module docstring.
 
     Args:
         problem: A built multi-arm scenario.

@@ -114,8 +114,10 @@ def corner_waypoints(path, tol: float = 1e-4) -> np.ndarray:
 
 
 def summed_squared_jerk(path, h: float = CHECK_RESOLUTION) -> float:
-    """Summed squared joint "jerk" of a path: third differences of the path resampled every ``h`` rad of
-    joint-space arc length, over h^3, squared, summed, times h [rad^-3] (lower is smoother).
+    """Summed squared joint "jerk" of a path [rad^-3] (lower is smoother).
+
+    Third differences of the path resampled every ``h`` rad of joint-space arc length, over h^3,
+    squared, summed, times h.
 
     A geometric measure (no timing): a straight line scores 0, a corner of angle theta about
     ``2 (2 sin(theta/2))^2 / h^3``, so rounding a corner over a longer stretch lowers it.

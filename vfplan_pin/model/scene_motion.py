@@ -110,9 +110,10 @@ class MovingScene:
         self.time = built_at
 
     def point_speed_bounds(self) -> np.ndarray:
-        """Per obstacle, how fast [m/s] any of its points can move at any time: ``|v| + |w| R`` (its
-        motion's peak speeds, :meth:`~vfplan_pin.model.motion.Motion.peak_speeds`; ``R`` the farthest
-        corner of a part's box from the obstacle's centre); 0 for a static one.  Look-ahead moves the
+        """Per obstacle, how fast [m/s] any of its points can move at any time.
+
+        ``|v| + |w| R`` (its motion's peak speeds, :meth:`~vfplan_pin.model.motion.Motion.peak_speeds`;
+        ``R`` the farthest corner of a part's box from the obstacle's centre); 0 for a static one.  Look-ahead moves the
         obstacles elsewhere, not faster; extrapolation is not bounded here (the judge's scene has none).
         """
         out = np.zeros(len(self.obstacles))

@@ -412,8 +412,10 @@ def _split(node: _Node, make) -> list[_Node]:
 
 
 def _tree(make, lo: np.ndarray, hi: np.ndarray, tol: float, n_fine: int, n_coarse: int) -> SphereTree:
-    """Split the worst leaf until every leaf's overshoot bound is within ``tol`` (or ``n_fine`` leaves); the
-    coarse level is a cut of the tree into at most ``n_coarse`` nodes (widest first)."""
+    """Split the worst leaf until every leaf's overshoot bound is within ``tol`` [m] (or ``n_fine`` leaves).
+
+    The coarse level is a cut of the tree into at most ``n_coarse`` nodes (widest first).
+    """
     root = make(lo, hi, None)
     if root is None:
         return SphereTree.empty()
@@ -504,8 +506,11 @@ def _split_triangles(tris: np.ndarray, edge: float) -> np.ndarray:
 
 
 def _fit_surface(mesh, hull: _Solid, tol: float, n_fine: int, n_coarse: int) -> tuple[SphereTree, int, int]:
-    """Spheres over a mesh's triangles: a triangle piece belongs to the (half-open) cell holding its centroid,
-    and the ball of a cell holds every vertex of its pieces."""
+    """Spheres over a mesh's triangles.
+
+    A triangle piece belongs to the (half-open) cell holding its centroid, and the ball of a cell
+    holds every vertex of its pieces.
+    """
     tris = _mesh_triangles(mesh)
     pieces = _split_triangles(tris, TRIANGLE_EDGE)
     g = pieces.mean(axis=1)

@@ -255,9 +255,11 @@ class SafetyCycle:
         return tf
 
     def speed_bound(self, elapsed: float) -> float:
-        """A bound on ``sum_i |qd_i|`` [rad/s] over the last ``elapsed`` seconds (a joint velocity changes by at
-        most ``a_i elapsed`` in them): a point of geometry k has moved by at most ``levers[k] * speed_bound *
-        elapsed`` [m]."""
+        """Bound ``sum_i |qd_i|`` [rad/s] over the last ``elapsed`` seconds [s].
+
+        A joint velocity changes by at most ``a_i elapsed`` in them, so a point of geometry k has
+        moved by at most ``levers[k] * speed_bound * elapsed`` [m].
+        """
         return self.qd_sum + self.a_sum * elapsed
 
     def sweep_bound(self, k: int) -> float:

@@ -60,8 +60,10 @@ SOFT_WEIGHT = 1e3
 
 
 class QPSolver(Protocol):
-    """A dense QP solver: the minimiser of ``1/2 x^T H x + g^T x`` subject to ``G x <= h`` (H positive
-    definite), or ``None`` when there is none."""
+    """A dense QP solver: the minimiser of ``1/2 x^T H x + g^T x`` subject to ``G x <= h``.
+
+    ``H`` is positive definite; the solver returns ``None`` when there is no feasible point.
+    """
 
     name: str
 
@@ -218,9 +220,12 @@ class SafetyLayer:
         return out
 
     def warm_up(self, q: np.ndarray) -> None:
-        """Everything a first cycle would do for the first time, done now and forgotten: the kernels compiled
-        (or loaded from numba's cache), the solvers' workspaces set up, the soft QP and the fallbacks run
-        once, at ``q`` [rad] at rest.  The statistics, the costs and the members' distance bounds are reset."""
+        """Do now, and forget, everything a first cycle would do for the first time.
+
+        The kernels compiled (or loaded from numba's cache), the solvers' workspaces set up, the soft
+        QP and the fallbacks run once, at ``q`` [rad] at rest.  The statistics, the costs and the
+        members' distance bounds are reset.
+        """
         nv = self.cycle.model.nv
         zero = np.zeros(nv)
         self.step(q, zero, zero, 0.0, zero)

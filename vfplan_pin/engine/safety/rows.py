@@ -64,8 +64,11 @@ def point_velocity(J, support, body, p, qd, out):
 
 @njit
 def unit_normal(pa, pb, coal_normal, d, out):
-    """``out``: the unit normal from b's witness point to a's, from the points when ``d`` > NORMAL_FROM_POINTS,
-    else minus Coal's normal (which points from the link, Coal's ``o1``, to the other side)."""
+    """Write into ``out`` the unit normal from b's witness point to a's.
+
+    From the points when ``d`` > NORMAL_FROM_POINTS [m], else minus Coal's normal (which points
+    from the link, Coal's ``o1``, to the other side).
+    """
     if d > NORMAL_FROM_POINTS:
         x, y, z = pa[0] - pb[0], pa[1] - pb[1], pa[2] - pb[2]
         s = math.sqrt(x * x + y * y + z * z)
