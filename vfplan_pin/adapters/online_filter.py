@@ -146,6 +146,7 @@ class RuckigTrack:
         self._cycle = -1
 
     def state(self, t: float, i: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`~vfplan_pin.model.space_time.Track.state` (between grid times, Ruckig's cycle recomputed)."""
         if i is not None:
             return self.grid_q[i], self.grid_qd[i]
         n = len(self.targets)
@@ -164,4 +165,5 @@ class RuckigTrack:
         return np.asarray(pos, dtype=float), np.asarray(vel, dtype=float)
 
     def velocity_bound(self, a: float, b: float, qd_a: np.ndarray, qd_b: np.ndarray) -> np.ndarray:
+        """See :meth:`~vfplan_pin.model.space_time.Track.velocity_bound`: the ends' mean plus ``amax (b - a) / 2``."""
         return 0.5 * (np.abs(qd_a) + np.abs(qd_b) + self.amax * (b - a))

@@ -117,6 +117,7 @@ class ProxsuiteSolver(_Padded):
         self.rebuilds += 1
 
     def solve(self, H: np.ndarray, g: np.ndarray, G: np.ndarray, h: np.ndarray) -> np.ndarray | None:
+        """See :meth:`~vfplan_pin.engine.safety.layer.QPSolver.solve` (proxsuite, warm-started after the first)."""
         self._fill(G, h)
         if not self._ready or self._qp is None:
             self._build(H, g)
@@ -161,6 +162,7 @@ class DaqpSolver(_Padded):
         self.rebuilds += 1
 
     def solve(self, H: np.ndarray, g: np.ndarray, G: np.ndarray, h: np.ndarray) -> np.ndarray | None:
+        """See :meth:`~vfplan_pin.engine.safety.layer.QPSolver.solve` (DAQP; ``None`` unless optimal)."""
         self._fill(G, h)
         if not self._ready or self._model is None:
             self._build(H, g)

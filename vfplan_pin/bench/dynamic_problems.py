@@ -89,6 +89,7 @@ class DynamicProblem:
     info: dict = field(default_factory=dict)
 
     def problem(self) -> Problem:
+        """Build the problem from its scenario (the source names the family, robot and index)."""
         source = f"<dynamic {self.family} {self.robot} #{self.index}>"
         return build_problem(parse_scenario(self.scenario, source=source))
 

@@ -32,6 +32,7 @@ CLEARANCE_TIE_MM = 0.05
 
 
 def speed_band(speed: float) -> str:
+    """The report's band of an obstacle speed [m/s], ``"lo-hi"`` of :data:`BANDS`, or ``">hi"`` above them."""
     for lo, hi in BANDS:
         if speed <= hi + 1e-9:
             return f"{lo:.1f}-{hi:.1f}"

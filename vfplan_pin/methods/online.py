@@ -130,10 +130,12 @@ class OnlineResult:
 
     @property
     def cycle_s(self) -> np.ndarray:
+        """Each cycle's compute time, its parts summed [s]."""
         return self.cost_s.sum(axis=1)
 
     @property
     def missed_cycles(self) -> int:
+        """Cycles whose compute time exceeded the control period."""
         return int(np.sum(self.cycle_s > self.period_s))
 
     def as_plan_result(self, robot) -> PlanResult:

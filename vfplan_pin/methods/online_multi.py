@@ -161,6 +161,7 @@ class MultiOnlineResult:
 
     @property
     def success(self) -> bool:
+        """Whether the run is :attr:`~vfplan_pin.engine.result.Status.REACHED`."""
         return self.status == Status.REACHED
 
     @property

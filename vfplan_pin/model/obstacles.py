@@ -61,10 +61,12 @@ class Pose:
 
     @property
     def rotation(self) -> np.ndarray:
+        """The rotation matrix of the quaternion (world from local)."""
         x, y, z, w = self.quaternion
         return pin.Quaternion(w, x, y, z).matrix()
 
     def se3(self) -> pin.SE3:
+        """The pose as a Pinocchio ``SE3``."""
         return pin.SE3(self.rotation, np.asarray(self.position, dtype=float))
 
     @classmethod
@@ -229,6 +231,7 @@ class Obstacle:
 
     @property
     def n_parts(self) -> int:
+        """Number of Coal shapes the obstacle is made of."""
         return len(self.shapes)
 
     def __repr__(self) -> str:

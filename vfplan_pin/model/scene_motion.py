@@ -37,7 +37,8 @@ __all__ = ["MovingScene", "SceneConsumer"]
 class SceneConsumer(Protocol):
     """Something that copied obstacle placements and must hear when they change."""
 
-    def obstacles_moved(self, indices: Sequence[int]) -> None: ...
+    def obstacles_moved(self, indices: Sequence[int]) -> None:
+        """Obstacles ``indices`` have new placements: copy them."""
 
 
 def _rotation(rotvec: np.ndarray) -> np.ndarray:

@@ -123,10 +123,12 @@ class SphereTree:
 
     @property
     def nbytes(self) -> int:
+        """Memory of the tree's arrays [bytes]."""
         return sum(getattr(self, f).nbytes for f in _TREE_FIELDS)
 
     @classmethod
     def empty(cls) -> SphereTree:
+        """A tree with no spheres."""
         z3, z = np.zeros((0, 3)), np.zeros(0)
         return cls(z3, z, z, np.zeros((0, 2), dtype=np.int64), z3, z, z)
 
@@ -153,6 +155,7 @@ class GeometrySpheres:
 
     @property
     def fitted(self) -> bool:
+        """Whether the geometry has sphere sets (a shape kind we know)."""
         return self.kind != "none"
 
 
@@ -174,10 +177,12 @@ class RobotSpheres:
 
     @property
     def n_coarse(self) -> int:
+        """Coarse spheres over every geometry, solids and surfaces."""
         return sum(len(g.solid.coarse_outer) + len(g.surface.coarse_outer) for g in self.geometries)
 
     @property
     def n_fine(self) -> int:
+        """Fine spheres over every geometry, solids and surfaces."""
         return sum(len(g.solid.fine_outer) + len(g.surface.fine_outer) for g in self.geometries)
 
     @property

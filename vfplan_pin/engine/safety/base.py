@@ -45,6 +45,7 @@ class Constraint(NamedTuple):
 
     @staticmethod
     def empty(nv: int) -> Constraint:
+        """No rows, over ``nv`` joint velocities."""
         return Constraint(np.zeros((0, nv)), np.zeros(0))
 
 

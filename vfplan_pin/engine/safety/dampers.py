@@ -297,6 +297,7 @@ class ObstacleDamper(_PairDamper):
             self._twists = twists
 
     def compute_qp_inequalities(self, cycle: SafetyCycle, dt: float) -> Constraint:
+        """Velocity-damper rows against the scene's obstacles (moving ones at their placement and twist now)."""
         if not self._names:
             return Constraint.empty(cycle.model.nv)
         gm, gd = self.geometry_model, self.geometry_data
@@ -372,6 +373,7 @@ class SelfDamper(_PairDamper):
                          [float(levers[i] + levers[j]) for i, j in self._pairs])
 
     def compute_qp_inequalities(self, cycle: SafetyCycle, dt: float) -> Constraint:
+        """Velocity-damper rows between the arm's own links (the pairs near enough to matter this cycle)."""
         if not self._pairs:
             return Constraint.empty(cycle.model.nv)
         n = self._candidates(cycle)
@@ -463,6 +465,7 @@ class ArmDamper(_PairDamper):
                          body_o=body_o, rho_o=rho_o, moving=[True] * len(names))
 
     def compute_qp_inequalities(self, cycle: SafetyCycle, dt: float) -> Constraint:
+        """Velocity-damper rows against the other arm's links, whose witness points move at its ``J qd``."""
         if not self._functors:
             return Constraint.empty(cycle.model.nv)
         o = self.other

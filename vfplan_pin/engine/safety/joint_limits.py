@@ -43,6 +43,7 @@ class VelocityLimit:
         self._rows: tuple[SafetyCycle, Constraint] | None = None  # the cycle they were made for (its limits are fixed)
 
     def compute_qp_inequalities(self, cycle: SafetyCycle, dt: float) -> Constraint:
+        """``-f vmax <= qd <= f vmax`` per joint [rad/s] (``f``: ``fraction``); the same rows every cycle."""
         if self._rows is None or self._rows[0] is not cycle:
             nv = cycle.model.nv
             v = self.fraction * cycle.vlim
@@ -68,6 +69,7 @@ class AccelerationLimit:
         self._h = np.zeros(0)
 
     def compute_qp_inequalities(self, cycle: SafetyCycle, dt: float) -> Constraint:
+        """``qd(now) - a tau <= qd <= qd(now) + a tau`` per joint [rad/s] (``tau``: ``horizon`` [s])."""
         nv = cycle.model.nv
         if self._G is None or self._G.shape[1] != nv:
             self._G = np.vstack([np.eye(nv), -np.eye(nv)])
@@ -99,6 +101,7 @@ class PositionLimit:
         self._h = np.zeros(0)
 
     def compute_qp_inequalities(self, cycle: SafetyCycle, dt: float) -> Constraint:
+        """Rows that keep each joint to a speed it can still stop from before its limits, less the margin [rad/s]."""
         robot = cycle.robot
         lower = robot.lower if self.lower is None else self.lower
         upper = robot.upper if self.upper is None else self.upper

@@ -67,7 +67,8 @@ class QPSolver(Protocol):
 
     name: str
 
-    def solve(self, H: np.ndarray, g: np.ndarray, G: np.ndarray, h: np.ndarray) -> np.ndarray | None: ...
+    def solve(self, H: np.ndarray, g: np.ndarray, G: np.ndarray, h: np.ndarray) -> np.ndarray | None:
+        """The minimiser [rad/s], or ``None`` when the rows have no feasible point."""
 
 
 @dataclass
@@ -96,6 +97,7 @@ class SafetyStats:
     max_rows: int = 0
 
     def as_dict(self) -> dict:
+        """The counts as a JSON-safe mapping (``metrics.json``)."""
         return {"cycles": self.cycles, "constrained": self.constrained, "infeasible": self.infeasible,
                 "softened": self.softened, "relaxed": self.relaxed, "scaled": self.scaled, "stopped": self.stopped,
 "rows": dict(self.rows), "max_rows": self.max_rows}
@@ -111,6 +113,7 @@ class SafetyCost:
 
     @property
     def total(self) -> float:
+        """The three parts summed [s]."""
         return self.kinematics + self.rows + self.qp
 
 
