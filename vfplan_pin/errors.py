@@ -99,7 +99,7 @@ class ConfigError(VfplanError, ValueError):
 
     Also a :class:`ValueError`, so ``except ValueError`` keeps working.  Raised by
     the parameter objects' validation (:mod:`vfplan_pin.config`,
-    :class:`~vfplan_pin.io.scenario.TimingOptions`, ...) and by functions given
+    :class:`~vfplan_pin.config.TimingOptions`, ...) and by functions given
     arguments they cannot use; a file's bad content is an :class:`InputError`.
 
     Attributes:

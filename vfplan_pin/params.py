@@ -43,6 +43,7 @@ _RULE = "vfplan_rule"
 _NESTED = "vfplan_nested"
 _FLAT = "vfplan_flat"
 
+#: The value kinds a declared field may have (:func:`param`'s ``kind``).
 KINDS = ("number", "integer", "boolean", "string", "choice", "vector", "number_or_vector")
 
 

@@ -38,6 +38,9 @@ exclude_patterns = ["_build"]
 
 autosummary_generate = True
 autosummary_imported_members = False
+# The module pages' tables list what ``__all__`` exports, as automodule documents it (otherwise a table
+# links public names that the page does not document).
+autosummary_ignore_module_all = False
 autodoc_default_options = {
     "members": True,
     "show-inheritance": True,
@@ -46,7 +49,9 @@ autodoc_member_order = "bysource"
 autodoc_typehints = "signature"
 napoleon_google_docstring = True
 napoleon_numpy_docstring = False
-napoleon_use_ivar = True
+# An ``Attributes:`` entry becomes an attribute of its own (``.. attribute::``), so that ``:attr:`` can
+# point at it (``:ivar:`` fields are not targets).
+napoleon_use_ivar = False
 
 # Every cross-reference must resolve (``make docs`` runs with -n): a docstring that names a module,
 # class or function that moved fails the build.  Nothing is fetched (no intersphinx), so the types of
@@ -54,8 +59,16 @@ napoleon_use_ivar = True
 nitpick_ignore_regex = [
     (r"py:.*", r"(numpy|np|collections\.abc|pathlib|argparse|typing|types|enum|dataclasses|concurrent"
                r"|multiprocessing|ompl|pinocchio|pin|coal|hppfcl|ruckig|meshcat|matplotlib|scipy|numba|yaml"
-               r"|roboticstoolbox|spatialmath|qpsolvers|ray|toppra|daqp|proxsuite|og|ob)(\..*)?"),
+               r"|roboticstoolbox|spatialmath|qpsolvers|ray|toppra|daqp|proxsuite|og|ob"
+               # the standard library's own
+               r"|abc|subprocess|importlib|json|sqlite3|threading|queue)(\..*)?"),
     (r"py:class", r"(Path|Sequence|Mapping|Iterable|Iterator|Callable|Any|NamedTuple|ndarray)"),
+    # pieces of a generic annotation that napoleon split at its commas (``dict[str, float]``)
+    (r"py:class", r"(dict|tuple|list|set|frozenset)\[.*"),
+    # private names (a leading underscore) are not in the reference by design: a private base class
+    # (show-inheritance), a type variable, a docstring that names a helper
+    (r"py:.*", r"(vfplan_pin\.[\w.]*\.)?_\w+(\.\w+)*"),
+    (r"py:class", r"vfplan_pin\.io\.config_yaml\.C"),
 ]
 
 try:
@@ -110,9 +123,47 @@ def _one_name_per_field(app, what, name, obj, options, lines: list[str]) -> None
             lines[i] = m.group(1) + m.group(2).replace(", ", ",") + line[m.end(2):]
 
 
+# Attributes that share one entry (``Q, QD, QDD: ...``): one ``.. attribute::`` with a signature per
+# name, so that each is a target.
+_SHARED_ATTRIBUTE = re.compile(r"^(\s*)\.\. attribute:: (.+, .+)$")
+
+
+def _one_attribute_per_name(app, what, name, obj, options, lines: list[str]) -> None:
+    out: list[str] = []
+    for line in lines:
+        m = _SHARED_ATTRIBUTE.match(line)
+        if m is None:
+            out.append(line)
+            continue
+        indent, names = m.group(1), [n.strip() for n in m.group(2).split(",")]
+        head = f"{indent}.. attribute:: "
+        out.append(head + names[0])
+        out.extend(" " * len(head) + n for n in names[1:])
+    lines[:] = out
+
+
+# A short name (``:class:`InputError```, ``Raises: ConfigError:``, ``:func:`judge```) names an object of
+# another of our modules: resolve it when exactly one object of the package has that name (as Sphinx's own
+# ``.name`` search does).  A name that moved keeps resolving; one that was renamed or removed does not.
+def _resolve_short_name(app, env, node, contnode):
+    if node.get("refdomain") != "py":
+        return None
+    target = node.get("reftarget", "")
+    if not target or target.startswith(("vfplan_pin", "~", ".")):
+        return None
+    domain = env.get_domain("py")
+    suffix = "." + target
+    found = [full for full in domain.objects if full.endswith(suffix) and full.startswith("vfplan_pin.")]
+    if len(set(found)) != 1:
+        return None
+    return domain.resolve_xref(env, node["refdoc"], app.builder, node["reftype"], found[0], node, contnode)
+
+
 def setup(app):
     # napoleon's own handler runs at the default priority, 500
     app.connect("autodoc-process-docstring", _keep_attribute_text, priority=400)
     app.connect("autodoc-process-docstring", _restore_attribute_text, priority=600)
     app.connect("autodoc-process-docstring", _one_name_per_field, priority=600)
+    app.connect("autodoc-process-docstring", _one_attribute_per_name, priority=600)
+    app.connect("missing-reference", _resolve_short_name)
     app.connect("autodoc-process-docstring", _literal_norms)

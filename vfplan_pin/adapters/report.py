@@ -55,6 +55,7 @@ __all__ = [
     "meshcat_bundle_path",
     "chromium_args",
     "screenshot",
+    "AUTO_VISUAL_TRIANGLES",
 ]
 
 #: Scene colours, RGB in [0, 1] (the report test looks for ``link`` and ``dmin`` pixels).

@@ -113,7 +113,7 @@ def start_server(host: str = LOCALHOST, timeout_s: float = 30.0) -> ServerProces
 
 
 class LiveViewer:
-    """A plan shown in a live meshcat server; stop it with :meth:`close`.
+    """A plan shown in a live meshcat server; stop it with :meth:`~vfplan_pin.adapters.viewer.LiveViewer.close`.
 
     Attributes:
         url: The page to open in a browser (``http://127.0.0.1:PORT/static/``).

@@ -67,7 +67,7 @@ from vfplan_pin.engine.problem import Problem
 from vfplan_pin.io.scenario import build_problem
 
 __all__ = ["DynamicProblem", "FAMILIES", "METHODS", "VF_METHODS", "VfMethod", "make_family", "make_problems",
-           "make_ready_crossings", "run_method", "speed_band", "summarise"]
+           "make_ready_crossings", "run_method", "speed_band", "summarise", "LOOK_AHEAD_S", "REPLAN_STALL_S"]
 
 _ = (BENCH, BANDS, _free_configuration)  # re-exported for the tests and older callers
 
@@ -104,6 +104,7 @@ VF_METHODS: dict[str, VfMethod] = {
     "vf-replan": VfMethod({**_TS, "extrapolate_s": LOOK_AHEAD_S, "replan_stall_s": REPLAN_STALL_S}),
     "vf-paper": VfMethod({"profile": "paper"}, paper_constants=True),
 }
+#: Every method of the benchmark, in the summary's order: the ``vf`` ones, then the peers.
 METHODS = (*VF_METHODS, "plan-once", "ompl-replan", "neo")
 
 

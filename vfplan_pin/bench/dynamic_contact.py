@@ -1,7 +1,8 @@
 """What kind of contact a judged collision was: the arm moving towards what it touched, or not.
 
-At the judge's first touching sample ``k`` (time ``t_k``, :attr:`~vfplan_pin.methods.online.SpaceTime.collision_time_s`)
-the pair that touched is measured again with Coal at the sample before, ``k - 1``
+At the judge's first touching sample ``k`` (time ``t_k``,
+:attr:`~vfplan_pin.model.space_time.SpaceTime.collision_time_s`) the pair that touched is measured
+again with Coal at the sample before, ``k - 1``
 (a positive distance, so the witness points and the normal are well defined;
 the judge samples at 1 kHz):
 
@@ -68,7 +69,7 @@ def contact_kind(pb: Problem, times: np.ndarray, qs: np.ndarray, collision_time_
         pair: What touched: (link, obstacle name) or (link, link).
 
     Returns:
-        A JSON-safe mapping: ``kind``, ``with``, ``arm_approach_mps``, ``obstacle_approach_mps``, ``normal``
+        A JSON-safe mapping of ``kind``, ``with``, ``arm_approach_mps``, ``obstacle_approach_mps``, ``normal``
         (arm -> obstacle), ``arm_point``, ``obstacle_point`` [m], ``distance_m`` (at the sample before),
         ``time_s`` (that sample's time).
     """

@@ -44,12 +44,13 @@ from vfplan_pin.engine.problem import Problem
 from vfplan_pin.io.scenario import build_problem, parse_scenario
 
 __all__ = ["BENCH", "DynamicProblem", "FAMILIES", "FAMILY_SIZE", "READY", "make_problems", "make_family",
-           "make_ready_crossings", "servo_time"]
+           "make_ready_crossings", "servo_time", "BASE_PATH_S", "BASE_PATH_STEP_S"]
 
 #: The field constants of the benchmark's ``vf`` methods (the problems' ``planner`` block): a field
 #: stronger than the pull (the paper's Kf 100 N < Katt 200 N lets the pull win outside D_min, so a
 #: crossing obstacle meets an arm that is still being pulled at it).
 ONLINE_PLANNER = {"method": "vf", "field": {"k_f": 300.0}, "attraction": {"k_att": 100.0}}
+#: The bench every problem stands the robot on, an obstacle spec (a 1.2 m x 1.2 m x 5 cm box, top at z = 0).
 BENCH = {"name": "bench", "type": "box", "size": [1.2, 1.2, 0.05], "position": [0.0, 0.0, -0.025]}
 #: The ready poses [rad], Pinocchio joint order.  Panda: example-robot-data's SRDF reference configuration
 #: (group state ``default``, Franka's ready pose).  UR5: example-robot-data's SRDF has none; rtb's UR5
@@ -292,6 +293,7 @@ def make_ready_crossings(robot_name: str, n: int, seed: int = 0) -> list[Dynamic
 
 #: The families, their makers and their default sizes per robot.
 FAMILIES = {"random": make_problems, "ready-crossing": make_ready_crossings}
+#: Problems per robot of each family, by default.
 FAMILY_SIZE = {"random": 50, "ready-crossing": 40}
 
 

@@ -104,7 +104,7 @@ import pinocchio as pin
 from vfplan_pin.model.obstacles import ObstacleSpec, build_obstacle
 from vfplan_pin.model.robot import Robot
 
-__all__ = ["NeoParams", "NeoRun", "NeoStep", "NeoController", "neo_available", "run_neo", "rtb_robot"]
+__all__ = ["NeoParams", "NeoRun", "NeoStep", "NeoController", "neo_available", "run_neo", "rtb_robot", "ELASTIC_WEIGHT"]
 
 #: Bound on each slack component [m/s] (rtb's NEO example: 10).
 SLACK_BOUND = 10.0
@@ -275,7 +275,7 @@ def rtb_robot(robot: Robot) -> Any:
 
 
 class NeoController:
-    """NEO for one robot and scene: built once, then :meth:`step` per control cycle.
+    """NEO for one robot and scene: built once, then :meth:`~vfplan_pin.bench.neo.NeoController.step` per control cycle.
 
     Args:
         robot: The robot (its collision hulls, limits, end-effector frame).

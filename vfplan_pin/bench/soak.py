@@ -8,7 +8,7 @@ check, with our own code paths kept apart from the planner's:
 * no NaN or inf anywhere in the path, the end-effector path or the metrics;
 * the run ended within its iteration budget;
 * a result reported ``collision_free`` is confirmed by a fresh
-  :class:`~vfplan_pin.collision.CollisionChecker` at <= 0.01 rad between
+  :class:`~vfplan_pin.model.collision.CollisionChecker` at <= 0.01 rad between
   consecutive states;
 * the timed trajectory (Ruckig, corner blends) keeps every velocity, acceleration and jerk limit, checked
   independently at 1 kHz, and stays within its tolerance of the planned path

@@ -30,7 +30,7 @@ class MultiProblem:
     Attributes:
         scenario: The scenario (its ``arms`` non-empty).
         names: The arms' names, in file order.
-        arms: One one-arm :class:`~vfplan_pin.io.scenario.Problem` per arm (placed robot, start,
+        arms: One one-arm :class:`~vfplan_pin.engine.problem.Problem` per arm (placed robot, start,
             world targets, the arm's checker against the scene and itself), sharing ``obstacles``.
         obstacles: The scene, built once (moving obstacles placed at t = 0).
     """

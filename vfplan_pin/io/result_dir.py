@@ -25,7 +25,8 @@ from pathlib import Path
 from vfplan_pin.errors import OutputError
 
 __all__ = ["write_result_dir", "check_result_dir", "atomic_write_text", "check_out_path", "check_out_file",
-           "write_temp_beside", "out_path_arg", "is_replaceable_result_dir", "result_files", "set_command", "MARKER"]
+           "write_temp_beside", "out_path_arg", "is_replaceable_result_dir", "result_files", "set_command", "MARKER",
+           "HEAD_BYTES"]
 
 
 def _umask() -> int:

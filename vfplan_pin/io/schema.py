@@ -16,7 +16,7 @@ import yaml
 
 from vfplan_pin.errors import InputError
 
-__all__ = ["Node", "load_yaml"]
+__all__ = ["Node", "load_yaml", "MAX_FILE_BYTES", "MAX_YAML_NODES"]
 
 
 #: Largest YAML file read [bytes]: at most this plus one byte is ever read (a device or a pipe too).

@@ -34,6 +34,7 @@ __all__ = [
     "obstacle_poses",
 ]
 
+#: The obstacle types a scenario may give (``obstacles[i].type``).
 OBSTACLE_TYPES: tuple[str, ...] = ("box", "plate", "sphere", "cylinder", "capsule", "mesh", "points")
 
 #: Documented caps on hostile sizes: a larger cloud or mesh is refused with an InputError.

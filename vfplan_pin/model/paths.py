@@ -191,7 +191,7 @@ def certify_path(checker: CollisionChecker, path, resolution: float = CHECK_RESO
 
     Every configuration of the path densified to at most ``resolution`` rad
     (Euclidean) is tested through the broad phase, self-collision included
-    (:meth:`CollisionChecker.in_collision`, with ``margin`` [m]: a pass proves
+    (:meth:`~vfplan_pin.model.collision.CollisionChecker.in_collision`, with ``margin`` [m]: a pass proves
     at least that clearance at every tested configuration), and against the
     joint limits.
     Returns the failing segment indices (row i to row i+1); empty: the path is

@@ -13,7 +13,7 @@ also bounds how fast any distance can change:
 * a point of an obstacle moves at most ``|v| + |w| R`` [m/s] (its motion's
   peak speeds, :meth:`~vfplan_pin.model.motion.Motion.peak_speeds`, and its
   radius ``R`` about its centre:
-  :meth:`~vfplan_pin.model.scene_motion.MovingScene.point_speed_bound`);
+  :meth:`~vfplan_pin.model.scene_motion.MovingScene.point_speed_bounds`);
 
 so the least signed distance ``d(t)`` over every pair changes at most at the
 rate ``s = s_arm + max(s_arm, s_obstacle)`` (a self pair: two points of the arm),

@@ -71,7 +71,7 @@ from vfplan_pin.model.robot import Robot
 
 __all__ = ["SphereTree", "GeometrySpheres", "RobotSpheres", "robot_spheres", "fit_geometry", "cache_dir",
            "geometry_quality", "FIT_VERSION", "OUTER_TOLERANCE", "MAX_SPHERES", "COARSE_SPHERES", "TRIANGLE_EDGE",
-           "ROUND_OFF", "SURFACE_FACTOR"]
+           "ROUND_OFF", "SURFACE_FACTOR", "CAPSULE_DIRECTIONS", "CYLINDER_SIDES"]
 
 #: Bumped whenever the fit changes: part of every cache key.
 FIT_VERSION = 3
