@@ -38,11 +38,11 @@ exclude_patterns = ["_build"]
 
 autosummary_generate = True
 autosummary_imported_members = False
-# The module pages' tables list what ``__all__`` exports, as automodule documents it (otherwise a table
-# links public names that the page does not document).
-autosummary_ignore_module_all = False
+# Every object is documented once, in the module that defines it (a package's ``__all__`` re-exports
+# are not documented again), and the module pages' tables list the same members as autodoc documents.
 autodoc_default_options = {
     "members": True,
+    "ignore-module-all": True,
     "show-inheritance": True,
 }
 autodoc_member_order = "bysource"
@@ -61,13 +61,13 @@ nitpick_ignore_regex = [
                r"|multiprocessing|ompl|pinocchio|pin|coal|hppfcl|ruckig|meshcat|matplotlib|scipy|numba|yaml"
                r"|roboticstoolbox|spatialmath|qpsolvers|ray|toppra|daqp|proxsuite|og|ob"
                # the standard library's own
-               r"|abc|subprocess|importlib|json|sqlite3|threading|queue)(\..*)?"),
+               r"|abc|subprocess|importlib|json|sqlite3|threading|queue|reprlib)(\..*)?"),
     (r"py:class", r"(Path|Sequence|Mapping|Iterable|Iterator|Callable|Any|NamedTuple|ndarray)"),
     # pieces of a generic annotation that napoleon split at its commas (``dict[str, float]``)
     (r"py:class", r"(dict|tuple|list|set|frozenset)\[.*"),
     # private names (a leading underscore) are not in the reference by design: a private base class
     # (show-inheritance), a type variable, a docstring that names a helper
-    (r"py:.*", r"(vfplan_pin\.[\w.]*\.)?_\w+(\.\w+)*"),
+    (r"py:.*", r"(vfplan_pin(\.\w+)*\.)?_\w+(\.\w+)*"),
     (r"py:class", r"vfplan_pin\.io\.config_yaml\.C"),
 ]
 
@@ -159,6 +159,14 @@ def _resolve_short_name(app, env, node, contnode):
     return domain.resolve_xref(env, node["refdoc"], app.builder, node["reftype"], found[0], node, contnode)
 
 
+# A NamedTuple's fields come with the docstring "Alias for field number k"; the class's Attributes
+# section documents them (a second description of the same name would be a duplicate).
+def _skip_namedtuple_alias(app, what, name, obj, skip, options):
+    if (getattr(obj, "__doc__", None) or "").startswith("Alias for field number"):
+        return True
+    return None
+
+
 def setup(app):
     # napoleon's own handler runs at the default priority, 500
     app.connect("autodoc-process-docstring", _keep_attribute_text, priority=400)
@@ -166,4 +174,5 @@ def setup(app):
     app.connect("autodoc-process-docstring", _one_name_per_field, priority=600)
     app.connect("autodoc-process-docstring", _one_attribute_per_name, priority=600)
     app.connect("missing-reference", _resolve_short_name)
-    app.connect("autodoc-process-docstring", _literal_norms)
+    app.connect("autodoc-skip-member", _skip_namedtuple_alias)
+    app.connect("autodoc-process-docstring", _literal_norms, priority=700)

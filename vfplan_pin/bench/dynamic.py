@@ -6,7 +6,7 @@
 **Methods**, each executed at the same control rate, from the same start:
 
 * the ``vf`` methods (:data:`VF_METHODS`, one line each: the
-  :class:`~vfplan_pin.methods.online.OnlineOptions` fields it changes):
+  :class:`~vfplan_pin.config.OnlineOptions` fields it changes):
   :func:`~vfplan_pin.methods.online.run_online` with the problems' field
   constants (Kf 300 N, Katt 100 N); ``vf-safe``: ``vfplan run``'s defaults (the
   ``online`` profile: the safety layer, Er from the approach speed, its look-ahead
@@ -31,7 +31,7 @@
 
 **Judge**, the same for all: the robot at t against the obstacles at t, Coal's
 exact signed distance with self-collision, at 1 kHz
-(:func:`~vfplan_pin.methods.online.space_time_check`).  Success is ``vfplan run``'s
+(:func:`~vfplan_pin.model.space_time.space_time_check`).  Success is ``vfplan run``'s
 rule: the end-effector came within the tolerance, it is within it at the end
 (held), and nothing ever touched; ``reached`` (once) is reported beside it.  A collision's
 kind (the arm moving towards what it touched, or at rest / receding) and its
@@ -81,7 +81,7 @@ ONLINE_TIME_SCALE = 4.0
 
 @dataclass(frozen=True)
 class VfMethod:
-    """A ``vf`` method of the benchmark: the :class:`~vfplan_pin.methods.online.OnlineOptions` fields it sets.
+    """A ``vf`` method of the benchmark: the :class:`~vfplan_pin.config.OnlineOptions` fields it sets.
 
     Attributes:
         options: Field name -> value, on top of the benchmark's rate, duration and check rate.

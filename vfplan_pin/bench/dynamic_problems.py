@@ -201,6 +201,7 @@ def make_problems(robot_name: str, n: int, seed: int = 0) -> list[DynamicProblem
 #: How far the box keeps from the bodies no joint can move out of its way (the base and the first joint's) [m],
 #: over the run (:data:`BASE_PATH_S`, sampled every :data:`BASE_PATH_STEP_S`), the arm at its start.
 BASE_PATH_CLEARANCE_M = 0.05
+#: How long the box's path is checked against those bodies [s].
 BASE_PATH_S = 20.0
 BASE_PATH_STEP_S = 0.02
 

@@ -139,7 +139,7 @@ class NeoStep(NamedTuple):
             2: solved with elastic obstacle dampers; 3: that failed too, ``qd = 0`` (see the module docstring).
         min_distance: Least signed distance among the pairs measured [m] (``inf``: none within ``di``).
         ee: End-effector position at ``q`` [m] (rtb).
-        unsatisfiable: The pairs (indices into :attr:`NeoController.pair_names`) whose damper the elastic
+        unsatisfiable: The pairs (indices into ``NeoController.pair_names``) whose damper the elastic
             solution violated (outcome 2).
     """
 

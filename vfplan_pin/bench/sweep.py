@@ -32,9 +32,9 @@ scenario file's text or the MotionBenchMaker problem's name, the methods, the
 budgets), on the executor of ``--executor`` (:mod:`vfplan_pin.bench.executors`).
 A scenario keeps its own ``planner:`` block (seed and budgets), the point
 applied on top; a MotionBenchMaker problem gets the bench's budgets and seed
-(:func:`vfplan_pin.bench.mbm.problem_seed`), the point on top, so a point of
+(:func:`vfplan_pin.bench.mbm.settings.problem_seed`), the point on top, so a point of
 default values reproduces ``vfplan plan`` and ``vfplan bench mbm``.  Every
-path is re-checked by the bench's own checker (:func:`vfplan_pin.bench.mbm.recheck`):
+path is re-checked by the bench's own checker (:func:`vfplan_pin.bench.mbm.problems.recheck`):
 a run succeeds when the planner says so (scenarios; MotionBenchMaker: the path
 ends at the goal) and the densified path is collision-free and within the limits.
 
@@ -158,7 +158,8 @@ class SweepSpec:
         mbm: MotionBenchMaker families.
         axes: The swept parameters.
         points: Every parameter point, ``{path: value}``.
-        budgets: The bench settings of MotionBenchMaker problems (:class:`~vfplan_pin.bench.mbm.BenchSettings`).
+        budgets: The bench settings of MotionBenchMaker problems
+            (:class:`~vfplan_pin.bench.mbm.settings.BenchSettings`).
     """
 
     name: str
@@ -418,7 +419,7 @@ def _axes(pn) -> tuple[list[Axis], dict[str, str]]:
 
 
 def _budgets(node) -> dict[str, Any]:
-    """The ``budgets`` mapping: each value by its :class:`~vfplan_pin.bench.mbm.BenchSettings` rule."""
+    """The ``budgets`` mapping: each value by its :class:`~vfplan_pin.bench.mbm.settings.BenchSettings` rule."""
     from vfplan_pin.bench.mbm.settings import BenchSettings
 
     if node is None:

@@ -6,7 +6,7 @@ as cheap), so that a Ctrl-C at any moment, during the imports, the compilation
 of the kernels, planning, timing or writing, ends the command with one line,
 ``vfplan: interrupted``, and exit code 130: no traceback, and
 no partial result folder (results are written to a temporary folder and renamed
-into place, :func:`vfplan_pin.io.output.write_result_dir`).  The first Ctrl-C
+into place, :func:`vfplan_pin.io.result_dir.write_result_dir`).  The first Ctrl-C
 raises ``KeyboardInterrupt`` where the program is, so that the cleanup on the
 way out runs; a second one ends the process at once; once the command is over
 (its exit code known) Ctrl-C is ignored, so that Python's teardown does not die

@@ -17,7 +17,7 @@ from vfplan_pin.params import describe
 
 __all__ = ["add_parser", "cmd_bench", "main", "BENCH_FLAGS"]
 
-#: ``vfplan bench mbm``'s budget flags, by the :class:`~vfplan_pin.bench.mbm.BenchSettings` field they set.
+#: ``vfplan bench mbm``'s budget flags, by the :class:`~vfplan_pin.bench.mbm.settings.BenchSettings` field they set.
 BENCH_FLAGS = {"seed": ("seed", "--seed"), "max_iterations": ("max_iterations", "--max-iterations"),
                "ompl_iterations": ("ompl_iterations", "--ompl-iterations"),
                "peer_iterations": ("peer_iterations", "--peer-iterations"),

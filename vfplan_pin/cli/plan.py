@@ -48,7 +48,7 @@ def add_parser(sub) -> None:
 
 
 def check_global_planner(name: str | None) -> None:
-    """``--global-planner``: a planner :func:`~vfplan_pin.adapters.ompl.plan_global` accepts."""
+    """``--global-planner``: a planner :func:`~vfplan_pin.adapters.ompl.global_plan.plan_global` accepts."""
     if name is None:
         return
     from vfplan_pin.io.ompl_names import global_planner_problem

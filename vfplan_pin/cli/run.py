@@ -24,7 +24,7 @@ from vfplan_pin.io.result_dir import check_result_dir, out_path_arg, write_resul
 
 __all__ = ["add_parser", "cmd_run", "trajectory_csv", "obstacles_csv", "RUN_FLAGS", "goal_text", "clearance_text"]
 
-#: ``vfplan run``'s flags, by the :class:`~vfplan_pin.methods.online.OnlineOptions` field they set.
+#: ``vfplan run``'s flags, by the :class:`~vfplan_pin.config.OnlineOptions` field they set.
 RUN_FLAGS = {"rate_hz": ("rate", "--rate"), "duration_s": ("duration", "--duration"),
              "predict_s": ("predict", "--predict"), "extrapolate_s": ("extrapolate", "--extrapolate"),
              "check_rate_hz": ("check_rate", "--check-rate"), "replan_stall_s": ("replan_stall", "--replan-stall"),

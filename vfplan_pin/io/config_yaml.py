@@ -117,7 +117,7 @@ def _value(cls: type, key: str, child: Node) -> Any:
 
 
 def _check_global_planner(node: Node, name: str) -> None:
-    """An OMPL planner name :func:`~vfplan_pin.adapters.ompl.plan_global` accepts, checked now (not at plan time).
+    """Check now (not at plan time) an OMPL planner name for :func:`~vfplan_pin.adapters.ompl.global_plan.plan_global`.
 
     Without OMPL the name is taken as written; the hybrid and ompl methods
     then fail for want of OMPL anyway.

@@ -14,7 +14,7 @@ the arms does not matter.
 After the run, the judge, at ``check_rate_hz`` (Coal, exact): each arm at t
 against the scene at t, self-collision included (the arm's own
 :class:`~vfplan_pin.model.collision.CollisionChecker`,
-:func:`~vfplan_pin.methods.online.space_time_check`), and every collision
+:func:`~vfplan_pin.model.space_time.space_time_check`), and every collision
 geometry of each arm against every one of each other arm
 (:class:`~vfplan_pin.model.arms.ArmArmChecker`; meshes as their convex hulls,
 conservative).  A touch at any sampled time is status ``collision`` with its

@@ -77,7 +77,7 @@ class Robot:
         self.extra = extra or {}
         self.self_pairs = tuple((int(a), int(b)) for a, b in self_pairs)
         self.srdf = srdf
-        #: the original BVH mesh of each collision geometry replaced by its hull, by geometry index
+        # the original BVH mesh of each collision geometry replaced by its hull, by geometry index
         self.meshes = dict(meshes or {})
         self.ee_frame_id = model.getFrameId(ee_frame)
         fr = model.frames[self.ee_frame_id]

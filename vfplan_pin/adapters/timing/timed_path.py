@@ -1,4 +1,6 @@
-""":func:`time_path`: a joint path timed by one of :data:`METHODS`, with the collision-aware retry.
+""":func:`time_path`: a joint path timed by one of the methods, with the collision-aware retry.
+
+The methods: :data:`~vfplan_pin.adapters.timing.timed_path.METHODS`.
 
 The segment logic of each method (see the package docstring, :mod:`vfplan_pin.adapters.timing`):
 ``blend`` chains straight chords and closed-form corner blends (:mod:`vfplan_pin.adapters.blend`),

@@ -1,4 +1,7 @@
-"""The result, :class:`TimedTrajectory`, and its independent checks (:func:`limit_check`, :func:`path_deviation`).
+"""The result, :class:`TimedTrajectory`, and its independent checks.
+
+The checks: :func:`~vfplan_pin.adapters.timing.trajectory.limit_check` and
+:func:`~vfplan_pin.adapters.timing.trajectory.path_deviation`.
 
 A trajectory keeps its Ruckig segments, so that it can be evaluated at any time
 (:meth:`TimedTrajectory.state_at`) and re-checked at 1 kHz independently of its output samples.

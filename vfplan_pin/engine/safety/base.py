@@ -183,7 +183,7 @@ class SafetyCycle:
             (qd, qdd) after the latency, and the time that takes [s]
             (:func:`~vfplan_pin.engine.safety.braking.braking_extremes`).
         extent: ``sum_i max(-lo_i, hi_i)`` [rad].
-        qd_sum: ``sum_i |qd_i|`` [rad/s]; with :attr:`a_sum` (``sum_i a_i``), :meth:`speed_bound`.
+        qd_sum: ``sum_i |qd_i|`` [rad/s]; with ``a_sum`` (``sum_i a_i``), :meth:`speed_bound`.
         support: (njoints, nv) 0/1: the joints that move each body.
         levers: Per collision geometry, :func:`geometry_levers` [m].
     """
@@ -193,7 +193,7 @@ class SafetyCycle:
         self.robot = robot
         self.model = robot.model
         nv = robot.model.nv
-        #: rows: the braking extremes lo, hi [rad], then the velocity, acceleration and jerk limits
+        # rows: the braking extremes lo, hi [rad], then the velocity, acceleration and jerk limits
         self.lim = np.zeros((5, nv))
         self.lim[2] = self._limits("velocity_limit", velocity_limit, nv)
         self.lim[3] = self._limits("acceleration_limit", acceleration_limit, nv)

@@ -220,8 +220,9 @@ class ObstacleDamper(_PairDamper):
             is given).
         moving_params: The constants of the moving obstacles (default ``params``).
         twists: (len(obstacles), 9), read every cycle: each obstacle's linear velocity at its centre
-            [m/s], angular velocity [rad/s] and centre [m] (a ``MovingScene``'s :attr:`twists`);
-            ``None``: the obstacles are taken as static.
+            [m/s], angular velocity [rad/s] and centre [m] (a
+            :class:`~vfplan_pin.model.scene_motion.MovingScene`'s ``twists``); ``None``: the obstacles are
+            taken as static.
         select: The indices of ``obstacles`` this member covers (default all).
         allowed_contacts: (link, obstacle) pairs left out, on top of the robot's own.
         name: For the layer's statistics.
