@@ -203,6 +203,7 @@ def make_problems(robot_name: str, n: int, seed: int = 0) -> list[DynamicProblem
 BASE_PATH_CLEARANCE_M = 0.05
 #: How long the box's path is checked against those bodies [s].
 BASE_PATH_S = 20.0
+#: The time step of that check [s].
 BASE_PATH_STEP_S = 0.02
 
 
