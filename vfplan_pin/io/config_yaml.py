@@ -49,10 +49,13 @@ def config_from_node(cls: type[C], node: Node | None) -> C:
 
 
 def keys_set(cls: type, node: Node | None) -> frozenset[str]:
-    """The dotted field paths of ``cls`` a mapping sets (``field.k_f``; a flat object's keys under its own
-    name, ``termination.max_iterations``; a null value is an absent key).  A nested block names the keys
-    it sets, not itself: ``attraction: {k_att: 100}`` leaves ``attraction.capture_radius_m`` unset.  Read after
-    :func:`config_from_node` accepted ``node`` (its keys are known then)."""
+    """List the dotted field paths of ``cls`` that a mapping sets.
+
+    ``field.k_f``; a flat object's keys under its own name, ``termination.max_iterations``; a null
+    value is an absent key.  A nested block names the keys it sets, not itself:
+    ``attraction: {k_att: 100}`` leaves ``attraction.capture_radius_m`` unset.  Read after
+    :func:`config_from_node` accepted ``node`` (its keys are known then).
+    """
     if node is None or node.value is None:
         return frozenset()
     subs = nested_of(cls)
@@ -114,7 +117,7 @@ def _value(cls: type, key: str, child: Node) -> Any:
 
 
 def _check_global_planner(node: Node, name: str) -> None:
-    """An OMPL planner name :func:`~vfplan_pin.adapters.ompl.plan_global` accepts, checked now (not at plan time).
+    """Check now (not at plan time) an OMPL planner name for :func:`~vfplan_pin.adapters.ompl.global_plan.plan_global`.
 
     Without OMPL the name is taken as written; the hybrid and ompl methods
     then fail for want of OMPL anyway.

@@ -114,8 +114,10 @@ def corner_waypoints(path, tol: float = 1e-4) -> np.ndarray:
 
 
 def summed_squared_jerk(path, h: float = CHECK_RESOLUTION) -> float:
-    """Summed squared joint "jerk" of a path: third differences of the path resampled every ``h`` rad of
-    joint-space arc length, over h^3, squared, summed, times h [rad^-3] (lower is smoother).
+    """Summed squared joint "jerk" of a path [rad^-3] (lower is smoother).
+
+    Third differences of the path resampled every ``h`` rad of joint-space arc length, over h^3,
+    squared, summed, times h.
 
     A geometric measure (no timing): a straight line scores 0, a corner of angle theta about
     ``2 (2 sin(theta/2))^2 / h^3``, so rounding a corner over a longer stretch lowers it.
@@ -189,7 +191,7 @@ def certify_path(checker: CollisionChecker, path, resolution: float = CHECK_RESO
 
     Every configuration of the path densified to at most ``resolution`` rad
     (Euclidean) is tested through the broad phase, self-collision included
-    (:meth:`CollisionChecker.in_collision`, with ``margin`` [m]: a pass proves
+    (:meth:`~vfplan_pin.model.collision.CollisionChecker.in_collision`, with ``margin`` [m]: a pass proves
     at least that clearance at every tested configuration), and against the
     joint limits.
     Returns the failing segment indices (row i to row i+1); empty: the path is

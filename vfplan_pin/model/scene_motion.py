@@ -37,7 +37,8 @@ __all__ = ["MovingScene", "SceneConsumer"]
 class SceneConsumer(Protocol):
     """Something that copied obstacle placements and must hear when they change."""
 
-    def obstacles_moved(self, indices: Sequence[int]) -> None: ...
+    def obstacles_moved(self, indices: Sequence[int]) -> None:
+        """Obstacles ``indices`` have new placements: copy them."""
 
 
 def _rotation(rotvec: np.ndarray) -> np.ndarray:
@@ -110,9 +111,10 @@ class MovingScene:
         self.time = built_at
 
     def point_speed_bounds(self) -> np.ndarray:
-        """Per obstacle, how fast [m/s] any of its points can move at any time: ``|v| + |w| R`` (its
-        motion's peak speeds, :meth:`~vfplan_pin.model.motion.Motion.peak_speeds`; ``R`` the farthest
-        corner of a part's box from the obstacle's centre); 0 for a static one.  Look-ahead moves the
+        """Per obstacle, how fast [m/s] any of its points can move at any time.
+
+        ``|v| + |w| R`` (its motion's peak speeds, :meth:`~vfplan_pin.model.motion.Motion.peak_speeds`;
+        ``R`` the farthest corner of a part's box from the obstacle's centre); 0 for a static one.  Look-ahead moves the
         obstacles elsewhere, not faster; extrapolation is not bounded here (the judge's scene has none).
         """
         out = np.zeros(len(self.obstacles))

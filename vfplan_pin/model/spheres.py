@@ -71,7 +71,7 @@ from vfplan_pin.model.robot import Robot
 
 __all__ = ["SphereTree", "GeometrySpheres", "RobotSpheres", "robot_spheres", "fit_geometry", "cache_dir",
            "geometry_quality", "FIT_VERSION", "OUTER_TOLERANCE", "MAX_SPHERES", "COARSE_SPHERES", "TRIANGLE_EDGE",
-           "ROUND_OFF", "SURFACE_FACTOR"]
+           "ROUND_OFF", "SURFACE_FACTOR", "CAPSULE_DIRECTIONS", "CYLINDER_SIDES"]
 
 #: Bumped whenever the fit changes: part of every cache key.
 FIT_VERSION = 3
@@ -123,10 +123,12 @@ class SphereTree:
 
     @property
     def nbytes(self) -> int:
+        """Memory of the tree's arrays [bytes]."""
         return sum(getattr(self, f).nbytes for f in _TREE_FIELDS)
 
     @classmethod
     def empty(cls) -> SphereTree:
+        """A tree with no spheres."""
         z3, z = np.zeros((0, 3)), np.zeros(0)
         return cls(z3, z, z, np.zeros((0, 2), dtype=np.int64), z3, z, z)
 
@@ -153,6 +155,7 @@ class GeometrySpheres:
 
     @property
     def fitted(self) -> bool:
+        """Whether the geometry has sphere sets (a shape kind we know)."""
         return self.kind != "none"
 
 
@@ -174,10 +177,12 @@ class RobotSpheres:
 
     @property
     def n_coarse(self) -> int:
+        """Coarse spheres over every geometry, solids and surfaces."""
         return sum(len(g.solid.coarse_outer) + len(g.surface.coarse_outer) for g in self.geometries)
 
     @property
     def n_fine(self) -> int:
+        """Fine spheres over every geometry, solids and surfaces."""
         return sum(len(g.solid.fine_outer) + len(g.surface.fine_outer) for g in self.geometries)
 
     @property
@@ -412,8 +417,10 @@ def _split(node: _Node, make) -> list[_Node]:
 
 
 def _tree(make, lo: np.ndarray, hi: np.ndarray, tol: float, n_fine: int, n_coarse: int) -> SphereTree:
-    """Split the worst leaf until every leaf's overshoot bound is within ``tol`` (or ``n_fine`` leaves); the
-    coarse level is a cut of the tree into at most ``n_coarse`` nodes (widest first)."""
+    """Split the worst leaf until every leaf's overshoot bound is within ``tol`` [m] (or ``n_fine`` leaves).
+
+    The coarse level is a cut of the tree into at most ``n_coarse`` nodes (widest first).
+    """
     root = make(lo, hi, None)
     if root is None:
         return SphereTree.empty()
@@ -504,8 +511,11 @@ def _split_triangles(tris: np.ndarray, edge: float) -> np.ndarray:
 
 
 def _fit_surface(mesh, hull: _Solid, tol: float, n_fine: int, n_coarse: int) -> tuple[SphereTree, int, int]:
-    """Spheres over a mesh's triangles: a triangle piece belongs to the (half-open) cell holding its centroid,
-    and the ball of a cell holds every vertex of its pieces."""
+    """Spheres over a mesh's triangles.
+
+    A triangle piece belongs to the (half-open) cell holding its centroid, and the ball of a cell
+    holds every vertex of its pieces.
+    """
     tris = _mesh_triangles(mesh)
     pieces = _split_triangles(tris, TRIANGLE_EDGE)
     g = pieces.mean(axis=1)

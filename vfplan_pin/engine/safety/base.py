@@ -45,6 +45,7 @@ class Constraint(NamedTuple):
 
     @staticmethod
     def empty(nv: int) -> Constraint:
+        """No rows, over ``nv`` joint velocities."""
         return Constraint(np.zeros((0, nv)), np.zeros(0))
 
 
@@ -182,7 +183,7 @@ class SafetyCycle:
             (qd, qdd) after the latency, and the time that takes [s]
             (:func:`~vfplan_pin.engine.safety.braking.braking_extremes`).
         extent: ``sum_i max(-lo_i, hi_i)`` [rad].
-        qd_sum: ``sum_i |qd_i|`` [rad/s]; with :attr:`a_sum` (``sum_i a_i``), :meth:`speed_bound`.
+        qd_sum: ``sum_i |qd_i|`` [rad/s]; with ``a_sum`` (``sum_i a_i``), :meth:`speed_bound`.
         support: (njoints, nv) 0/1: the joints that move each body.
         levers: Per collision geometry, :func:`geometry_levers` [m].
     """
@@ -192,7 +193,7 @@ class SafetyCycle:
         self.robot = robot
         self.model = robot.model
         nv = robot.model.nv
-        #: rows: the braking extremes lo, hi [rad], then the velocity, acceleration and jerk limits
+        # rows: the braking extremes lo, hi [rad], then the velocity, acceleration and jerk limits
         self.lim = np.zeros((5, nv))
         self.lim[2] = self._limits("velocity_limit", velocity_limit, nv)
         self.lim[3] = self._limits("acceleration_limit", acceleration_limit, nv)
@@ -255,9 +256,11 @@ class SafetyCycle:
         return tf
 
     def speed_bound(self, elapsed: float) -> float:
-        """A bound on ``sum_i |qd_i|`` [rad/s] over the last ``elapsed`` seconds (a joint velocity changes by at
-        most ``a_i elapsed`` in them): a point of geometry k has moved by at most ``levers[k] * speed_bound *
-        elapsed`` [m]."""
+        """Bound ``sum_i |qd_i|`` [rad/s] over the last ``elapsed`` seconds [s].
+
+        A joint velocity changes by at most ``a_i elapsed`` in them, so a point of geometry k has
+        moved by at most ``levers[k] * speed_bound * elapsed`` [m].
+        """
         return self.qd_sum + self.a_sum * elapsed
 
     def sweep_bound(self, k: int) -> float:

@@ -60,12 +60,15 @@ SOFT_WEIGHT = 1e3
 
 
 class QPSolver(Protocol):
-    """A dense QP solver: the minimiser of ``1/2 x^T H x + g^T x`` subject to ``G x <= h`` (H positive
-    definite), or ``None`` when there is none."""
+    """A dense QP solver: the minimiser of ``1/2 x^T H x + g^T x`` subject to ``G x <= h``.
+
+    ``H`` is positive definite; the solver returns ``None`` when there is no feasible point.
+    """
 
     name: str
 
-    def solve(self, H: np.ndarray, g: np.ndarray, G: np.ndarray, h: np.ndarray) -> np.ndarray | None: ...
+    def solve(self, H: np.ndarray, g: np.ndarray, G: np.ndarray, h: np.ndarray) -> np.ndarray | None:
+        """The minimiser [rad/s], or ``None`` when the rows have no feasible point."""
 
 
 @dataclass
@@ -94,6 +97,7 @@ class SafetyStats:
     max_rows: int = 0
 
     def as_dict(self) -> dict:
+        """The counts as a JSON-safe mapping (``metrics.json``)."""
         return {"cycles": self.cycles, "constrained": self.constrained, "infeasible": self.infeasible,
                 "softened": self.softened, "relaxed": self.relaxed, "scaled": self.scaled, "stopped": self.stopped,
 "rows": dict(self.rows), "max_rows": self.max_rows}
@@ -109,6 +113,7 @@ class SafetyCost:
 
     @property
     def total(self) -> float:
+        """The three parts summed [s]."""
         return self.kinematics + self.rows + self.qp
 
 
@@ -218,9 +223,12 @@ class SafetyLayer:
         return out
 
     def warm_up(self, q: np.ndarray) -> None:
-        """Everything a first cycle would do for the first time, done now and forgotten: the kernels compiled
-        (or loaded from numba's cache), the solvers' workspaces set up, the soft QP and the fallbacks run
-        once, at ``q`` [rad] at rest.  The statistics, the costs and the members' distance bounds are reset."""
+        """Do now, and forget, everything a first cycle would do for the first time.
+
+        The kernels compiled (or loaded from numba's cache), the solvers' workspaces set up, the soft
+        QP and the fallbacks run once, at ``q`` [rad] at rest.  The statistics, the costs and the
+        members' distance bounds are reset.
+        """
         nv = self.cycle.model.nv
         zero = np.zeros(nv)
         self.step(q, zero, zero, 0.0, zero)
