@@ -82,7 +82,8 @@ def test_facade_serves_every_name_and_lists_them():
 
 @pytest.mark.skipif(not _jit.JIT, reason="VFPLAN_JIT=0: nothing is compiled")
 def test_planning_compiles_nothing_after_the_warm_up():
-    """Every method and both dynamics modes, in a fresh process: the engine's warm-up compiled all they call."""
+    """Every method and both dynamics modes, in a fresh process: the engine's warm-up compiled all they call;
+    an online run (the safety layer on, and the paper profile's guard) compiles nothing after its warm-up."""
     code = textwrap.dedent("""
         import dataclasses
         from vfplan_pin import OnlineOptions, build_problem, load_scenario, make_planner, run_online
@@ -99,12 +100,25 @@ def test_planning_compiles_nothing_after_the_warm_up():
         planners.append(make_planner(problem, "vf", config=rigid))
         walker = build_problem(load_scenario("scenarios/dynamic_panda_walker.yaml"))
         before = state()
-        assert all(k.warmed and k.dispatcher is not None for k in _jit._KERNELS)
         for p in planners:
             assert p.plan(problem.start, problem.targets).iterations > 0
-        run_online(walker, OnlineOptions(rate_hz=250, duration_s=0.5, extrapolate_s=0.5))
         after = state()
         assert after == before, {k: (before[k], after[k]) for k in before if before[k] != after[k]}
+        # online: the run's own warm-up (before t = 0) compiles what the cycles call, the safety layer's too
+        import vfplan_pin.methods.online_loop as loop
+        warmed = []
+        original = loop._warm_all
+        def snapshot(*args, **kwargs):
+            out = original(*args, **kwargs)
+            warmed.append(state())
+            return out
+        loop._warm_all = snapshot
+        for opt in (OnlineOptions(rate_hz=250, duration_s=0.5),
+                    OnlineOptions(rate_hz=250, duration_s=0.5, profile="paper", extrapolate_s=0.5)):
+            run_online(walker, opt)
+            end = state()
+            assert end == warmed[-1], {k: (warmed[-1][k], end[k]) for k in end if end[k] != warmed[-1][k]}
+        assert all(k.warmed and k.dispatcher is not None for k in _jit._KERNELS)
         print(len(before))
         """)
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=600)
