@@ -168,7 +168,7 @@ class DynamicsParams:
         return self.stiffness if self.stiffness is not None else paper_joint_vector(n, 0.5, 0.001, 0.001)
 
     def damping_vector(self, n: int) -> tuple[float, ...]:
-        """beta per joint [N m s/rad] for ``n`` joints."""
+        """Damping beta per joint [N m s/rad] for ``n`` joints."""
         if isinstance(self.damping, tuple):
             return self.damping
         if self.damping is None:
@@ -215,7 +215,7 @@ class HybridParams:
             polls of its termination condition (RRTConnect polls once per iteration,
             so for a given seed the outcome does not depend on the machine's speed);
             ``None``: no iteration budget, ``time_limit_s`` alone
-            (:func:`vfplan_pin.adapters.ompl.plan_global`'s ``iterations``).
+            (:func:`vfplan_pin.adapters.ompl.global_plan.plan_global`'s ``iterations``).
         max_replans: ``hybrid``: global plans tried again, with a new seed, when one finds no path.
         ik_restarts: IK random restarts.
         ik_solutions: IK solutions to collect (the one nearest the current configuration is used).
