@@ -8,15 +8,16 @@ description: >
   left's side.  Run online with vfplan run (both arms stepped in the same control cycle,
   checked arm against arm, against the scene and for self-collision in space-time).
 notes: >
-  Run with `vfplan run scenarios/dynamic_two_ur5.yaml --time-scale 2 --duration 20`: both arms
-  reach (about 8.6 s and 8.9 s) and hold their goals (2.4 and 2.8 mm from them at the end),
-  nothing touches.  They pass through the 5 mm tolerance and settle slowly: at 12 s they are 5.3
-  and 5.9 mm away, which vfplan run reports as not held (not a success).  At --time-scale 5 (the
-  default when this was written; the default --time-scale 3 now) the left arm ends about 3 cm
-  short of its target after 10 s (it oscillates about it; the left arm alone with the table does
-  the same at 5 and reaches at 2).  Earlier cuts of this scene (targets at the
-  same x, left's at z = 0.30 above the table) left the arms blocking each other, or drove the
-  left wrist into the table at --time-scale 5; the check reported it as a collision.
+  With vfplan run's defaults (the online profile) the left arm reaches and holds its goal (0.8 mm
+  at the end) but the right arm is held off about 63 mm short of its own by the left arm: not a
+  success (README, "Moving obstacles and two arms").  With the paper profile,
+  `vfplan run scenarios/dynamic_two_ur5.yaml --profile paper --time-scale 2 --duration 20`
+  (measured before the profiles existed, with those settings): both arms reach (about 8.6 s and
+  8.9 s) and hold their goals (2.4 and 2.8 mm from them at the end), nothing touches.  At time
+  scale 5 the left arm ended about 3 cm short of its target after 10 s (it oscillates about it).
+  Earlier cuts of this scene (targets at the same x, left's at z = 0.30 above the table) left the
+  arms blocking each other, or drove the left wrist into the table at time scale 5; the check
+  reported it as a collision.
 arms:
   - name: left
     robot: ur5

@@ -453,11 +453,12 @@ def test_judge_finds_a_contact_that_sampling_misses():
 def test_vfplan_run_reports_the_fast_pillar_as_a_collision(tmp_path, capsys):
     """The issue's panda_box with a fast pillar (here 47 m/s at peak, within the bounds): the samples see
     the link 0.5 mm clear, the old judge said `reached ... never touching anything`; now a collision, with
-    its time and pair."""
+    its time and pair.  The paper profile (no safety layer): the online profile's layer keeps the arm off
+    the pillar (5.7 mm, proven), and this test is about the judge."""
     f = tmp_path / "fast.yaml"
     f.write_text(yaml.safe_dump(_fast_pillar_problem()))
     out = tmp_path / "o"
-    assert main(["run", str(f), "--duration", "2.5", "--out", str(out)]) == 1
+    assert main(["run", str(f), "--duration", "2.5", "--profile", "paper", "--out", str(out)]) == 1
     text = capsys.readouterr().out
     assert "status     collision: collision at t = " in text and "touches pillar" in text, text
     m = json.loads((out / "metrics.json").read_text())
@@ -512,21 +513,23 @@ def test_warm_up_changes_nothing_of_the_run(monkeypatch):
     """The run with the warm-up before t = 0 is the run without it, to the bit; the warm-up builds the
     guard's Coal queries before cycle 0."""
     import vfplan_pin.methods.online as online
+    import vfplan_pin.methods.online_loop as loop
 
     pb = build_problem(load_scenario(WALKER))
     seen = {}
-    real = online.warm_up
+    real = loop.warm_up
 
     def spy(stepper, filt, guard, *a, **k):
         real(stepper, filt, guard, *a, **k)
         seen["tools"] = len(guard.checker._margin_tools)
         seen["counts"] = (guard.halts, guard.slowdowns)
 
-    monkeypatch.setattr(online, "warm_up", spy)
-    a = online.run_online(pb, online.OnlineOptions(duration_s=0.5))
+    opt = online.OnlineOptions(duration_s=0.5, profile="paper")  # the paper profile: HaltGuard, no layer
+    monkeypatch.setattr(loop, "warm_up", spy)
+    a = online.run_online(pb, opt)
     assert seen["tools"] >= 1 and seen["counts"] == (0, 0)
-    monkeypatch.setattr(online, "warm_up", lambda *a, **k: None)
-    b = online.run_online(pb, online.OnlineOptions(duration_s=0.5))
+    monkeypatch.setattr(loop, "warm_up", lambda *a, **k: None)
+    b = online.run_online(pb, opt)
     assert np.array_equal(a.q, b.q) and np.array_equal(a.qd, b.qd)
     assert a.extra["guard_halts"] == b.extra["guard_halts"]
 

@@ -305,7 +305,7 @@ class TimingOptions:
 #: The online run's profiles (``OnlineOptions.profile``, ``vfplan run --profile``): each gives the value of
 #: every profile field of :class:`OnlineOptions` left unset (``None``) and of every planner constant a
 #: scenario's ``planner:`` block does not set (:func:`profile_planner`; dotted paths of
-#: :class:`PlannerConfig`).  ``online`` is the configuration that won the tuning runs (README, "Moving
+#: :class:`PlannerConfig`).  ``online`` is the configuration the benchmarks measured best (README, "Moving
 #: obstacles"); ``paper`` the paper's field constants (Kf 100 N < Katt 200 N) and ``vfplan run`` as it was
 #: before the safety layer (time scale 3, no look-ahead, Er from ``|v_rel|``, HaltGuard).
 PROFILES: dict[str, dict[str, dict[str, object]]] = {
@@ -366,7 +366,7 @@ class OnlineOptions:
     ``dataclasses.replace`` keeps them; ``OnlineOptions(profile=...)`` takes a profile's.
 
     Attributes:
-        profile: ``online`` (default: the configuration that won the tuning runs) or ``paper``
+        profile: ``online`` (default: the configuration the benchmarks measured best) or ``paper``
             (the paper's constants); also supplies the planner constants a scenario's ``planner:``
             does not set (:func:`profile_planner`).
         rate_hz: Control rate [Hz] (one VF step and one Ruckig update per cycle).

@@ -53,7 +53,7 @@ def add_parser(sub) -> None:
                     help="result folder (default results/<scenario name>-run/)")
     pr.add_argument("--profile", default=None, metavar="NAME",
                     help=f"the constants' profile: {', '.join(PROFILES)} (default {DEFAULT_PROFILE}: the "
-                         "configuration that won the tuning runs; paper: the paper's field constants, Kf 100 N, "
+                         "configuration the benchmarks measured best; paper: the paper's field constants, Kf 100 N, "
                          "Katt 200 N, and no safety layer); a scenario's planner: and online: keys override it")
     pr.add_argument("--safety", action=argparse.BooleanOptionalAction, default=None,
                     help="project each cycle's velocity onto the safety layer's dampers (moving and "
