@@ -19,6 +19,13 @@ The right query for each question:
   (:meth:`CollisionChecker.path_distances`), the exact-distance field,
   margins.
 
+Boolean queries are exact at zero margin: Coal's boolean ``collide`` without contact computation counts
+GJK's ``Collision`` answer (the origin within GJK's tolerance, 1e-6 m, of its simplex) at the distance
+GJK stopped at, which can be a small positive number for shapes that penetrate deeply (Coal 3.0.3: a
+convex hull of the UR5's finger tip 7.76 mm deep in a table box was reported free).  So a query whose
+margin is within GJK's tolerance asks for contacts (:func:`_set_boolean_request`): EPA then runs on
+exactly those answers (a pair GJK found touching) and gives the depth; free pairs cost what they did.
+
 Signed distances: negative values are penetration depths (Coal's EPA for
 convex shapes).  Point-cloud obstacles are Coal octrees of voxel size
 :data:`~vfplan_pin.model.obstacles.POINTS_OCTREE_RESOLUTION`, so their distances are
@@ -87,6 +94,24 @@ def joint_reach(robot: Robot) -> np.ndarray:
     at most ``sum_i r_i |qd_i|`` [m/s]."""
     reach = geometry_reach(robot)
     return reach.max(axis=0) if len(reach) else np.zeros(robot.model.nv)
+
+
+#: Boolean queries with a security margin [m] below this many GJK tolerances ask for contacts (EPA).
+_CONTACT_BELOW_TOLERANCES = 10.0
+
+
+def _set_boolean_request(req: coal.CollisionRequest, margin: float) -> coal.CollisionRequest:
+    """Set ``req`` for an exact boolean query at security margin ``margin`` [m] (in place; returned).
+
+    Below ``10 x`` GJK's tolerance the request asks for contacts: when GJK stops within its tolerance
+    of the origin (``Collision``) without contacts, Coal keeps GJK's remaining distance (up to the
+    tolerance, possibly positive) and ``distance - margin`` decides, so a deep penetration can be
+    reported free; with contacts EPA measures the depth in exactly that case.  With a larger margin
+    ``distance - margin`` is negative in that case anyway, and no contact is computed.
+    """
+    req.security_margin = float(margin)
+    req.enable_contact = bool(margin < _CONTACT_BELOW_TOLERANCES * req.gjk_tolerance)
+    return req
 
 
 @njit(warm="(f8[::1], f8[::1], f8[::1])")
@@ -226,7 +251,7 @@ class CollisionChecker:
         for req in self.geometry_data.distanceRequests:
             req.enable_signed_distance = True  # negative distances are penetration depths
         for req in self.geometry_data.collisionRequests:
-            req.enable_contact = False
+            _set_boolean_request(req, 0.0)  # exact at zero margin (see the module's docstring)
 
     @property
     def n_pairs(self) -> int:
@@ -323,8 +348,7 @@ class CollisionChecker:
         a, ta, b, tb = self._mesh_poses(k, gd)
         req = self._mesh_requests.get(margin)
         if req is None:
-            req = self._mesh_requests[margin] = coal.CollisionRequest()
-            req.security_margin = float(margin)
+            req = self._mesh_requests[margin] = _set_boolean_request(coal.CollisionRequest(), margin)
         res = self._mesh_result
         res.clear()
         return coal.collide(a, ta, b, tb, req, res) > 0
@@ -358,8 +382,7 @@ class CollisionChecker:
             if margin != 0.0 or scene_only:
                 gd = pin.GeometryData(self.geometry_model)
                 for req in gd.collisionRequests:
-                    req.security_margin = float(margin)
-                    req.enable_contact = False
+                    _set_boolean_request(req, margin)
                 if scene_only:
                     for pair in np.flatnonzero(self.is_self_pair).tolist():
                         gd.deactivateCollisionPair(pair)
@@ -440,8 +463,7 @@ class CollisionChecker:
         radii = joint_reach(self.robot)
         gd = pin.GeometryData(self.geometry_model)
         for req in gd.collisionRequests:
-            req.security_margin = self.SWEEP_MARGIN
-            req.enable_contact = False
+            _set_boolean_request(req, self.SWEEP_MARGIN)
         # the broad phase inflates each object's box by its pairs' security margin; it refers to ``gd``
         # without owning it, so the checker keeps it alive
         self._sweep_data = gd
