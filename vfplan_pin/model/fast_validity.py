@@ -39,7 +39,7 @@ from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.model.obstacles import POINTS_OCTREE_RESOLUTION
 from vfplan_pin.model.spheres import RobotSpheres, robot_spheres
 
-__all__ = ["FastValidity", "fast_validity", "bisection_order"]
+__all__ = ["FastValidity", "fast_validity", "existing_fast_validity", "bisection_order"]
 
 _JOINT_KINDS = {"JointModelRX": sk.J_RX, "JointModelRY": sk.J_RY, "JointModelRZ": sk.J_RZ,
                 "JointModelRevoluteUnaligned": sk.J_R, "JointModelPX": sk.J_PX, "JointModelPY": sk.J_PY,
@@ -424,3 +424,10 @@ def fast_validity(checker: CollisionChecker) -> FastValidity:
         fv = FastValidity(checker)
         checker._fast_validity = fv  # type: ignore[attr-defined]
     return fv
+
+
+def existing_fast_validity(checker: CollisionChecker) -> FastValidity | None:
+    """The :class:`FastValidity` of ``checker`` if one was built for it (:func:`fast_validity`) and it supports
+    the robot, else ``None`` (nothing is fitted here: callers use the spheres where a planner set them up)."""
+    fv = getattr(checker, "_fast_validity", None)
+    return fv if fv is not None and fv.supported else None

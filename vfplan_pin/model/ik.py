@@ -18,8 +18,10 @@ call (``seed``), so the same seed gives the same solutions.
 A converged configuration is returned only if it is within ``tol`` [m] of the
 target, inside the joint limits, and -- when a
 :class:`~vfplan_pin.model.collision.CollisionChecker` is given -- its exact Coal
-clearance is larger than ``margin`` [m].  An unreachable target is a status,
-not an exception.
+clearance is larger than ``margin`` [m].  Where the checker has the robot's
+fitted spheres (:func:`~vfplan_pin.model.fast_validity.existing_fast_validity`),
+they answer its boolean collision test first (the same answer; Coal decides
+what they leave open).  An unreachable target is a status, not an exception.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ import pinocchio as pin
 
 from vfplan_pin.errors import ConfigError
 from vfplan_pin.model.collision import CollisionChecker
+from vfplan_pin.model.fast_validity import existing_fast_validity
 from vfplan_pin.model.robot import Robot, reach_bound
 
 __all__ = ["IKResult", "IKStatus", "solve_ik", "IK_STATUSES"]
@@ -169,6 +172,9 @@ def solve_ik(robot: Robot, target, checker: CollisionChecker | None = None, *, s
     clrs: list[float] = []
     best = math.inf
     n_conv = n_coll = used = 0
+    # the boolean test: the checker's sphere filter where it has one (the same answers), else Coal
+    fv = existing_fast_validity(checker) if checker is not None else None
+    in_collision = fv.in_collision if fv is not None else checker.in_collision if checker is not None else None
     for r in range(restarts):
         used += 1
         if r == 0 and q_ref is not None:
@@ -205,8 +211,8 @@ def solve_ik(robot: Robot, target, checker: CollisionChecker | None = None, *, s
         if any(float(np.max(np.abs(q - s))) < _DISTINCT for s in sols):
             continue
         clr = math.inf
-        if checker is not None:
-            if checker.in_collision(q):
+        if checker is not None and in_collision is not None:
+            if in_collision(q):
                 n_coll += 1
                 continue
             clr = checker.clearance(q).distance

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vfplan_pin.model.collision import CollisionChecker
-from vfplan_pin.model.fast_validity import fast_validity
+from vfplan_pin.model.fast_validity import existing_fast_validity, fast_validity
 from vfplan_pin.model.sphere_kernels import INVALID, VALID
 
 __all__ = ["CHECK_RESOLUTION", "STRICT_RESOLUTION", "MOVEIT_SEGMENT_FRACTION", "densify", "path_length",
@@ -186,7 +186,7 @@ def moveit_resolution(lower: np.ndarray, upper: np.ndarray) -> float:
 
 
 def certify_path(checker: CollisionChecker, path, resolution: float = CHECK_RESOLUTION,
-                 stop_at_first: bool = False, margin: float = 0.0, spheres: bool = False) -> list[int]:
+                 stop_at_first: bool = False, margin: float = 0.0, spheres: bool | None = None) -> list[int]:
     """The segments of ``path`` (N, nq) that fail a boolean check every ``resolution`` rad or less.
 
     Every configuration of the path densified to at most ``resolution`` rad
@@ -197,16 +197,24 @@ def certify_path(checker: CollisionChecker, path, resolution: float = CHECK_RESO
     Returns the failing segment indices (row i to row i+1); empty: the path is
     certified.  A single configuration is segment 0.
 
-    With ``spheres``, every densified configuration is first classified in one compiled call by the
-    robot's fitted spheres (:class:`~vfplan_pin.model.fast_validity.FastValidity`): proven free, proven in
-    collision, or left to the same Coal query, in order; the result is the same.
+    With the robot's fitted spheres (:class:`~vfplan_pin.model.fast_validity.FastValidity`), every densified
+    configuration is first classified in one compiled call, at ``margin``: outer spheres clear by more than
+    the margin (proven), an inner sphere in contact (proven), or left to the same Coal query, in order; the
+    result is the same.  ``spheres``: ``True`` fits them (or reads their cache) if need be, ``False`` asks
+    Coal alone, ``None`` (default) uses them where the checker has them already
+    (:func:`~vfplan_pin.model.fast_validity.existing_fast_validity`).
     """
     p = np.asarray(path, float)
     r = checker.robot
     if len(p) == 0:
         return [0]
+    fv = fast_validity(checker) if spheres else existing_fast_validity(checker) if spheres is None else None
+    if fv is not None and not fv.supported:
+        fv = None
     if len(p) == 1:
-        return [] if r.within_limits(p[0]) and not checker.in_collision(p[0], margin) else [0]
+        if not r.within_limits(p[0]):
+            return [0]
+        return [0] if (fv.in_collision(p[0], margin) if fv is not None else checker.in_collision(p[0], margin)) else []
     rows, seg_of = [p[:1]], [0]
     for i, (a, b) in enumerate(zip(p[:-1], p[1:], strict=True)):
         n = max(1, math.ceil(float(np.linalg.norm(b - a)) / resolution - 1e-9))
@@ -214,26 +222,28 @@ def certify_path(checker: CollisionChecker, path, resolution: float = CHECK_RESO
         seg_of.extend([i] * n)
     dense = np.vstack(rows)
     ok = np.all((dense >= r.lower - 1e-9) & (dense <= r.upper + 1e-9), axis=1)
-    status = None
-    if spheres:
-        fv = fast_validity(checker)
-        status = fv.classify_many(dense, margin)
+    if fv is not None:
+        # one compiled call; with stop_at_first the scan may end at the first proven collision (what
+        # follows it is never looked at)
+        status = fv.classify_many(dense, margin, stop_at_invalid=stop_at_first)
+        todo = np.flatnonzero(~ok | (status != VALID)).tolist()  # the proven-free states need nothing more
+    else:
+        status = None
+        todo = range(len(dense))
     bad: list[int] = []
-    for k, q in enumerate(dense):
+    for k in todo:
         s = seg_of[k]
         if bad and bad[-1] == s:
             continue  # this segment already failed
         if not ok[k]:
             hit = True
         elif status is None:
-            hit = checker.in_collision(q, margin)
-        elif status[k] == VALID:
-            hit = False
+            hit = checker.in_collision(dense[k], margin)
         elif status[k] == INVALID:
             hit = True
         else:
             fv.coal_states += 1
-            hit = checker.in_collision(q, margin)
+            hit = checker.in_collision(dense[k], margin)
         if hit:
             bad.append(s)
             if stop_at_first:

@@ -81,7 +81,7 @@ def recheck(robot, checker, path: np.ndarray, goal: np.ndarray) -> dict:
                 "cartesian_length_m": None, "checked": 0}
     dense = densify(path, RESOLUTION)
     inside = bool(np.all((dense >= robot.lower - 1e-9) & (dense <= robot.upper + 1e-9)))
-    free = not certify_path(checker, dense, RESOLUTION, stop_at_first=True)
+    free = not certify_path(checker, dense, RESOLUTION, stop_at_first=True, spheres=False)  # Coal alone: independent
     clr = float(np.min(checker.path_distances(dense).overall)) if free else None
     jerk = duration = None
     if free:  # for the report only: smoothness and the timed duration of a path that passes
