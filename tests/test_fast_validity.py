@@ -272,11 +272,28 @@ def test_certification_in_one_call_agrees():
         path = rng.uniform(r.lower, r.upper, (5, r.nq)) * 0.5
         for margin in (0.0, 0.01):
             for first in (False, True):
-                a = certify_path(chk, path, 0.02, stop_at_first=first, margin=margin)
+                a = certify_path(chk, path, 0.02, stop_at_first=first, margin=margin, spheres=False)
                 b = certify_path(chk, path, 0.02, stop_at_first=first, margin=margin, spheres=True)
-                assert a == b
+                fv = fast_validity(chk)
+                n0 = fv.states
+                c = certify_path(chk, path, 0.02, stop_at_first=first, margin=margin)  # the checker has spheres now
+                assert fv.states > n0  # the default used them
+                assert a == b == c
         failing += bool(a)
     assert 0 < failing < 40
+
+
+def test_certification_uses_spheres_only_where_the_checker_has_them():
+    problem = build_problem(load_scenario(SCENARIOS / "ur5_box.yaml"))
+    chk = CollisionChecker(problem.robot, problem.obstacles)
+    path = np.zeros((2, problem.robot.nq))
+    path[1, 0] = 0.3
+    certify_path(chk, path)
+    assert getattr(chk, "_fast_validity", None) is None  # nothing fitted by a default certification
+    fv = fast_validity(chk)
+    n0 = fv.states
+    certify_path(chk, path, spheres=False)
+    assert fv.states == n0  # Coal alone when asked
 
 
 def test_moved_obstacle_is_seen_where_it_is():

@@ -40,3 +40,30 @@ def test_bad_ik_arguments_are_config_errors_naming_them(ur5, kwargs, key):
     target = args.pop("target")
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         solve_ik(ur5, target, **args)
+
+
+def test_ik_through_the_sphere_filter_gives_the_same_solutions():
+    """Where the checker has the robot's spheres, IK's collision test goes through them: the same answers."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from vfplan_pin import build_problem, load_scenario
+    from vfplan_pin.model.collision import CollisionChecker
+    from vfplan_pin.model.fast_validity import fast_validity
+
+    pb = build_problem(load_scenario(Path(__file__).resolve().parent.parent / "scenarios" / "ur5_box.yaml"))
+    target = pb.targets[0].position
+    runs = []
+    for with_spheres in (False, True):
+        chk = CollisionChecker(pb.robot, pb.obstacles)
+        fv = fast_validity(chk) if with_spheres else None
+        res = solve_ik(pb.robot, target, chk, seed=3, n_solutions=4, restarts=60, margin=0.01)
+        runs.append(res)
+        if fv is not None:
+            assert fv.states > 0  # the filter was asked
+    a, b = runs
+    assert a.status == b.status and a.n_converged == b.n_converged and a.n_in_collision == b.n_in_collision
+    assert len(a.solutions) == len(b.solutions) > 0
+    assert all(np.array_equal(x, y) for x, y in zip(a.solutions, b.solutions, strict=True))
+    assert a.clearances_m == b.clearances_m

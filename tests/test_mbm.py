@@ -300,3 +300,30 @@ def test_pyroboplan_missing_is_skipped_with_a_message(tmp_path, monkeypatch, cap
     assert "pyroboplan is not installed" in cap.err
     res = json.loads((out / "results.json").read_text())
     assert res["methods"] == {} and "pyroboplan is not installed" in res["skipped_methods"]["pyroboplan"]
+
+
+def test_paired_ratios_and_coal_share_from_records():
+    """The bench's paired time ratios (geometric mean over problems both solved) and the share Coal decided."""
+    from vfplan_pin.bench.mbm.report import _coal_share, _paired
+
+    def run(t, ok=True, states=None, coal=None):
+        return {"success": ok, "time_s": t, "sphere_states": states, "coal_states": coal}
+
+    valid = [
+        {"family": "a", "runs": {"ompl": run(0.2, states=100, coal=5), "plain": run(0.4), "hybrid": run(0.4, states=300,
+                                                                                                      coal=30)}},
+        {"family": "a", "runs": {"ompl": run(0.1, states=100, coal=0), "plain": run(0.1), "hybrid": run(0.1, False)}},
+        {"family": "b", "runs": {"ompl": run(0.3, states=50, coal=50), "plain": run(0.1, False),
+                                 "hybrid": run(0.6, states=10, coal=0)}},
+    ]
+    methods = {"ompl": {}, "plain": {}, "hybrid": {}}
+    p = _paired(valid, methods, ["a", "b"])
+    assert p["ompl_over_plain"]["all"]["problems"] == 2
+    assert p["ompl_over_plain"]["all"]["ratio"] == pytest.approx((0.5 * 1.0) ** 0.5)
+    assert p["ompl_over_plain"]["b"] == {"ratio": None, "problems": 0}
+    assert p["hybrid_over_ompl"]["all"]["ratio"] == pytest.approx((2.0 * 2.0) ** 0.5)
+    s = _coal_share(valid, methods, ["a", "b"])
+    assert set(s) == {"ompl", "hybrid"}  # plain has no sphere filter
+    assert s["ompl"]["all"] == {"states": 250, "coal_states": 55, "share": 55 / 250}
+    assert s["ompl"]["a"]["share"] == pytest.approx(5 / 200)
+    assert s["hybrid"]["b"]["share"] == 0.0

@@ -87,6 +87,43 @@ def _paired_time_ratio(valid: list[dict], a: str, b: str, family: str | None) ->
     return math.exp(sum(logs) / len(logs)) if logs else None
 
 
+#: The paired time ratios reported (issue 24's targets: ompl at most 0.35x plain, hybrid at most 1.3x ompl).
+_PAIRS = (("ompl", "plain"), ("hybrid", "ompl"))
+
+
+def _paired(valid: list[dict], methods: dict, families: list[str]) -> dict:
+    """Per pair ``a_over_b`` of :data:`_PAIRS` both run: the paired time ratio and its problem count, overall and
+    per family."""
+    out: dict = {}
+    for a, b in _PAIRS:
+        if a not in methods or b not in methods:
+            continue
+        per = {}
+        for f in [None, *families]:
+            n = sum(1 for rec in valid if (f is None or rec["family"] == f)
+                    and all(rec["runs"].get(m, {}).get("success") and rec["runs"][m].get("time_s") for m in (a, b)))
+            per["all" if f is None else f] = {"ratio": _paired_time_ratio(valid, a, b, f), "problems": n}
+        out[f"{a}_over_{b}"] = per
+    return out
+
+
+def _coal_share(valid: list[dict], methods: dict, families: list[str]) -> dict:
+    """Per method with a sphere filter: the share of the states it classified that Coal decided, overall and per
+    family (``sphere_states``, ``coal_states`` of its runs)."""
+    out: dict = {}
+    for m in methods:
+        per = {}
+        for f in [None, *families]:
+            runs = [rec["runs"][m] for rec in valid if m in rec["runs"] and (f is None or rec["family"] == f)
+                    and rec["runs"][m].get("sphere_states") is not None]
+            n = sum(r["sphere_states"] for r in runs)
+            per["all" if f is None else f] = {"states": n, "coal_states": sum(r["coal_states"] for r in runs),
+                                              "share": sum(r["coal_states"] for r in runs) / n if n else None}
+        if per["all"]["states"]:
+            out[m] = per
+    return out
+
+
 def _ratios(methods: dict, valid: list[dict], families: list[str]) -> dict:
     """Per method and family, its medians over ``ompl``'s (``plain``: paired time ratios, ompl over plain)."""
     if "ompl" not in methods:
@@ -143,6 +180,8 @@ def summarize(records: list[dict], settings: BenchSettings, families: list[str],
                      "medians and p95 over successful runs",
         "methods": methods,
         "ratios": _ratios(methods, valid, families),
+        "paired_time": _paired(valid, methods, families),
+        "coal_share": _coal_share(valid, methods, families),
         "skipped_methods": skipped,
         "settings": settings.as_dict(),
         "wall_time_s": wall_time_s,
@@ -223,6 +262,25 @@ def markdown_table(summary: dict) -> str:
                     return "-" if r.get(k) is None else f"{r[k]:.2f}x"
                 lines.append(f"| {m} | {f} | {r['solved']} vs {r['ompl_solved']} | {x('time')} | {x('min_clearance')} "
                              f"| {x('joint_length')} | {x('jerk')} | {x('duration')} |")
+    paired = s.get("paired_time", {})
+    if paired:
+        lines += ["", "Paired time ratios, same run: the geometric mean of the per-problem ratios over the problems "
+                  "both methods solved (in brackets: how many); issue 24's targets: `ompl` at most 0.35x `plain`, "
+                  "`hybrid` at most 1.3x `ompl`.", "",
+                  "| ratio | all | " + " | ".join(fams) + " |",
+                  "| --- | --- | " + " | ".join("---" for _ in fams) + " |"]
+        for key, per in paired.items():
+            cells = ["-" if v["ratio"] is None else f"{v['ratio']:.2f}x ({v['problems']})" for v in per.values()]
+            lines.append(f"| {key.replace('_over_', ' / ')} | " + " | ".join(cells) + " |")
+    share = s.get("coal_share", {})
+    if share:
+        lines += ["", "Share of the states the sphere filter classified that Coal still had to decide (in "
+                  "brackets: the states classified).", "",
+                  "| method | all | " + " | ".join(fams) + " |",
+                  "| --- | --- | " + " | ".join("---" for _ in fams) + " |"]
+        for m, per in share.items():
+            cells = ["-" if v["share"] is None else f"{v['share'] * 100:.1f} % ({v['states']})" for v in per.values()]
+            lines.append(f"| {m} | " + " | ".join(cells) + " |")
     fails = {m: e["failures"] for m, e in s["methods"].items() if e["failures"]}
     if fails:
         lines += ["", "Failures by status: " + "; ".join(

@@ -39,6 +39,11 @@ def run_own(problem, method: str, seed: int, s: BenchSettings, config=None) -> t
     if config is None:
         config = planner_config(problem, method, seed, s)
     planner = api.make_planner(problem, method, config=config)
+    from vfplan_pin.model.fast_validity import existing_fast_validity
+
+    # the sphere filter's counters on the planner's checker (shared by the methods run on this problem)
+    fv = existing_fast_validity(getattr(planner, "checker", None))
+    n0 = (fv.states, fv.coal_states) if fv is not None else (0, 0)
     t0 = time.perf_counter()
     res = planner.plan(problem.start, problem.targets)
     # the plan, without the reported-clearance pass that follows it (distances; check_time_s, reported apart)
@@ -61,6 +66,9 @@ def run_own(problem, method: str, seed: int, s: BenchSettings, config=None) -> t
         "time_cap_hit": bool(counted("ompl_time_cap_hits")) or res.status is Status.TIME_LIMIT,
         "clearance_report_time_s": float(res.check_time_s),
         "message": res.message,
+        # states the sphere filter classified during the plan, and of those, how many Coal decided
+        "sphere_states": fv.states - n0[0] if fv is not None else None,
+        "coal_states": fv.coal_states - n0[1] if fv is not None else None,
     }
 
 
