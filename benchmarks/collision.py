@@ -18,7 +18,10 @@ uniform samples within the joint limits (far more of them in self-collision):
 * ``pairs``: ``pin.computeCollisions`` over the collision pairs (no broad phase);
 * ``distances``: ``pin.computeDistances`` (what a distance answer costs);
 * ``ours``: :meth:`vfplan_pin.model.collision.CollisionChecker.in_collision`
-  (self-collision included, hulls refined by meshes where they touch);
+  (self-collision included, hulls refined by meshes where they touch; exact: contacts asked for, so EPA
+  measures what GJK finds within its tolerance);
+* ``ours before``: the same without contacts, as it was before it was made exact (``ours/before``: what
+  exactness costs);
 * ``ompl checker``: :class:`vfplan_pin.adapters.ompl.space.CoalValidityChecker`
   called on an OMPL state, as OMPL calls it.
 
@@ -85,10 +88,27 @@ def _planner_states(pb, goal, n_states: int, seed: int) -> np.ndarray:
     return np.array(seen)
 
 
+def _without_contacts(chk):
+    """``chk`` with its zero-margin boolean queries as they were before they asked for contacts (in place).
+
+    What :meth:`~vfplan_pin.model.collision.CollisionChecker.in_collision` cost before it was made exact
+    (``ours before``): Coal's boolean query without contacts, which can call a deep penetration free.
+    """
+    import coal
+
+    for req in chk.geometry_data.collisionRequests:
+        req.enable_contact = False
+    req = coal.CollisionRequest()
+    req.enable_contact = False
+    chk._mesh_requests[0.0] = req
+    return chk
+
+
 def _cases(robots, families, n_problems, n_states, seed, uniform=False):
     from vfplan_pin.adapters.ompl.space import array_to_state, space_information
     from vfplan_pin.bench.mbm import load_mbm_problem
     from vfplan_pin.io.moveit import resolve_data_dir
+    from vfplan_pin.model.collision import CollisionChecker
 
     out = []
     for robot in robots:
@@ -96,10 +116,14 @@ def _cases(robots, families, n_problems, n_states, seed, uniform=False):
         for fam in families:
             rng = np.random.default_rng(seed)
             for i in range(1, n_problems + 1):
-                pb, _, validity, _ = load_mbm_problem(robot, fam, i, data_dir)
+                pb, goal, validity, _ = load_mbm_problem(robot, fam, i, data_dir)
+                if not validity["valid"]:
+                    continue
                 chk = pb.checker
                 r = pb.robot
-                qs = rng.uniform(r.lower, r.upper, (n_states, r.nq))
+                qs = rng.uniform(r.lower, r.upper, (n_states, r.nq)) if uniform else \
+                    _planner_states(pb, goal, n_states, seed)
+                before = _without_contacts(CollisionChecker(r, pb.obstacles))
                 gm, model = chk.geometry_model, r.model
                 gd_bp, gd_tree, gd_pairs = pin.GeometryData(gm), pin.GeometryData(gm), pin.GeometryData(gm)
                 for gd in (gd_bp, gd_tree, gd_pairs):
@@ -118,8 +142,10 @@ def _cases(robots, families, n_problems, n_states, seed, uniform=False):
                     "distances": lambda q, mo=model, d=datas[3], g=gd_pairs, gm=gm: pin.computeDistances(mo, d, gm, g,
                                                                                                          q),
                     "ours": chk.in_collision,
+                    "ours before": before.in_collision,
                 }
                 out.append({"robot": robot, "family": fam, "index": i, "qs": qs, "states": states, "vc": vc,
+                            "clearance": lambda q, chk=chk: chk.clearance(q).distance,
                             "si": si, "queries": queries, "pairs": chk.n_pairs,
                             "self_pairs": len(chk.self_pair_names)})
     return out
@@ -246,6 +272,14 @@ def _time(fn, items) -> float:
     return float(np.median(ts)) * 1e6
 
 
+def _mean_time(fn, items) -> float:
+    """Mean time per call [us] of ``fn`` over ``items`` (one clock around the loop)."""
+    t0 = time.perf_counter()
+    for x in items:
+        fn(x)
+    return (time.perf_counter() - t0) / max(len(items), 1) * 1e6
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--robots", default="panda,ur5")
@@ -277,19 +311,26 @@ def main(argv: list[str] | None = None) -> int:
             a = bool(c["queries"]["naive bp"](q))
             b = c["queries"]["ours"](q)
             total += 1
-            agree += a == b or (a and not b)  # ours may clear a self pair whose hulls touch but meshes do not
-    for _ in range(args.repeats):
+            # ours may clear a self pair whose hulls touch but meshes do not, and finds the penetrations a
+            # query without contacts misses (its signed distance confirms them)
+            agree += a == b or (a and not b) or (b and not a and c["clearance"](q) < 0.0)
+    means: dict[tuple[str, str], dict[str, list[float]]] = {}
+    for r in range(args.repeats):
         for c in cases:
             key = (c["robot"], c["family"])
             row = rows.setdefault(key, {n: [] for n in names})
             for n, fn in c["queries"].items():
                 row[n].append(_time(fn, c["qs"]))
             row["ompl checker"].append(_time(c["vc"], c["states"]))
+            # what exactness costs, amortized (a mean: it costs on the states in collision only)
+            m = means.setdefault(key, {"ours": [], "ours before": []})
+            for n in ("ours", "ours before") if r % 2 == 0 else ("ours before", "ours"):
+                m[n].append(_mean_time(c["queries"][n], c["qs"]))
     what = "seeded uniform configurations" if args.uniform else "configurations OMPL asked about while planning"
     print(f"validity check cost [us per query], median over up to {args.states} {what} x "
           f"{args.problems} problems, {args.repeats} interleaved rounds (median of the per-round medians)")
     head = f"{'robot':<6} {'family':<16} {'pairs':>5} " + " ".join(f"{n:>12}" for n in names) + \
-        f" {'ours/naive':>10} {'ompl/naive':>10}"
+        f" {'ours/naive':>10} {'ompl/naive':>10} {'ours/before (mean)':>18}"
     print(head)
     print("-" * len(head))
     worst = 0.0
@@ -298,9 +339,11 @@ def main(argv: list[str] | None = None) -> int:
         med = {n: statistics.median(v) for n, v in row.items()}
         r_ours = statistics.median(o / b for o, b in zip(row["ours"], row["naive bp"], strict=True))
         r_ompl = statistics.median(o / b for o, b in zip(row["ompl checker"], row["naive bp"], strict=True))
+        mm = means[(robot, fam)]
+        r_fix = statistics.median(o / b for o, b in zip(mm["ours"], mm["ours before"], strict=True))
         worst = max(worst, r_ours)
         print(f"{robot:<6} {fam:<16} {pairs:>5} " + " ".join(f"{med[n]:>12.1f}" for n in names)
-              + f" {r_ours:>10.2f} {r_ompl:>10.2f}")
+              + f" {r_ours:>10.2f} {r_ompl:>10.2f} {r_fix:>18.3f}")
     print(f"answers of ours and naive bp agree on {agree}/{total} configurations "
           "(ours may clear a self pair whose hulls touch while the meshes do not)")
     verdict = "met" if worst <= TARGET_RATIO else "NOT met"
