@@ -2,8 +2,9 @@
 
 Coal 3.0.3's boolean ``collide`` without contacts keeps GJK's remaining distance when GJK stops within
 its tolerance of the origin (``Collision``); that distance can be positive for shapes deep in each
-other.  On the MotionBenchMaker UR5 (``table_under_pick`` problem 2) at :data:`Q_MISSED` the convex hull
-of ``robotiq_85_left_finger_tip_link`` is 7.76 mm deep in the table's box, and such a query said free.
+other, and at margin 0 the pair is then called free.  On the MotionBenchMaker UR5
+(``table_under_pick`` problem 2) at :data:`Q_MISSED` the convex hull of
+``robotiq_85_left_finger_tip_link`` is 7.76 mm deep in the table's box, and such a query said free.
 """
 
 from __future__ import annotations
@@ -57,7 +58,7 @@ def test_the_missed_penetration_is_a_collision(ur5_table):
 
 @needs_mbm
 def test_the_pair_alone_with_our_requests(ur5_table):
-    """The pair (a Convex and a Box) through the request our checker sets: a collision, with its depth."""
+    """The pair (a Convex and a Box) through the request our checker sets: a collision."""
     from vfplan_pin.model.collision import _set_boolean_request
 
     _, chk = ur5_table
@@ -70,12 +71,15 @@ def test_the_pair_alone_with_our_requests(ur5_table):
     Ma, Mb = gd.oMg[cp.first], gd.oMg[cp.second]
     ta, tb = coal.Transform3s(Ma.rotation, Ma.translation), coal.Transform3s(Mb.rotation, Mb.translation)
     req = _set_boolean_request(coal.CollisionRequest(), 0.0)
-    assert req.enable_contact
+    assert req.security_margin == req.gjk_tolerance and not req.enable_contact
     res = coal.CollisionResult()
     assert coal.collide(a, ta, b, tb, req, res) == 1
-    assert res.getContact(0).penetration_depth == pytest.approx(-7.7565e-3, abs=1e-6)
-    # a margin well above GJK's tolerance decides without contacts
-    assert not _set_boolean_request(coal.CollisionRequest(), 0.01).enable_contact
+    # Coal's own signed distance of the pair agrees: deep in
+    dreq = coal.DistanceRequest()
+    dreq.enable_signed_distance = True
+    assert coal.distance(a, ta, b, tb, dreq, coal.DistanceResult()) == pytest.approx(-7.7565e-3, abs=1e-6)
+    # a larger margin is kept as it is
+    assert _set_boolean_request(coal.CollisionRequest(), 0.01).security_margin == 0.01
 
 
 @needs_mbm

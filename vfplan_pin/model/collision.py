@@ -19,12 +19,13 @@ The right query for each question:
   (:meth:`CollisionChecker.path_distances`), the exact-distance field,
   margins.
 
-Boolean queries are exact at zero margin: Coal's boolean ``collide`` without contact computation counts
-GJK's ``Collision`` answer (the origin within GJK's tolerance, 1e-6 m, of its simplex) at the distance
-GJK stopped at, which can be a small positive number for shapes that penetrate deeply (Coal 3.0.3: a
-convex hull of the UR5's finger tip 7.76 mm deep in a table box was reported free).  So a query whose
-margin is within GJK's tolerance asks for contacts (:func:`_set_boolean_request`): EPA then runs on
-exactly those answers (a pair GJK found touching) and gives the depth; free pairs cost what they did.
+Boolean queries are exact to GJK's tolerance (1e-6 m): Coal's boolean ``collide`` without contact
+computation counts GJK's ``Collision`` answer (the origin within the tolerance of GJK's simplex) at the
+distance GJK stopped at, which can be a small positive number for shapes that penetrate deeply (Coal
+3.0.3: a convex hull of the UR5's finger tip 7.76 mm deep in a table box was reported free at margin
+0).  So every boolean query's security margin is at least that tolerance (``_set_boolean_request``):
+GJK's ``Collision`` is then always a collision, as it is with contacts (EPA's depth), without EPA's
+cost; pairs within the tolerance of touching count as touching.
 
 Signed distances: negative values are penetration depths (Coal's EPA for
 convex shapes).  Point-cloud obstacles are Coal octrees of voxel size
@@ -96,21 +97,18 @@ def joint_reach(robot: Robot) -> np.ndarray:
     return reach.max(axis=0) if len(reach) else np.zeros(robot.model.nv)
 
 
-#: Boolean queries with a security margin [m] below this many GJK tolerances ask for contacts (EPA).
-_CONTACT_BELOW_TOLERANCES = 10.0
-
-
 def _set_boolean_request(req: coal.CollisionRequest, margin: float) -> coal.CollisionRequest:
     """Set ``req`` for an exact boolean query at security margin ``margin`` [m] (in place; returned).
 
-    Below ``10 x`` GJK's tolerance the request asks for contacts: when GJK stops within its tolerance
-    of the origin (``Collision``) without contacts, Coal keeps GJK's remaining distance (up to the
-    tolerance, possibly positive) and ``distance - margin`` decides, so a deep penetration can be
-    reported free; with contacts EPA measures the depth in exactly that case.  With a larger margin
-    ``distance - margin`` is negative in that case anyway, and no contact is computed.
+    The margin is at least GJK's tolerance (1e-6 m): when GJK stops within its tolerance of the origin
+    (``Collision``: the shapes touch or penetrate, or are within the tolerance of touching) without
+    contacts, Coal keeps GJK's remaining distance ``d`` (``0 <= d <= tolerance``) and ``d - margin``
+    decides, so at margin 0 a deep penetration can be reported free (Coal 3.0.3); at the tolerance it
+    is a collision, as with contacts (EPA's distance is never positive), without running EPA.  A pair
+    GJK proves apart is more than the tolerance apart, so it stays free.
     """
-    req.security_margin = float(margin)
-    req.enable_contact = bool(margin < _CONTACT_BELOW_TOLERANCES * req.gjk_tolerance)
+    req.security_margin = max(float(margin), float(req.gjk_tolerance))
+    req.enable_contact = False
     return req
 
 
@@ -251,7 +249,7 @@ class CollisionChecker:
         for req in self.geometry_data.distanceRequests:
             req.enable_signed_distance = True  # negative distances are penetration depths
         for req in self.geometry_data.collisionRequests:
-            _set_boolean_request(req, 0.0)  # exact at zero margin (see the module's docstring)
+            _set_boolean_request(req, 0.0)  # exact to GJK's tolerance (see the module's docstring)
 
     @property
     def n_pairs(self) -> int:
@@ -368,6 +366,9 @@ class CollisionChecker:
 
     def in_collision(self, q: np.ndarray, margin: float = 0.0, scene_only: bool = False) -> bool:
         """True when any checked pair touches or penetrates at ``q`` (boolean, through the broad phase).
+
+        Exact to GJK's tolerance: a pair within 1e-6 m of touching counts as touching (see the module's
+        docstring: Coal's own boolean query at margin 0 can call a deep penetration free).
 
         With ``margin`` [m] > 0: when any pair is closer than ``margin`` (Coal's security margin; a
         query as cheap as the plain one), i.e. ``False`` proves a clearance of at least ``margin``.
