@@ -18,10 +18,10 @@ uniform samples within the joint limits (far more of them in self-collision):
 * ``pairs``: ``pin.computeCollisions`` over the collision pairs (no broad phase);
 * ``distances``: ``pin.computeDistances`` (what a distance answer costs);
 * ``ours``: :meth:`vfplan_pin.model.collision.CollisionChecker.in_collision`
-  (self-collision included, hulls refined by meshes where they touch; exact: contacts asked for, so EPA
-  measures what GJK finds within its tolerance);
-* ``ours before``: the same without contacts, as it was before it was made exact (``ours/before``: what
-  exactness costs);
+  (self-collision included, hulls refined by meshes where they touch; exact to GJK's tolerance: its
+  security margin is that tolerance, 1e-6 m);
+* ``ours before``: the same at margin 0, as it was before it was made exact (``ours/before``: what
+  exactness costs, a mean over the states);
 * ``ompl checker``: :class:`vfplan_pin.adapters.ompl.space.CoalValidityChecker`
   called on an OMPL state, as OMPL calls it.
 
@@ -88,15 +88,16 @@ def _planner_states(pb, goal, n_states: int, seed: int) -> np.ndarray:
     return np.array(seen)
 
 
-def _without_contacts(chk):
-    """``chk`` with its zero-margin boolean queries as they were before they asked for contacts (in place).
+def _as_before(chk):
+    """``chk`` with its zero-margin boolean queries as they were before they were made exact (in place).
 
-    What :meth:`~vfplan_pin.model.collision.CollisionChecker.in_collision` cost before it was made exact
-    (``ours before``): Coal's boolean query without contacts, which can call a deep penetration free.
+    What :meth:`~vfplan_pin.model.collision.CollisionChecker.in_collision` cost before (``ours before``):
+    Coal's boolean query at margin 0 without contacts, which can call a deep penetration free.
     """
     import coal
 
     for req in chk.geometry_data.collisionRequests:
+        req.security_margin = 0.0
         req.enable_contact = False
     req = coal.CollisionRequest()
     req.enable_contact = False
@@ -123,7 +124,7 @@ def _cases(robots, families, n_problems, n_states, seed, uniform=False):
                 r = pb.robot
                 qs = rng.uniform(r.lower, r.upper, (n_states, r.nq)) if uniform else \
                     _planner_states(pb, goal, n_states, seed)
-                before = _without_contacts(CollisionChecker(r, pb.obstacles))
+                before = _as_before(CollisionChecker(r, pb.obstacles))
                 gm, model = chk.geometry_model, r.model
                 gd_bp, gd_tree, gd_pairs = pin.GeometryData(gm), pin.GeometryData(gm), pin.GeometryData(gm)
                 for gd in (gd_bp, gd_tree, gd_pairs):
