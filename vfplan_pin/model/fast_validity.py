@@ -426,8 +426,9 @@ def fast_validity(checker: CollisionChecker) -> FastValidity:
     return fv
 
 
-def existing_fast_validity(checker: CollisionChecker) -> FastValidity | None:
+def existing_fast_validity(checker: CollisionChecker | None) -> FastValidity | None:
     """The :class:`FastValidity` of ``checker`` if one was built for it (:func:`fast_validity`) and it supports
-    the robot, else ``None`` (nothing is fitted here: callers use the spheres where a planner set them up)."""
+    the robot, else ``None`` (also for no checker; nothing is fitted here: callers use the spheres where a
+    planner set them up)."""
     fv = getattr(checker, "_fast_validity", None)
     return fv if fv is not None and fv.supported else None

@@ -237,7 +237,7 @@ def certify_path(checker: CollisionChecker, path, resolution: float = CHECK_RESO
             continue  # this segment already failed
         if not ok[k]:
             hit = True
-        elif status is None:
+        elif fv is None or status is None:
             hit = checker.in_collision(dense[k], margin)
         elif status[k] == INVALID:
             hit = True
