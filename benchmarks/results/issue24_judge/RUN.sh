@@ -54,3 +54,7 @@ for run in sorted(out.glob("mbm_*_*_*/results.json")):
 (out / "paired.txt").write_text("\n".join(lines) + "\n")
 print("\n".join(lines))
 PY
+# 5. the sphere filter against the exact judge again, mbm_ur5 (not timing): 0 disagreements and 0 Coal
+#    false negatives on the 100,000 states where main's judge had 1
+.venv/bin/python benchmarks/fast_validity_equivalence.py --robots mbm_ur5 \
+    --out "$OUT/fast_validity_equivalence_mbm_ur5.txt"
