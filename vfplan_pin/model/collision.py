@@ -19,6 +19,14 @@ The right query for each question:
   (:meth:`CollisionChecker.path_distances`), the exact-distance field,
   margins.
 
+Boolean queries are exact to GJK's tolerance (1e-6 m): Coal's boolean ``collide`` without contact
+computation counts GJK's ``Collision`` answer (the origin within the tolerance of GJK's simplex) at the
+distance GJK stopped at, which can be a small positive number for shapes that penetrate deeply (Coal
+3.0.3: a convex hull of the UR5's finger tip 7.76 mm deep in a table box was reported free at margin
+0).  So every boolean query's security margin is at least that tolerance (``_set_boolean_request``):
+GJK's ``Collision`` is then always a collision, as it is with contacts (EPA's depth), without EPA's
+cost; pairs within the tolerance of touching count as touching.
+
 Signed distances: negative values are penetration depths (Coal's EPA for
 convex shapes).  Point-cloud obstacles are Coal octrees of voxel size
 :data:`~vfplan_pin.model.obstacles.POINTS_OCTREE_RESOLUTION`, so their distances are
@@ -87,6 +95,21 @@ def joint_reach(robot: Robot) -> np.ndarray:
     at most ``sum_i r_i |qd_i|`` [m/s]."""
     reach = geometry_reach(robot)
     return reach.max(axis=0) if len(reach) else np.zeros(robot.model.nv)
+
+
+def _set_boolean_request(req: coal.CollisionRequest, margin: float) -> coal.CollisionRequest:
+    """Set ``req`` for an exact boolean query at security margin ``margin`` [m] (in place; returned).
+
+    The margin is at least GJK's tolerance (1e-6 m): when GJK stops within its tolerance of the origin
+    (``Collision``: the shapes touch or penetrate, or are within the tolerance of touching) without
+    contacts, Coal keeps GJK's remaining distance ``d`` (``0 <= d <= tolerance``) and ``d - margin``
+    decides, so at margin 0 a deep penetration can be reported free (Coal 3.0.3); at the tolerance it
+    is a collision, as with contacts (EPA's distance is never positive), without running EPA.  A pair
+    GJK proves apart is more than the tolerance apart, so it stays free.
+    """
+    req.security_margin = max(float(margin), float(req.gjk_tolerance))
+    req.enable_contact = False
+    return req
 
 
 @njit(warm="(f8[::1], f8[::1], f8[::1])")
@@ -226,7 +249,7 @@ class CollisionChecker:
         for req in self.geometry_data.distanceRequests:
             req.enable_signed_distance = True  # negative distances are penetration depths
         for req in self.geometry_data.collisionRequests:
-            req.enable_contact = False
+            _set_boolean_request(req, 0.0)  # exact to GJK's tolerance (see the module's docstring)
 
     @property
     def n_pairs(self) -> int:
@@ -323,8 +346,7 @@ class CollisionChecker:
         a, ta, b, tb = self._mesh_poses(k, gd)
         req = self._mesh_requests.get(margin)
         if req is None:
-            req = self._mesh_requests[margin] = coal.CollisionRequest()
-            req.security_margin = float(margin)
+            req = self._mesh_requests[margin] = _set_boolean_request(coal.CollisionRequest(), margin)
         res = self._mesh_result
         res.clear()
         return coal.collide(a, ta, b, tb, req, res) > 0
@@ -345,6 +367,9 @@ class CollisionChecker:
     def in_collision(self, q: np.ndarray, margin: float = 0.0, scene_only: bool = False) -> bool:
         """True when any checked pair touches or penetrates at ``q`` (boolean, through the broad phase).
 
+        Exact to GJK's tolerance: a pair within 1e-6 m of touching counts as touching (see the module's
+        docstring: Coal's own boolean query at margin 0 can call a deep penetration free).
+
         With ``margin`` [m] > 0: when any pair is closer than ``margin`` (Coal's security margin; a
         query as cheap as the plain one), i.e. ``False`` proves a clearance of at least ``margin``.
         ``scene_only``: the robot against the scene alone, no self-collision pair.
@@ -358,8 +383,7 @@ class CollisionChecker:
             if margin != 0.0 or scene_only:
                 gd = pin.GeometryData(self.geometry_model)
                 for req in gd.collisionRequests:
-                    req.security_margin = float(margin)
-                    req.enable_contact = False
+                    _set_boolean_request(req, margin)
                 if scene_only:
                     for pair in np.flatnonzero(self.is_self_pair).tolist():
                         gd.deactivateCollisionPair(pair)
@@ -440,8 +464,7 @@ class CollisionChecker:
         radii = joint_reach(self.robot)
         gd = pin.GeometryData(self.geometry_model)
         for req in gd.collisionRequests:
-            req.security_margin = self.SWEEP_MARGIN
-            req.enable_contact = False
+            _set_boolean_request(req, self.SWEEP_MARGIN)
         # the broad phase inflates each object's box by its pairs' security margin; it refers to ``gd``
         # without owning it, so the checker keeps it alive
         self._sweep_data = gd
