@@ -3,7 +3,7 @@
 #   make test   runs the test suite
 # and, on the same set-up:
 #   make lint   ruff and mypy
-#   make docs   the API reference (Sphinx, from the docstrings) in docs/_build/html
+#   make docs   the API reference (Sphinx, from the docstrings, every reference resolved) in docs/_build/html
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -30,7 +30,7 @@ lint: $(STAMP)
 
 docs: $(STAMP)
 	rm -rf docs/api/_autosummary
-	$(VENV)/bin/sphinx-build -W --keep-going -q -b html docs/api docs/_build/html
+	$(VENV)/bin/sphinx-build -n -W --keep-going -q -b html docs/api docs/_build/html
 
 bench: $(STAMP)
 	$(PY) benchmarks/iteration_cost.py

@@ -134,6 +134,7 @@ class HybridPlanner:
         self._acc: dict = {}  # what the plan in progress spends (its HybridInfo at the end)
 
     def check_start(self, q, source: str = "<api>", key_path: str = "start") -> None:
+        """Refuse a start the VF layer refuses (its planner's ``check_start``)."""
         self.vf.check_start(q, source, key_path)
 
     def _new_info(self) -> dict:
@@ -191,6 +192,7 @@ class HybridPlanner:
         return out
 
     def plan(self, start: np.ndarray, targets: Sequence[Target]) -> PlanResult:
+        """OMPL's certified path from ``start`` [rad] through ``targets``, then the VF refinement."""
         h = self.config.hybrid
         seed = self.config.seed
         t_start = time.perf_counter()

@@ -62,9 +62,10 @@ def _chain_length(model: pin.Model, ancestor: int, joint: int) -> float:
 
 
 def geometry_reach(robot: Robot) -> np.ndarray:
-    """(n_geometries, nv): how far [m] any point of each collision geometry of the robot is from each
-    joint's origin at most (0 for a joint that does not carry it; 1 for a prismatic joint that does:
-    a point moves as fast as the joint).
+    """(n_geometries, nv): how far [m] any point of each collision geometry is from each joint's origin, at most.
+
+    0 for a joint that does not carry it; 1 for a prismatic joint that does (a point moves as fast as
+    the joint).
 
     A point of geometry g then moves at most ``sum_i R[g, i] |qd_i|`` [m/s] (revolute joints: its
     distance to joint i's axis is at most its distance to joint i's origin).  Each geometry's
@@ -90,9 +91,11 @@ def geometry_reach(robot: Robot) -> np.ndarray:
 
 
 def joint_reach(robot: Robot) -> np.ndarray:
-    """Per velocity index: how far [m] any point of the robot's collision geometry is from that joint's
-    origin at most (:func:`geometry_reach`, the largest over the geometries): a point of the robot moves
-    at most ``sum_i r_i |qd_i|`` [m/s]."""
+    """Per velocity index: how far [m] any point of the robot's collision geometry is from that joint's origin.
+
+    At most (:func:`geometry_reach`, the largest over the geometries): a point of the robot moves
+    at most ``sum_i r_i |qd_i|`` [m/s].
+    """
     reach = geometry_reach(robot)
     return reach.max(axis=0) if len(reach) else np.zeros(robot.model.nv)
 
@@ -253,6 +256,7 @@ class CollisionChecker:
 
     @property
     def n_pairs(self) -> int:
+        """The number of checked pairs (robot against obstacles, and the SRDF's self pairs)."""
         return len(self._pair_names)
 
     def obstacles_moved(self, indices: Sequence[int]) -> None:
@@ -268,9 +272,11 @@ class CollisionChecker:
                 objs[g].placement = pl
 
     def pair_bounds(self, q: np.ndarray) -> tuple[Clearance, np.ndarray]:
-        """:meth:`clearance` at ``q`` and every checked pair's distance [m], a lower bound each (exact for
-        every pair nearer than the least; a mesh-backed self pair may keep its hulls' distance, which is
-        never more than its meshes')."""
+        """:meth:`clearance` at ``q`` and every checked pair's distance [m], a lower bound each.
+
+        Exact for every pair nearer than the least; a mesh-backed self pair may keep its hulls'
+        distance, which is never more than its meshes'.
+        """
         c = self.clearance(q)
         if not self._pair_names:
             return c, np.zeros(0)

@@ -363,8 +363,9 @@ class FastValidity:
 
     def motion_valid(self, q1, q2, nd: int, margin: float = 0.0,
                      decide: Callable[[np.ndarray], bool] | None = None) -> bool:
-        """OMPL's discrete motion check of ``q1 -> q2`` with ``nd`` segments: are ``q2`` and the ``nd - 1``
-        states between valid?  The same answer as checking them one by one.
+        """OMPL's discrete motion check of ``q1 -> q2`` with ``nd`` segments: are ``q2`` and the states between valid?
+
+        The ``nd - 1`` states between, and the same answer as checking them one by one.
 
         The states are classified in one compiled call, in OMPL's order, up to the first one not proven
         free: a proven collision ends the check, an undecided state goes to ``decide`` (default: not
@@ -427,8 +428,10 @@ def fast_validity(checker: CollisionChecker) -> FastValidity:
 
 
 def existing_fast_validity(checker: CollisionChecker | None) -> FastValidity | None:
-    """The :class:`FastValidity` of ``checker`` if one was built for it (:func:`fast_validity`) and it supports
-    the robot, else ``None`` (also for no checker; nothing is fitted here: callers use the spheres where a
-    planner set them up)."""
+    """The :class:`FastValidity` of ``checker`` if one was built for it and it supports the robot, else ``None``.
+
+    Built by :func:`fast_validity`; ``None`` also for no checker.  Nothing is fitted here: callers use
+    the spheres where a planner set them up.
+    """
     fv = getattr(checker, "_fast_validity", None)
     return fv if fv is not None and fv.supported else None

@@ -108,6 +108,30 @@ class IKResult:
         return self.solutions[0] if self.solutions else None
 
 
+def _ik_arguments(robot: Robot, target, tol, margin, n_solutions, restarts, max_iter,
+                  q_init) -> tuple[np.ndarray, np.ndarray | None]:
+    """:func:`solve_ik`'s arguments checked: the target [m] and the seed configuration [rad] (or ``None``).
+
+    Raises:
+        ConfigError: naming the argument and what was expected.
+    """
+    model = robot.model
+    if model.nq != model.nv:
+        raise ConfigError("solve_ik.robot", "an arm with nq == nv", f"{robot.name}: nq={model.nq}, nv={model.nv}")
+    p_t = _reals(target, "solve_ik.target", 3, "3 finite numbers [m]")
+    if isinstance(tol, bool) or not isinstance(tol, (int, float, np.number)) or not (tol > 0 and math.isfinite(tol)):
+        raise ConfigError("solve_ik.tol", "a finite number > 0 [m]", tol)
+    if not (isinstance(margin, (int, float, np.number)) and math.isfinite(margin)):
+        raise ConfigError("solve_ik.margin", "a finite clearance [m]", margin)
+    for name, v in (("n_solutions", n_solutions), ("restarts", restarts), ("max_iter", max_iter)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise ConfigError(f"solve_ik.{name}", "an integer >= 1", v)
+    q_ref = None
+    if q_init is not None:
+        q_ref = _reals(q_init, "solve_ik.q_init", model.nq, f"{model.nq} finite joint values [rad]")
+    return p_t, q_ref
+
+
 def solve_ik(robot: Robot, target, checker: CollisionChecker | None = None, *, seed: int = 0,
              n_solutions: int = 1, restarts: int = 50, tol: float = 1e-4, max_iter: int = 200,
              q_init=None, margin: float = 0.0) -> IKResult:
@@ -135,20 +159,8 @@ def solve_ik(robot: Robot, target, checker: CollisionChecker | None = None, *, s
     """
     t0 = time.perf_counter()
     model = robot.model
-    if model.nq != model.nv:
-        raise ConfigError("solve_ik.robot", "an arm with nq == nv", f"{robot.name}: nq={model.nq}, nv={model.nv}")
-    p_t = _reals(target, "solve_ik.target", 3, "3 finite numbers [m]")
-    if isinstance(tol, bool) or not isinstance(tol, (int, float, np.number)) or not (tol > 0 and math.isfinite(tol)):
-        raise ConfigError("solve_ik.tol", "a finite number > 0 [m]", tol)
-    if not (isinstance(margin, (int, float, np.number)) and math.isfinite(margin)):
-        raise ConfigError("solve_ik.margin", "a finite clearance [m]", margin)
-    for name, v in (("n_solutions", n_solutions), ("restarts", restarts), ("max_iter", max_iter)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-            raise ConfigError(f"solve_ik.{name}", "an integer >= 1", v)
+    p_t, q_ref = _ik_arguments(robot, target, tol, margin, n_solutions, restarts, max_iter, q_init)
     lo, hi = robot.lower, robot.upper
-    q_ref = None
-    if q_init is not None:
-        q_ref = _reals(q_init, "solve_ik.q_init", model.nq, f"{model.nq} finite joint values [rad]")
 
     reach, base = reach_bound(robot)
     d_base = float(np.linalg.norm(p_t - base))

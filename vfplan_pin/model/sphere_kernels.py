@@ -1,5 +1,7 @@
-"""Compiled geometry kernels: the kinematics of sphere centres, point and sphere distances to primitives,
-and the three-way validity answer of a state from the fitted spheres (:mod:`vfplan_pin.model.spheres`).
+"""Compiled geometry kernels: sphere centres' kinematics, distances to primitives, a state's three-way answer.
+
+The kinematics of sphere centres, point and sphere distances to primitives, and the three-way
+validity answer of a state from the fitted spheres (:mod:`vfplan_pin.model.spheres`).
 
 Everything here is numba-compiled (:func:`vfplan_pin._jit.njit`) and works on
 plain arrays, built by :class:`vfplan_pin.model.fast_validity.FastValidity`.
@@ -370,9 +372,12 @@ def _part_sd(x, y, z, o, pk, pR, pt, pp, pb, bc, br, thr):
 @njit(group="spheres")
 def _trees(a0, a1, b0, b1, sa, sb, gap, inner, stamp, t, R, p, sph_joint, sph_c, sph_r, sph_i, sph_child, world,
            cand):
-    """Two sphere trees (coarse ranges ``a0:a1`` and ``b0:b1``; ``sa, sb``: their bounding balls):
-    ``VALID`` (every fine pair more than ``gap`` apart), ``INVALID`` (``inner``: two inner spheres overlap by
-    more than :data:`EPS`), else ``UNDECIDED``.  ``cand``: scratch of at least ``b1 - b0`` ints."""
+    """Two sphere trees against each other: valid, invalid or undecided.
+
+    Coarse ranges ``a0:a1`` and ``b0:b1``; ``sa, sb``: their bounding balls.  ``VALID`` (every fine
+    pair more than ``gap`` apart), ``INVALID`` (``inner``: two inner spheres overlap by more than
+    :data:`EPS`), else ``UNDECIDED``.  ``cand``: scratch of at least ``b1 - b0`` ints.
+    """
     _group(b0, b1, stamp, t, R, p, sph_joint, sph_c, world)
     nc = 0
     for kb in range(b0, b1):  # the second tree's coarse spheres near the first's bounding ball
@@ -453,7 +458,7 @@ def classify(q, margin, scene_only, F, Ib):
 
 
 @njit(group="spheres")
-def _classify(q, margin, scene_only, U):
+def _classify(q, margin, scene_only, U):  # noqa: C901 (one compiled pass over the pairs: a call per step costs)
     """:func:`classify` on the unpacked buffers ``U`` (:func:`_unpack`)."""
     (nj, ns, ng, n_parts, nb, nsp, parent, kind, iq, R0, p0, axis, sph_c, sph_r, sph_i, sph_joint, sph_child,
      g_solid, g_surf, g_ball, body_ball, body_geoms, body_order, pk, pb, pR, pt, pp, pball, bc, br, active,

@@ -93,13 +93,16 @@ class VirtualForceOMPLPlanner(ob.Planner):
 
     # -- ompl.base.Planner interface -----------------------------------
     def setup(self) -> None:
+        """OMPL's planner set-up (``ompl::base::Planner::setup``), nothing of ours."""
         super().setup()
 
     def clear(self) -> None:
+        """Forget the last run: OMPL's planner data and :attr:`last_run`."""
         super().clear()
         self.last_run = {}
 
     def solve(self, ptc) -> ob.PlannerStatus:
+        """One OMPL solve within the termination condition ``ptc``: the global plan, then the VF refinement."""
         t0 = time.perf_counter()
         si = self.getSpaceInformation()
         pdef = self.getProblemDefinition()

@@ -174,6 +174,7 @@ class CoalValidityChecker:
         return True
 
     def is_valid(self, q) -> bool:
+        """Whether joint configuration ``q`` [rad] is free: the spheres where they decide, Coal otherwise."""
         with self.lock:
             self.calls += 1
             fv = self.fast
@@ -187,6 +188,7 @@ class CoalValidityChecker:
             return self.coal_valid(q)
 
     def __call__(self, state) -> bool:
+        """OMPL's validity callback on a state (its first ``nq`` values): :meth:`is_valid`."""
         return self.is_valid(np.array(state[0:self.nq], dtype=float))
 
 
@@ -211,6 +213,7 @@ class BatchedMotionValidator(ob.MotionValidator):
         self.fast: FastValidity = checker.fast
 
     def checkMotion(self, s1, s2) -> bool:  # noqa: N802 (OMPL's name)
+        """Whether the edge from ``s1`` to ``s2`` is free at OMPL's resolution (the end state included)."""
         n = self.nq
         q1 = np.array(s1[0:n], dtype=float)
         q2 = np.array(s2[0:n], dtype=float)

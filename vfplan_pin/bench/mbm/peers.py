@@ -100,11 +100,12 @@ def run_plain(problem, seed: int, s: BenchSettings) -> tuple[np.ndarray | None, 
 
 
 def pyroboplan_available() -> bool:
+    """Whether the optional pyroboplan peer is installed."""
     return importlib.util.find_spec("pyroboplan") is not None
 
 
 def run_pyroboplan(problem, goal: np.ndarray, checker, seed: int, s: BenchSettings) -> tuple[np.ndarray | None, dict]:
-    """pyroboplan's RRT-Connect (bidirectional, connect mode) on our robot model and Coal scene.
+    """Pyroboplan's RRT-Connect (bidirectional, connect mode) on our robot model and Coal scene.
 
     Its raw path is used: pyroboplan 1.3.1's ``shortcut_path`` returns colliding
     paths (after a shortcut it joins the waypoint *before* the checked segment's

@@ -92,8 +92,10 @@ _PAIRS = (("ompl", "plain"), ("hybrid", "ompl"))
 
 
 def _paired(valid: list[dict], methods: dict, families: list[str]) -> dict:
-    """Per pair ``a_over_b`` of :data:`_PAIRS` both run: the paired time ratio and its problem count, overall and
-    per family."""
+    """Per pair ``a_over_b`` of :data:`_PAIRS` both run: the paired time ratio and its problem count.
+
+    Overall and per family.
+    """
     out: dict = {}
     for a, b in _PAIRS:
         if a not in methods or b not in methods:
@@ -108,8 +110,10 @@ def _paired(valid: list[dict], methods: dict, families: list[str]) -> dict:
 
 
 def _coal_share(valid: list[dict], methods: dict, families: list[str]) -> dict:
-    """Per method with a sphere filter: the share of the states it classified that Coal decided, overall and per
-    family (``sphere_states``, ``coal_states`` of its runs)."""
+    """Per method with a sphere filter: the share of the states it classified that Coal decided.
+
+    Overall and per family (``sphere_states``, ``coal_states`` of its runs).
+    """
     out: dict = {}
     for m in methods:
         per = {}
@@ -203,6 +207,7 @@ def _fmt(x, scale=1.0, prec=1, unit=""):
 
 
 def fmt_time(x):
+    """A time in seconds as milliseconds for the tables (``-`` when there is none)."""
     if x is None:
         return "-"
     if x < 1e-3:

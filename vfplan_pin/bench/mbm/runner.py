@@ -24,6 +24,7 @@ __all__ = ["planner_config", "run_own", "run_method", "run_problem", "settings_f
            "check_out_dir", "check_counts", "init_worker"]
 
 def planner_config(problem, method: str, seed: int, s: BenchSettings):
+    """The planner parameters a bench run of ``method`` is given: the problem's, with the bench's budgets and seed."""
     from vfplan_pin.config import TerminationParams
 
     cfg = problem.planner
@@ -132,6 +133,7 @@ def settings_from_dict(d: dict) -> BenchSettings:
 
 
 def init_worker() -> None:
+    """A worker process's set-up: OMPL's leak warnings at exit silenced."""
     from vfplan_pin.adapters.ompl import silence_leak_warnings
 
     silence_leak_warnings()
@@ -139,12 +141,12 @@ def init_worker() -> None:
 
 
 def check_out_dir(out: Path) -> None:
-    """``--out``: absent, empty or a folder vfplan wrote (:func:`~vfplan_pin.io.output.check_result_dir`)."""
-
+    """``--out``: absent, empty or a folder vfplan wrote (:func:`~vfplan_pin.io.result_dir.check_result_dir`)."""
     check_result_dir(out)
 
 
 def check_counts(limit: int | None, workers: int) -> None:
+    """``--limit`` and ``--workers``: integers >= 1 (:class:`~vfplan_pin.errors.InputError` otherwise)."""
     if limit is not None and limit < 1:
         raise InputError("<command line>", "--limit", "an integer >= 1", limit)
     if workers < 1:
@@ -153,6 +155,32 @@ def check_counts(limit: int | None, workers: int) -> None:
 
 def _checkpoint_path(out: Path) -> Path:
     return out.parent / f".{out.name}.partial.jsonl"
+
+
+def _open_checkpoint(ckpt: Path | None, header: dict, resume: bool, outp: Path | None) -> dict[tuple[str, int], dict]:
+    """The problems an interrupted run finished (``resume``), or a new checkpoint holding ``header``.
+
+    Raises:
+        InputError: a checkpoint without ``resume``, or one of other settings.
+    """
+    done: dict[tuple[str, int], dict] = {}
+    if ckpt is not None and ckpt.exists():
+        if not resume:
+            raise InputError("<command line>", "--out", f"no unfinished run there, or --resume (found {ckpt.name})",
+                             str(outp))
+        lines = ckpt.read_text(encoding="utf-8").splitlines()
+        if not lines or json.loads(lines[0]) != json.loads(json.dumps(header)):
+            raise InputError("<command line>", "--resume", "the same settings as the interrupted run", str(ckpt))
+        for line in lines[1:]:
+            try:
+                rec = json.loads(line)
+            except json.JSONDecodeError:  # a line cut by the interruption
+                continue
+            done[(rec["family"], int(rec["index"]))] = rec
+    elif ckpt is not None:
+        ckpt.parent.mkdir(parents=True, exist_ok=True)
+        ckpt.write_text(json.dumps(header) + "\n", encoding="utf-8")
+    return done
 
 
 def run_bench(settings: BenchSettings, families: list[str] | None = None, limit: int | None = None,
@@ -201,24 +229,8 @@ def run_bench(settings: BenchSettings, families: list[str] | None = None, limit:
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
     header = {"settings": dataclasses.asdict(run_settings), "families": fams, "limit": limit}
-    done: dict[tuple[str, int], dict] = {}
     ckpt = _checkpoint_path(outp) if outp is not None else None
-    if ckpt is not None and ckpt.exists():
-        if not resume:
-            raise InputError("<command line>", "--out", f"no unfinished run there, or --resume (found {ckpt.name})",
-                             str(outp))
-        lines = ckpt.read_text(encoding="utf-8").splitlines()
-        if not lines or json.loads(lines[0]) != json.loads(json.dumps(header)):
-            raise InputError("<command line>", "--resume", "the same settings as the interrupted run", str(ckpt))
-        for line in lines[1:]:
-            try:
-                rec = json.loads(line)
-            except json.JSONDecodeError:  # a line cut by the interruption
-                continue
-            done[(rec["family"], int(rec["index"]))] = rec
-    elif ckpt is not None:
-        ckpt.parent.mkdir(parents=True, exist_ok=True)
-        ckpt.write_text(json.dumps(header) + "\n", encoding="utf-8")
+    done = _open_checkpoint(ckpt, header, resume, outp)
     tasks = [t for t in all_tasks if (t[1], t[2]) not in done]
     t0 = time.perf_counter()
     new: dict[tuple[str, int], dict] = {}
