@@ -1,6 +1,6 @@
 """Refining a certified joint path with the 3D-F2 field: an elastic band (Quinlan and Khatib, 1993).
 
-The VF layer of the hybrid method and :func:`vfplan_pin.adapters.ompl.refine_path`.
+The VF layer of the hybrid method and :func:`vfplan_pin.adapters.ompl.refine.refine_path`.
 A global path from OMPL is short but grazes obstacles (simplified paths pass
 0.0-0.4 mm from them), while the paper's field balances the pull about 50 mm
 out: a VF layer that chases such a path stalls.  So the layer does not chase

@@ -154,8 +154,9 @@ class OnlineStepper:
         self._proximity = getattr(field, "proximity", None)
 
     def retarget(self, targets: Sequence[Target], rests: Sequence[np.ndarray]) -> None:
-        """Drive through ``targets`` from now on, the springs at ``rests[i]`` while heading for target i
-        (the hybrid's reading of intermediate goals; the last target should be the goal).
+        """Drive through ``targets`` from now on, the springs at ``rests[i]`` while heading for target i.
+
+        The hybrid's reading of intermediate goals; the last target should be the goal.
 
         Raises :class:`ConfigError` for no targets, or rests that are not one per target.
         """
@@ -173,7 +174,7 @@ class OnlineStepper:
         """Cycle ``k``: the desired joint velocity ``qd*`` [rad/s] at the measured state (q [rad], qd [rad/s]).
 
         Fills :attr:`cost` (kinematics, distances, forces, dynamics) and sets
-        :attr:`reached` once the last target has been reached (it stays set).
+        ``reached`` once the last target has been reached (it stays set).
 
         Raises:
             ConfigError: ``q`` or ``qd`` not ``nq`` finite values (a measured state is checked every

@@ -168,8 +168,9 @@ class Kinematics:
                           ellipsoid_rotation=R, ellipsoid_centre=c)
 
     def floor(self, data: pin.Data, q: np.ndarray) -> np.ndarray:
-        """The Pinocchio work alone: ``computeJointJacobians``, reading the placements the forces need
-        (into a buffer of this object) and ``data.J``, which it returns.
+        """The Pinocchio work alone: ``computeJointJacobians``, the placements the forces need, and ``data.J``.
+
+        The placements are read into a buffer of this object; ``data.J`` is returned.
 
         Raises:
             ConfigError: ``q`` not ``nq`` finite numbers, or ``data`` not a ``pinocchio.Data``.
@@ -252,7 +253,9 @@ class FieldActivity:
 class Force(Protocol):
     """A virtual force: point forces on bodies for one robot state (``target``: the attraction's goal [m])."""
 
-    def compute(self, state: RobotState, target: np.ndarray) -> ForceArrays: ...
+    def compute(self, state: RobotState, target: np.ndarray) -> ForceArrays:
+        """The point forces [N] on the bodies at ``state``, towards ``target`` [m] for the attraction."""
+        ...
 
 
 class Field(Force, Protocol):
@@ -263,7 +266,9 @@ class Field(Force, Protocol):
     carrier_kp: np.ndarray
     params: FieldParams
 
-    def repulsion(self, state: RobotState) -> tuple[ForceArrays, FieldActivity]: ...
+    def repulsion(self, state: RobotState) -> tuple[ForceArrays, FieldActivity]:
+        """The field's point forces [N] at ``state``, and which carriers were active."""
+        ...
 
 
 @dataclass

@@ -92,7 +92,7 @@ class EllipsoidFieldForce:
         own speed (eq (10) as written, the twists unused).
 
         ``twists`` (n_obstacles, 9) is read at every call (a
-        :class:`~vfplan_pin.model.scene_motion.MovingScene`'s :attr:`twists`, updated in place):
+        :class:`~vfplan_pin.model.scene_motion.MovingScene`'s ``twists``, updated in place):
         each obstacle's linear velocity at its centre [m/s], angular velocity [rad/s] and
         centre [m].  A static obstacle's Er is then the link's own speed at the force's
         application point.  The culling reach uses Er = 1 (its bound).  ``vmax``: V_max of eq (10)

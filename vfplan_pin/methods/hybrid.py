@@ -11,7 +11,7 @@ global planner, and the paper's field refines it:
    configuration; a joint-space goal is used as it is.
 2. **The global path.**  OMPL (RRTConnect by default, any geometric planner by
    name) at MoveIt's motion resolution, simplified, then certified every
-   0.01 rad, self-collision included (:func:`vfplan_pin.adapters.ompl.plan_global`).
+   0.01 rad, self-collision included (:func:`vfplan_pin.adapters.ompl.global_plan.plan_global`).
    With the same seed and budget it is exactly ``ompl``'s path; when it finds
    none, it is tried again with a new seed (:attr:`HybridParams.max_replans`).
 3. **The VF layer.**  The certified path is bent away from the obstacles by

@@ -97,7 +97,7 @@ class VirtualForceOMPLPlanner(ob.Planner):
         super().setup()
 
     def clear(self) -> None:
-        """Forget the last run: OMPL's planner data and :attr:`last_run`."""
+        """Forget the last run: OMPL's planner data and ``last_run``."""
         super().clear()
         self.last_run = {}
 

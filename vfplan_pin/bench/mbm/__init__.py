@@ -1,8 +1,8 @@
 """``vfplan bench mbm``: every method on the MotionBenchMaker problems, re-checked with Coal.
 
 For one robot (Panda or UR5) and the chosen scene families, each problem is
-read from the data's ``problems.tar.bz2`` (in place; :mod:`vfplan_pin.moveit`),
-made into a :class:`~vfplan_pin.Problem` from :func:`~vfplan_pin.moveit.mbm_robot`
+read from the data's ``problems.tar.bz2`` (in place; :mod:`vfplan_pin.io.moveit`),
+made into a :class:`~vfplan_pin.engine.problem.Problem` from :func:`~vfplan_pin.io.moveit.mbm_robot`
 (no robot or scenario file involved) and:
 
 1. **checked**: a problem counts only when its start and goal are within the
@@ -16,7 +16,7 @@ made into a :class:`~vfplan_pin.Problem` from :func:`~vfplan_pin.moveit.mbm_robo
    budget of about the same time as OMPL's; its path is not shortcut, see
    :func:`~vfplan_pin.bench.mbm.peers.run_pyroboplan`);
 3. **re-checked** here, whatever the method claims: the path is densified to
-   <= 0.01 rad (:func:`vfplan_pin.ompl.densify`) and every configuration is
+   <= 0.01 rad (:func:`vfplan_pin.model.paths.densify`) and every configuration is
    tested with :meth:`CollisionChecker.path_clearance` and the joint limits; a
    run succeeds when that passes and the path ends within 0.01 rad (every
    joint) of the goal.
@@ -49,7 +49,7 @@ depend on the machine's speed or load: the VF methods stop after
 every global plan of ``hybrid``) after ``--ompl-iterations`` RRTConnect
 iterations (termination-condition polls, :attr:`HybridParams.ompl_iterations
 <vfplan_pin.config.HybridParams.ompl_iterations>` handed to
-:func:`~vfplan_pin.adapters.ompl.plan_global`; measured here, where nothing is
+:func:`~vfplan_pin.adapters.ompl.global_plan.plan_global`; measured here, where nothing is
 found, with broad-phase boolean checks at MoveIt's resolution: 1,500 iterations
 last about 0.15 s; the default 20,000 about 2 s, of the order of the anchors'
 budgets of 5 s), and pyroboplan after ``--peer-iterations`` RRT iterations

@@ -68,7 +68,7 @@ def recheck(robot, checker, path: np.ndarray, goal: np.ndarray) -> dict:
     Boolean: every configuration of the path densified to <= :data:`RESOLUTION`
     rad is tested through the broad phase, self-collision included
     (:func:`~vfplan_pin.model.paths.certify_path`), and the joint limits; the
-    path must end within :data:`GOAL_TOLERANCE` of the goal.  For the report
+    path must end within :data:`~vfplan_pin.bench.mbm.settings.GOAL_TOLERANCE` of the goal.  For the report
     only, the exact minimum clearance of the densified path of a path that
     passes (distances, not timed).
     """

@@ -20,8 +20,9 @@ PEER_METHODS: tuple[str, ...] = ("pyroboplan",)
 FLOOR_METHODS: tuple[str, ...] = ("plain",)
 METHODS: tuple[str, ...] = OWN_METHODS + FLOOR_METHODS + PEER_METHODS
 
-#: Dense re-check spacing [rad] and goal tolerance [rad, every joint].
+#: Dense re-check spacing [rad].
 RESOLUTION = 0.01
+#: Goal tolerance [rad, every joint]: a path must end this close to the goal configuration.
 GOAL_TOLERANCE = 0.01
 
 #: A run's status when its method raised instead of returning a result (not a :class:`Status`: not an outcome).
