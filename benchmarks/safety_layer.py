@@ -246,16 +246,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"commit {commit}", flush=True)
     (args.out / "commit.txt").write_text(commit + "\n")
     runs = args.out / "runs.jsonl"
-    records: list[dict] = []
-    done: set = set()
-    if args.resume and runs.exists():
-        for line in runs.read_text().splitlines():
-            if line.strip():
-                r = json.loads(line)
-                records.append(r)
-                done.add((r["robot"], r["set"], r["index"], r["method"]))
-    elif runs.exists():
-        runs.unlink()
+    records = dyn.resume_records(runs, args.resume)
+    done = {(r["robot"], r["set"], r["index"], r["method"]) for r in records}
     for rb in [r for r in args.robots.split(",") if r]:
         sets = [("tuning", dyn.make_problems(rb, args.problems))]
         if args.crossings > 0:

@@ -133,16 +133,8 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     args.out.mkdir(parents=True, exist_ok=True)
     runs = args.out / "runs.jsonl"
-    records: list[dict] = []
-    done: set = set()
-    if args.resume and runs.exists():
-        for line in runs.read_text().splitlines():
-            if line.strip():
-                r = json.loads(line)
-                records.append(r)
-                done.add((r["family"], r["robot"], r["index"], r["config"], r.get("seed", args.seed)))
-    elif runs.exists():
-        runs.unlink()
+    records = dyn.resume_records(runs, args.resume)
+    done = {(r["family"], r["robot"], r["index"], r["config"], r.get("seed", args.seed)) for r in records}
     for fam in FAMILIES:
         for rb in [r for r in args.robots.split(",") if r]:
             for dp in make_family(fam, rb, args.problems, args.seed):

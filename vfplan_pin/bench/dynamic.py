@@ -67,7 +67,8 @@ from vfplan_pin.engine.problem import Problem
 from vfplan_pin.io.scenario import build_problem
 
 __all__ = ["DynamicProblem", "FAMILIES", "METHODS", "VF_METHODS", "VfMethod", "make_family", "make_problems",
-           "make_ready_crossings", "run_method", "speed_band", "summarise", "LOOK_AHEAD_S", "REPLAN_STALL_S"]
+           "make_ready_crossings", "run_method", "speed_band", "summarise", "resume_records", "LOOK_AHEAD_S",
+           "REPLAN_STALL_S"]
 
 _ = (BENCH, BANDS, _free_configuration)  # re-exported for the tests and older callers
 
@@ -236,6 +237,18 @@ def run_method(dp: DynamicProblem, method: str, *, rate_hz: float = 250.0, durat
         raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     return {"family": dp.family, "robot": dp.robot, "index": dp.index, "kind": dp.kind, "speed": dp.speed,
             "band": speed_band(dp.speed), "method": method, "wall_s": time.perf_counter() - t0, **rec}
+
+
+def resume_records(runs: Path, resume: bool) -> list[dict]:
+    """The records of a ``runs.jsonl`` to resume from (``resume``), or none, the old file removed.
+
+    Blank lines are skipped; the benchmark scripts' ``--resume`` (this module's, ``benchmarks/``'s).
+    """
+    if resume and runs.exists():
+        return [json.loads(line) for line in runs.read_text().splitlines() if line.strip()]
+    if runs.exists():
+        runs.unlink()
+    return []
 
 
 def _cost_split(cost_s: np.ndarray) -> dict:
@@ -424,16 +437,8 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     args.out.mkdir(parents=True, exist_ok=True)
     runs = args.out / "runs.jsonl"
-    done: set[tuple[str, str, int, str]] = set()
-    records: list[dict] = []
-    if args.resume and runs.exists():
-        for line in runs.read_text().splitlines():
-            if line.strip():
-                r = json.loads(line)
-                records.append(r)
-                done.add(_key(r))
-    elif runs.exists():
-        runs.unlink()
+    records = resume_records(runs, args.resume)
+    done = {_key(r) for r in records}
     for fam in families:
         for rb in [r for r in args.robots.split(",") if r]:
             for dp in make_family(fam, rb, args.problems, args.seed):

@@ -202,6 +202,17 @@ def _budget_text(cfg: dict) -> str:
             f"pyroboplan {it(cfg['peer_iterations'], 'RRT')}; hybrid {cfg['max_replans']} replan(s)")
 
 
+def _family_table(rows: dict, fams: list[str], label: str, intro: str, name, cell) -> list[str]:
+    """A Markdown table of ``rows`` (name -> {"all" or family -> value}), one column per family; none if empty."""
+    if not rows:
+        return []
+    out = ["", intro, "", f"| {label} | all | " + " | ".join(fams) + " |",
+           "| --- | --- | " + " | ".join("---" for _ in fams) + " |"]
+    for key, per in rows.items():
+        out.append(f"| {name(key)} | " + " | ".join(cell(v) for v in per.values()) + " |")
+    return out
+
+
 def _fmt(x, scale=1.0, prec=1, unit=""):
     return "-" if x is None else f"{x * scale:.{prec}f}{unit}"
 
@@ -267,25 +278,19 @@ def markdown_table(summary: dict) -> str:
                     return "-" if r.get(k) is None else f"{r[k]:.2f}x"
                 lines.append(f"| {m} | {f} | {r['solved']} vs {r['ompl_solved']} | {x('time')} | {x('min_clearance')} "
                              f"| {x('joint_length')} | {x('jerk')} | {x('duration')} |")
-    paired = s.get("paired_time", {})
-    if paired:
-        lines += ["", "Paired time ratios, same run: the geometric mean of the per-problem ratios over the problems "
-                  "both methods solved (in brackets: how many); issue 24's targets: `ompl` at most 0.35x `plain`, "
-                  "`hybrid` at most 1.3x `ompl`.", "",
-                  "| ratio | all | " + " | ".join(fams) + " |",
-                  "| --- | --- | " + " | ".join("---" for _ in fams) + " |"]
-        for key, per in paired.items():
-            cells = ["-" if v["ratio"] is None else f"{v['ratio']:.2f}x ({v['problems']})" for v in per.values()]
-            lines.append(f"| {key.replace('_over_', ' / ')} | " + " | ".join(cells) + " |")
-    share = s.get("coal_share", {})
-    if share:
-        lines += ["", "Share of the states the sphere filter classified that Coal still had to decide (in "
-                  "brackets: the states classified).", "",
-                  "| method | all | " + " | ".join(fams) + " |",
-                  "| --- | --- | " + " | ".join("---" for _ in fams) + " |"]
-        for m, per in share.items():
-            cells = ["-" if v["share"] is None else f"{v['share'] * 100:.1f} % ({v['states']})" for v in per.values()]
-            lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    lines += _family_table(
+        s.get("paired_time", {}), fams, "ratio",
+        "Paired time ratios, same run: the geometric mean of the per-problem ratios over the problems both "
+        "methods solved (in brackets: how many); issue 24's targets: `ompl` at most 0.35x `plain`, `hybrid` at "
+        "most 1.3x `ompl`.",
+        lambda key: key.replace("_over_", " / "),
+        lambda v: "-" if v["ratio"] is None else f"{v['ratio']:.2f}x ({v['problems']})")
+    lines += _family_table(
+        s.get("coal_share", {}), fams, "method",
+        "Share of the states the sphere filter classified that Coal still had to decide (in brackets: the "
+        "states classified).",
+        lambda m: m,
+        lambda v: "-" if v["share"] is None else f"{v['share'] * 100:.1f} % ({v['states']})")
     fails = {m: e["failures"] for m, e in s["methods"].items() if e["failures"]}
     if fails:
         lines += ["", "Failures by status: " + "; ".join(
