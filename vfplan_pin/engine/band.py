@@ -42,6 +42,7 @@ import numpy as np
 
 from vfplan_pin.engine.loop import Engine
 from vfplan_pin.forces.arguments import count, number, real_array, within_limits
+from vfplan_pin.model.fast_validity import existing_fast_validity
 from vfplan_pin.model.paths import (
     CHECK_RESOLUTION,
     certify_path,
@@ -153,13 +154,16 @@ def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 10, spaci
     gain = step_rad / (kf * LEVER_M)
     lo, hi = robot.lower, robot.upper
     done = 0
+    # the boolean queries through the checker's sphere filter where it has one: the same answers, Coal
+    # asked only what the spheres cannot prove (model/fast_validity.py)
+    check = existing_fast_validity(checker) or checker
     for _ in range(iterations):
         done += 1
         tau = np.zeros_like(band)
         close = np.zeros(len(band), dtype=bool)
         for i in range(1, len(band) - 1):
             # the field only where something is within NEAR_M (one boolean query); beyond, the springs alone
-            if checker.in_collision(band[i], near, scene_only=True):
+            if check.in_collision(band[i], near, scene_only=True):
                 close[i] = True
                 state = kin._state(data, band[i], zero)  # band[i] is finite: the checked input, moved and clipped
                 state.er = er
@@ -172,7 +176,7 @@ def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 10, spaci
         new = np.clip(band + move, lo, hi)
         for i in range(1, len(band) - 1):  # a configuration never moves into a collision
             # (one that had NEAR_M of clearance and moves less than that cannot: no check)
-            if (close[i] or checker.sweep_bound(band[i], new[i]) >= near) and checker.in_collision(new[i]):
+            if (close[i] or checker.sweep_bound(band[i], new[i]) >= near) and check.in_collision(new[i]):
                 new[i] = band[i]
         largest = float(np.max(np.abs(new - band)))
         band = new
