@@ -34,6 +34,17 @@ __all__ = ["OnlineFilter", "RuckigTrack", "SYNCHRONIZATIONS"]
 SYNCHRONIZATIONS = {"time": Synchronization.Time, "phase": Synchronization.Phase, "none": Synchronization.No}
 
 
+
+def _velocity_input(limits: TimingLimits, synchronization: str) -> InputParameter:
+    """Ruckig's input for the velocity interface: ``limits``' velocity, acceleration and jerk limits, synchronized."""
+    inp = InputParameter(limits.nq)
+    inp.control_interface = ControlInterface.Velocity
+    inp.synchronization = SYNCHRONIZATIONS[synchronization]
+    inp.max_velocity = list(limits.velocity)
+    inp.max_acceleration = list(limits.acceleration)
+    inp.max_jerk = list(limits.jerk)
+    return inp
+
 class OnlineFilter:
     """Jerk-limited velocity tracking, one Ruckig ``update`` per control cycle.
 
@@ -55,14 +66,9 @@ class OnlineFilter:
         self.n = n
         self.period = float(period_s)
         self.otg = Ruckig(n, self.period)
-        self.inp = InputParameter(n)
+        self.inp = _velocity_input(limits, synchronization)
         self.out = OutputParameter(n)
         inp = self.inp
-        inp.control_interface = ControlInterface.Velocity
-        inp.synchronization = SYNCHRONIZATIONS[synchronization]
-        inp.max_velocity = list(limits.velocity)
-        inp.max_acceleration = list(limits.acceleration)
-        inp.max_jerk = list(limits.jerk)
         inp.current_position = [float(x) for x in q0]
         inp.current_velocity = [0.0] * n
         inp.current_acceleration = [0.0] * n
@@ -134,14 +140,9 @@ class RuckigTrack:
         self.amax = np.asarray(limits.acceleration, float)
         n = limits.nq
         self._otg = Ruckig(n)
-        self._inp = InputParameter(n)
+        self._inp = _velocity_input(limits, synchronization)
         self._traj = Trajectory(n)
         inp = self._inp
-        inp.control_interface = ControlInterface.Velocity
-        inp.synchronization = SYNCHRONIZATIONS[synchronization]
-        inp.max_velocity = list(limits.velocity)
-        inp.max_acceleration = list(limits.acceleration)
-        inp.max_jerk = list(limits.jerk)
         inp.target_acceleration = [0.0] * n
         self._cycle = -1
 

@@ -149,13 +149,12 @@ def _magnitude(cx, kp, er, kf, er_eps):
 
 
 @njit
-def relative_er(J, v, support, body, fx, fy, fz, twist, px, py, pz, vmax):
-    """Eq (10) with the velocity relative to a moving obstacle: Er = |V_link(f) - V_ob(P_ob)| / V_max in [0, 1].
+def _relative_velocity(J, v, support, body, fx, fy, fz, twist, px, py, pz):
+    """``V_link(f) - V_ob(P_ob)`` [m/s], the relative velocity of eq (10)'s Er.
 
-    ``V_link(f)`` is the velocity [m/s] of the link point f carried by ``body``
-    (from ``J`` and the joint velocities ``v``); ``V_ob(P_ob)`` that of the
-    obstacle point P_ob, from its ``twist`` (linear velocity at its centre,
-    angular velocity, centre: 9 values, world frame).
+    The link point f's velocity (``J``, joint velocities ``v``, the joints carrying ``body``) less the
+    obstacle point P_ob's, from its ``twist`` (linear velocity at its centre, angular velocity, centre;
+    world frame).
     """
     vx = vy = vz = 0.0
     for i in range(J.shape[1]):
@@ -169,7 +168,19 @@ def relative_er(J, v, support, body, fx, fy, fz, twist, px, py, pz, vmax):
     ox = twist[0] + twist[4] * rz - twist[5] * ry
     oy = twist[1] + twist[5] * rx - twist[3] * rz
     oz = twist[2] + twist[3] * ry - twist[4] * rx
-    dx, dy, dz = vx - ox, vy - oy, vz - oz
+    return vx - ox, vy - oy, vz - oz
+
+
+@njit
+def relative_er(J, v, support, body, fx, fy, fz, twist, px, py, pz, vmax):
+    """Eq (10) with the velocity relative to a moving obstacle: Er = |V_link(f) - V_ob(P_ob)| / V_max in [0, 1].
+
+    ``V_link(f)`` is the velocity [m/s] of the link point f carried by ``body``
+    (from ``J`` and the joint velocities ``v``); ``V_ob(P_ob)`` that of the
+    obstacle point P_ob, from its ``twist`` (linear velocity at its centre,
+    angular velocity, centre: 9 values, world frame).
+    """
+    dx, dy, dz = _relative_velocity(J, v, support, body, fx, fy, fz, twist, px, py, pz)
     er = math.sqrt(dx * dx + dy * dy + dz * dz) / vmax
     if not er > 0.0:
         return 0.0
@@ -190,19 +201,8 @@ def approach_er(J, v, support, body, fx, fy, fz, twist, px, py, pz, vmax):
     nu = math.sqrt(ux * ux + uy * uy + uz * uz)
     if not nu > _EPS_DIR:
         return relative_er(J, v, support, body, fx, fy, fz, twist, px, py, pz, vmax)
-    vx = vy = vz = 0.0
-    for i in range(J.shape[1]):
-        if support[body, i] == 0 or v[i] == 0.0:
-            continue
-        wx, wy, wz = J[3, i], J[4, i], J[5, i]
-        vx += (J[0, i] + wy * fz - wz * fy) * v[i]
-        vy += (J[1, i] + wz * fx - wx * fz) * v[i]
-        vz += (J[2, i] + wx * fy - wy * fx) * v[i]
-    rx, ry, rz = px - twist[6], py - twist[7], pz - twist[8]
-    ox = twist[0] + twist[4] * rz - twist[5] * ry
-    oy = twist[1] + twist[5] * rx - twist[3] * rz
-    oz = twist[2] + twist[3] * ry - twist[4] * rx
-    closing = ((vx - ox) * ux + (vy - oy) * uy + (vz - oz) * uz) / nu
+    dx, dy, dz = _relative_velocity(J, v, support, body, fx, fy, fz, twist, px, py, pz)
+    closing = (dx * ux + dy * uy + dz * uz) / nu
     er = closing / vmax
     if not er > 0.0:
         return 0.0
