@@ -49,3 +49,21 @@ def test_the_capture_radius_holds_the_goal_where_eq2_chatters():
     assert reached <= 0.005 < chatter  # eq (2) alone: it gets there, then swings out of the tolerance
     held, _ = _hold_error(PROFILES["online"]["planner"]["attraction.capture_radius_m"])  # the online profile's
     assert held <= 0.005
+
+
+def test_capture_damping_is_minus_c_v_inside_the_radius_only_and_capped():
+    from vfplan_pin.forces.eq01_04_attraction import _attractive_force
+
+    params = AttractionParams(k_att=100.0, capture_radius_m=0.005, capture_damping_n_s_m=300.0)
+    plain = dataclasses.replace(params, capture_damping_n_s_m=0.0)
+    target = np.array([0.4, 0.0, 0.3])
+    v = np.array([0.01, -0.02, 0.005])
+    inside = target + np.array([0.002, 0.0, 0.0])
+    assert np.allclose(_attractive_force(target, inside, params, v),
+                       _attractive_force(target, inside, plain, v) - 300.0 * v)
+    outside = target + np.array([0.02, 0.0, 0.0])  # beyond the radius: eq (2) alone
+    assert np.array_equal(_attractive_force(target, outside, params, v), _attractive_force(target, outside, plain))
+    fast = np.array([3.0, 0.0, 0.0])  # 900 N of damping asked: capped at K_att
+    d = _attractive_force(target, inside, params, fast) - _attractive_force(target, inside, plain)
+    assert np.linalg.norm(d) == pytest.approx(100.0) and d[0] < 0
+    assert np.allclose(_attractive_force(target, target, params, v), -300.0 * v)  # at the target: damping only

@@ -121,7 +121,7 @@ def test_capsules_pose_and_twist_from_fk():
 
 def test_other_arm_capsules_follow_after_a_cycle():
     mp = build_multi_problem(parse_scenario(_data(), source=str(SCENE)))
-    res = run_online_multi(mp, OnlineOptions(duration_s=0.2, time_scale=2.0))
+    res = run_online_multi(mp, OnlineOptions(duration_s=0.2, time_scale=2.0, arms_in_field=True))
     # run_online_multi leaves the capsules at the starts; re-place them at the last command and compare
     right = mp.arms[1]
     caps = ArmCapsules("right", right.robot, right.start)
@@ -149,7 +149,7 @@ def test_capsules_in_the_field_move_each_cycle(monkeypatch):
 
     monkeypatch.setattr(om.ArmCapsules, "update", spy)
     mp = build_multi_problem(parse_scenario(_data(), source=str(SCENE)))
-    run_online_multi(mp, OnlineOptions(duration_s=0.1, time_scale=2.0))
+    run_online_multi(mp, OnlineOptions(duration_s=0.1, time_scale=2.0, arms_in_field=True))
     r = mp.arms[1].robot
     data = r.model.createData()
     q, centres, obs = seen[10]
@@ -220,3 +220,33 @@ def test_every_online_option_applies_to_every_arm():
         assert "safety" not in off["arms"][name] and "guard_halts" in off["arms"][name]
     with pytest.raises(ConfigError, match="replan_stall_s"):
         run_online_multi(mp, OnlineOptions(duration_s=0.5, replan_stall_s=1.0))
+
+
+def test_arms_in_field_decides_whether_the_other_arm_is_in_the_field():
+    """The online profile keeps the arms apart by the layer's arm dampers alone; the paper profile (no layer)
+    puts each arm's capsules in the other's field, and refuses to leave them out without the layer."""
+    from vfplan_pin.errors import ConfigError
+    from vfplan_pin.methods import online_loop
+
+    mp = build_multi_problem(parse_scenario(_data(), source=str(SCENE)))
+    sizes = {}
+    real = online_loop.ArmLoop.build_field
+
+    def spy(self, field_obs, others, n_shared):
+        real(self, field_obs, others, n_shared)
+        sizes[(self.opt.arms_in_field, self.name)] = (len(self.twists), n_shared)
+
+    import unittest.mock as um
+
+    with um.patch.object(online_loop.ArmLoop, "build_field", spy):
+        run_online_multi(mp, OnlineOptions(duration_s=0.1, check_rate_hz=250.0))
+        run_online_multi(mp, OnlineOptions(duration_s=0.1, check_rate_hz=250.0, profile="paper"))
+    assert OnlineOptions().arms_in_field is False and OnlineOptions(profile="paper").arms_in_field is True
+    for name in ("left", "right"):
+        n_field, n_shared = sizes[(False, name)]
+        assert n_field == n_shared  # the scene only
+        n_field, n_shared = sizes[(True, name)]
+        assert n_field > n_shared  # the scene and the other arm's capsules
+    with pytest.raises(ConfigError, match="arms_in_field"):
+        OnlineOptions(safety=False, arms_in_field=False)
+    assert OnlineOptions(safety=False).arms_in_field is True  # the online profile without the layer

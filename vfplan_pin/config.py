@@ -101,12 +101,19 @@ class AttractionParams:
             potential near the goal, as in Khatib's conic-quadratic switch), so an arm that holds
             its goal online settles instead of chattering about it under eq (2)'s near-constant
             pull.  0 (default): eq (2) as in the paper.  The ``online`` profile sets it.
+        capture_damping_n_s_m: Within the capture radius, a damping force ``-c v_ee`` [N] on the
+            end-effector, c in [N s/m] and v_ee its velocity (the state's, so [m/s] of real time
+            online): the velocity term of an operational-space PD (Khatib 1987), which lets the
+            quadratic well be stiff (a small radius, to hold against a steady push) without the
+            arm ringing about the goal behind the command filter's lag.  Its magnitude is capped
+            at ``k_att``.  0 (default): none (the paper).  The ``online`` profile sets it.
     """
 
     k_att: float = param(200.0, gt=0.0, unit="N")
     k_s: float = param(1.0e4, gt=0.0, unit="1/m")
     k_zero: float = param(1.0e-3, gt=0.0)
     capture_radius_m: float = param(0.0, ge=0.0, le=1.0, unit="m")
+    capture_damping_n_s_m: float = param(0.0, ge=0.0, le=1.0e6, unit="N s/m")
 
     def __post_init__(self) -> None:
         check_params(self)
@@ -309,15 +316,18 @@ class TimingOptions:
 #: obstacles"); ``paper`` the paper's field constants (Kf 100 N < Katt 200 N) and ``vfplan run`` as it was
 #: before the safety layer (time scale 3, no look-ahead, Er from ``|v_rel|``, HaltGuard).
 PROFILES: dict[str, dict[str, dict[str, object]]] = {
-    "online": {"online": {"time_scale": 4.0, "extrapolate_s": 0.5, "safety": True, "er_mode": "approach"},
-               "planner": {"field.k_f": 300.0, "attraction.k_att": 100.0, "attraction.capture_radius_m": 0.005}},
-    "paper": {"online": {"time_scale": 3.0, "extrapolate_s": 0.0, "safety": False, "er_mode": "magnitude"},
+    "online": {"online": {"time_scale": 4.0, "extrapolate_s": 0.5, "safety": True, "er_mode": "approach",
+                          "arms_in_field": False},
+               "planner": {"field.k_f": 300.0, "attraction.k_att": 100.0, "attraction.capture_radius_m": 0.005,
+                           "attraction.capture_damping_n_s_m": 300.0}},
+    "paper": {"online": {"time_scale": 3.0, "extrapolate_s": 0.0, "safety": False, "er_mode": "magnitude",
+                         "arms_in_field": True},
               "planner": {}},
 }
 #: The profile ``vfplan run`` uses when none is named.
 DEFAULT_PROFILE = "online"
 #: The ``online:`` fields a profile sets when they are left unset.
-PROFILE_FIELDS = ("time_scale", "extrapolate_s", "safety", "er_mode")
+PROFILE_FIELDS = ("time_scale", "extrapolate_s", "safety", "er_mode", "arms_in_field")
 #: Er of eq (10) among moving obstacles (:data:`vfplan_pin.forces.ellipsoid_force.ER_MODES`; a test keeps
 #: them equal).
 ER_MODE_NAMES = ("approach", "magnitude", "paper")
@@ -401,6 +411,11 @@ class OnlineOptions:
         moving_di_m: The dampers' influence distance d_i for moving obstacles and other arms [m].
         moving_ds_m: Their stopping distance d_s [m] (the clearance kept, before the braking margin).
         moving_xi_m_s: Their gain xi [m/s] (the approach speed allowed at d = d_i).
+        arms_in_field: Several arms: each arm's covers, as capsules, are also obstacles of the other
+            arms' fields (eqs (10)-(14)).  Off (the ``online`` profile), the arms are kept apart by the
+            safety layer's arm-to-arm dampers only, and an arm holding its goal does not push
+            another off its own (the two-arm scene: measured both ways in the README).  Without the
+            safety layer it is always on.
     """
 
     profile: str = param(DEFAULT_PROFILE, choices=tuple(PROFILES))
@@ -420,17 +435,23 @@ class OnlineOptions:
     moving_di_m: float = param(0.3, gt=0.0, le=2.0, unit="m")
     moving_ds_m: float = param(0.05, ge=0.0, lt=1.0, unit="m")
     moving_xi_m_s: float = param(1.0, gt=0.0, le=10.0, unit="m/s")
+    arms_in_field: bool = param(None, kind="boolean")
 
     def __post_init__(self) -> None:
         check_params(self)
         prof = PROFILES[self.profile]["online"]
-        for name in PROFILE_FIELDS:
+        for name in PROFILE_FIELDS:  # in order: safety is set before arms_in_field reads it
             if getattr(self, name) is None:
                 value = prof[name]
                 if name == "extrapolate_s" and self.predict_s > 0:
                     value = 0.0  # the profile's look-ahead yields to a prediction asked for
+                if name == "arms_in_field" and not self.safety:
+                    value = True  # without the layer's dampers the field is all that keeps the arms apart
                 object.__setattr__(self, name, value)
         check_params(self)
+        if not self.arms_in_field and not self.safety:
+            raise ConfigError("OnlineOptions.arms_in_field", "true when the safety layer is off (the field is "
+                              "then all that keeps the arms apart)", self.arms_in_field)
         if self.predict_s > 0 and self.extrapolate_s > 0:
             raise ConfigError("OnlineOptions.extrapolate_s", "0 when predict_s is set (one ghost per obstacle)",
                               self.extrapolate_s)

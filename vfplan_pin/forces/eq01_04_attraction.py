@@ -25,7 +25,7 @@ from vfplan_pin.forces.arguments import point
 from vfplan_pin.forces.base import ForceArrays, RobotState
 from vfplan_pin.model.robot import Robot
 
-__all__ = ["target_distance", "attraction_magnitude", "attractive_force", "AttractiveForce"]
+__all__ = ["target_distance", "attraction_magnitude", "attractive_force", "capture_damping", "AttractiveForce"]
 
 
 def target_distance(p_target: np.ndarray, p_ee: np.ndarray) -> float:
@@ -70,19 +70,44 @@ def attractive_force(p_target: np.ndarray, p_ee: np.ndarray, params: AttractionP
                              params)
 
 
-def _attractive_force(p_target: np.ndarray, p_ee: np.ndarray, params: AttractionParams) -> np.ndarray:
-    """:func:`attractive_force` without the argument checks (the VF loop's call: its own finite points)."""
+def _attractive_force(p_target: np.ndarray, p_ee: np.ndarray, params: AttractionParams,
+                      v_ee: np.ndarray | None = None) -> np.ndarray:
+    """:func:`attractive_force` without the argument checks (the VF loop's call: its own finite points).
+
+    With ``v_ee`` [m/s] and a ``capture_damping_n_s_m`` c > 0, within the capture radius the
+    force also has ``-c v_ee``, its magnitude capped at ``k_att`` (:func:`capture_damping`).
+    """
     (ax, ay, az), (bx, by, bz) = p_target.tolist(), p_ee.tolist()  # Python floats: overflow gives inf, silently
     tx, ty, tz = ax - bx, ay - by, az - bz
     s_t = math.sqrt(tx * tx + ty * ty + tz * tz)
     if s_t <= 1e-12:
-        return np.zeros(3)
+        f0 = np.zeros(3)
+        if v_ee is not None and params.capture_damping_n_s_m > 0.0 and params.capture_radius_m > 0.0:
+            f0 += capture_damping(v_ee, params)
+        return f0
     if not math.isfinite(s_t):  # |P_t - P_e| beyond 1e154 m: the squares (or, past 1e308 m, the difference)
         tx, ty, tz = 0.5 * ax - 0.5 * bx, 0.5 * ay - 0.5 * by, 0.5 * az - 0.5 * bz
         h = math.hypot(tx, ty, tz)  # half the distance: finite for finite points; there |F_att| = K_att
         return np.array([tx / h, ty / h, tz / h]) * params.k_att
     s = _magnitude(s_t, params) / s_t
-    return np.array([tx * s, ty * s, tz * s])
+    f = np.array([tx * s, ty * s, tz * s])
+    if v_ee is not None and params.capture_damping_n_s_m > 0.0 and s_t < params.capture_radius_m:
+        f += capture_damping(v_ee, params)
+    return f
+
+
+def capture_damping(v_ee: np.ndarray, params: AttractionParams) -> np.ndarray:
+    """The capture zone's damping force ``-c v_ee`` [N], its magnitude capped at ``k_att``.
+
+    ``v_ee`` is the end-effector's velocity [m/s] (finite); c is ``params.capture_damping_n_s_m``
+    [N s/m].  The cap keeps the term bounded whatever the speed (a fast arm entering the zone is
+    braked by at most the pull's own limit).
+    """
+    d = -params.capture_damping_n_s_m * np.asarray(v_ee, float)
+    m = float(np.linalg.norm(d))
+    if m > params.k_att:
+        d *= params.k_att / m
+    return d
 
 
 class AttractiveForce:
@@ -103,7 +128,7 @@ class AttractiveForce:
 
         Raises :class:`ConfigError` unless ``target`` is 3 finite coordinates [m].
         """
-        return _attractive_force(point(target, "AttractiveForce.target"), state.ee, self.params)
+        return _attractive_force(point(target, "AttractiveForce.target"), state.ee, self.params, state.ee_velocity)
 
     def compute(self, state: RobotState, target: np.ndarray) -> ForceArrays:
         """The pull as one point force on the end-effector's body (see :meth:`force`)."""

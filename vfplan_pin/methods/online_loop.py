@@ -7,9 +7,11 @@ Each control cycle of period T (simulated real time t = k T):
    with a look-ahead (``predict_s`` or ``extrapolate_s``), one ghost of each
    moving obstacle is moved where it will be (or where its present twist takes
    it), for the fields only;
-2. with several arms, every arm's ellipsoid covers are moved, as capsules
+2. with several arms and ``OnlineOptions.arms_in_field`` (the ``paper`` profile), every
+   arm's ellipsoid covers are moved, as capsules
    (:class:`~vfplan_pin.model.arms.ArmCapsules`), to where that arm is at t:
-   moving obstacles of every other arm's field, with their twists;
+   moving obstacles of every other arm's field, with their twists (the ``online``
+   profile leaves the arms out of each other's fields: step 4's dampers keep them apart);
 3. one virtual-force step per arm at its commanded state
    (:class:`~vfplan_pin.engine.online.OnlineStepper`; Er of eq (10) relative to
    each obstacle, ``OnlineOptions.er_mode``);
@@ -119,7 +121,8 @@ class ArmLoop:
         self.others = others
         self.offsets: list[int] = []
         obs = list(field_obs)
-        for b in others:
+        self.field_others = others if self.opt.arms_in_field else []  # else the dampers alone (arms_in_field)
+        for b in self.field_others:
             assert b.capsules is not None
             self.offsets.append(len(obs))
             obs.extend(b.capsules.obstacles)
@@ -173,7 +176,7 @@ class ArmLoop:
     def others_moved(self) -> None:
         """The other arms' capsules have moved: their twists into this arm's field, and its proximity told."""
         tw = self.twists
-        for b, off in zip(self.others, self.offsets, strict=True):
+        for b, off in zip(self.field_others, self.offsets, strict=True):
             assert b.capsules is not None
             tw[off:off + len(b.capsules.obstacles)] = b.capsules.twists
         if self.moved_others:
@@ -356,7 +359,7 @@ def _cycle(k: int, t: float, row: np.ndarray, arms: list[ArmLoop], scenes: list[
         sc.update(t)
     c1 = clock()
     row[_I_SCENE] = c1 - c0
-    if several:  # every arm's links where it is now (its commanded state at the start of the cycle)
+    if several and arms[0].field_others:  # every arm's links where it is now (its commanded state now)
         for b in arms:
             assert b.capsules is not None
             b.capsules.update(b.filt.q, b.filt.qd)

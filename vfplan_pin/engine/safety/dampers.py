@@ -47,12 +47,17 @@ from vfplan_pin.errors import ConfigError
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.robot import Robot
 
-__all__ = ["ObstacleDamper", "SelfDamper", "ArmDamper", "PairReport", "PART_SPEED_FACTOR", "PART_SPEED_SLACK"]
+__all__ = ["ObstacleDamper", "SelfDamper", "ArmDamper", "PairReport", "PART_SPEED_FACTOR", "PART_SPEED_SLACK",
+           "CONTROLLED_PRIORITY"]
 
 #: How a moving part's speed bound over the last period is taken from its speeds at both ends: factor and
 #: slack [m/s] (the motions' speeds are smooth or piecewise constant: a peak in between is covered).
 PART_SPEED_FACTOR = 1.1
 PART_SPEED_SLACK = 0.01
+#: When the dampers conflict (:class:`~vfplan_pin.engine.safety.layer.SafetyLayer`'s soft QP), a row of a
+#: pair the arms control (the static scene, the arm itself, another arm) costs this many times a moving
+#: obstacle's row for the same violation [-].
+CONTROLLED_PRIORITY = 100.0
 
 
 class PairReport:
@@ -193,6 +198,17 @@ class _PairDamper:
         self.capped += capped
         self.unchangeable += unch
         return Constraint(self._G[:kept].copy(), self._h[:kept].copy())
+
+    def row_priority(self) -> np.ndarray:
+        """The weight of each row of the last cycle's violation when the dampers conflict [-].
+
+        1 for a pair with a moving obstacle, :data:`CONTROLLED_PRIORITY` for every other pair (the
+        static scene, the arm itself, another arm): what the arm can always keep clear of is given
+        up last.  A moving obstacle that cannot be escaped may come closer; the arm is not driven
+        into the bench or into itself to escape it.
+        """
+        kept = self._kept_pairs[:self._kept]
+        return np.where(self._moving_pair[kept], 1.0, CONTROLLED_PRIORITY)
 
     def report(self) -> PairReport:
         """The pairs measured in the last cycle."""

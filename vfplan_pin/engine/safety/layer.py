@@ -21,8 +21,11 @@ When the QP has no solution the layer falls back, and counts each step:
 2. if the QP is infeasible (:attr:`SafetyStats.infeasible`: dampers that together ask for
    more than the arm can do, e.g. an obstacle sweeping past links that cannot all flee), the
    rows of the *soft* members (the dampers; joint limits stay hard) get a slack each,
-   ``G_r x <= h_r + s_r``, ``s_r >= 0``, paid ``SOFT_WEIGHT s_r^2``: the arm does the least
-   violation it can, fleeing as far as it can from every row at once
+   ``G_r x <= h_r + s_r``, ``s_r >= 0``, paid ``SOFT_WEIGHT w_r s_r^2``: the arm does the least
+   violation it can, fleeing as far as it can from every row at once, where ``w_r`` is the row's
+   member's ``row_priority()`` (the dampers: 1 for a moving obstacle,
+   :data:`~vfplan_pin.engine.safety.dampers.CONTROLLED_PRIORITY` for the static scene, the arm
+   itself and other arms, so the arm is not driven into the bench to escape a box)
    (:attr:`SafetyStats.softened`; needs the layer's ``soft_solver``);
 3. without a soft solver, or should it fail, the QP is solved with every soft row's ``h``
    clipped at 0, "do not approach anything any further", which ``x = 0`` satisfies
@@ -144,6 +147,8 @@ class SafetyLayer:
         self._soft_capacity = 16
         #: which rows of the last :meth:`build` are soft (their members': ``soft = True``)
         self.last_soft = np.zeros(0, dtype=bool)
+        #: each row's weight in the soft QP (a member's ``row_priority()``, 1 without)
+        self.last_priority = np.zeros(0)
         self.stats = SafetyStats(rows={m.name: 0 for m in self.members})
         self.cost = SafetyCost()
         self._mdata = cycle.model.createData()
@@ -164,7 +169,7 @@ class SafetyLayer:
         t0 = time.perf_counter()
         cyc = self.cycle
         dt = cyc.period
-        Gs, hs, soft = [], [], []
+        Gs, hs, soft, prio = [], [], [], []
         rows = self.stats.rows
         for m in self.members:
             c = m.compute_qp_inequalities(cyc, dt)
@@ -172,10 +177,12 @@ class SafetyLayer:
                 Gs.append(c.G)
                 hs.append(c.h)
                 soft.append(np.full(len(c.h), bool(getattr(m, "soft", False))))
+                prio.append(m.row_priority() if hasattr(m, "row_priority") else np.ones(len(c.h)))
                 rows[m.name] = rows.get(m.name, 0) + len(c.h)
         nv = cyc.model.nv
         self.last = Constraint(np.concatenate(Gs), np.concatenate(hs)) if Gs else Constraint.empty(nv)
         self.last_soft = np.concatenate(soft) if soft else np.zeros(0, dtype=bool)
+        self.last_priority = np.concatenate(prio) if prio else np.zeros(0)
         self.cost.rows = time.perf_counter() - t0
         return self.last
 
@@ -192,6 +199,7 @@ class SafetyLayer:
         G, h = rows if rows is not None else self.last
         if soft is None:
             soft = self.last_soft if rows is None else np.zeros(len(h), dtype=bool)
+        prio = self.last_priority if rows is None and len(self.last_priority) == len(h) else np.ones(len(h))
         st.max_rows = max(st.max_rows, len(h))
         qd_star = np.asarray(qd_star, float)
         vlim = self.cycle.vlim
@@ -204,7 +212,7 @@ class SafetyLayer:
             x = self._solve(H, g, G, h)
             if x is None:
                 st.infeasible += 1
-                x = self._soften(H, g, G, h, soft)
+                x = self._soften(H, g, G, h, soft, prio)
                 if x is not None:
                     st.softened += 1
                 else:
@@ -263,8 +271,12 @@ class SafetyLayer:
         return max(f, 0.0) * qd_star
 
     def _soften(self, H: np.ndarray, g: np.ndarray, G: np.ndarray, h: np.ndarray,
-                soft: np.ndarray) -> np.ndarray | None:
-        """Step 2: the least violation of the soft rows, within the hard ones (``None``: no soft solver, or none)."""
+                soft: np.ndarray, priority: np.ndarray | None = None) -> np.ndarray | None:
+        """Step 2: the least violation of the soft rows, within the hard ones (``None``: no soft solver, or none).
+
+        Each soft row's squared violation is weighted by its ``priority`` (default 1; the dampers'
+        :meth:`row_priority`).
+        """
         solver = self.soft_solver
         ms = int(soft.sum())
         if solver is None or ms == 0:
@@ -277,7 +289,10 @@ class SafetyLayer:
         n = nv + k
         Hz = np.zeros((n, n))
         Hz[:nv, :nv] = H
-        Hz[nv:, nv:] = np.eye(k) * (SOFT_WEIGHT * float(np.trace(H)) / nv)
+        w = np.ones(k)
+        if priority is not None:
+            w[:ms] = priority[soft]
+        Hz[nv:, nv:] = np.diag(w * (SOFT_WEIGHT * float(np.trace(H)) / nv))
         gz = np.zeros(n)
         gz[:nv] = g
         Gz = np.zeros((mh + ms + k, n))
