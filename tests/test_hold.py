@@ -67,3 +67,33 @@ def test_capture_damping_is_minus_c_v_inside_the_radius_only_and_capped():
     d = _attractive_force(target, inside, params, fast) - _attractive_force(target, inside, plain)
     assert np.linalg.norm(d) == pytest.approx(100.0) and d[0] < 0
     assert np.allclose(_attractive_force(target, target, params, v), -300.0 * v)  # at the target: damping only
+
+
+#: The UR5 from its ready pose (the dynamic benchmark's) to a high target, the bench only: with the
+#: capture radius alone it rings about the goal behind Ruckig's lag (ready-crossing UR5 #10, whose box
+#: has gone by 2 s in); the capture damping settles it.
+RING = {
+    "name": "ring", "robot": "ur5", "start": [0, -1.5707963267948966, 1.5707963267948966, 0, 1.5707963267948966, 0],
+    "obstacles": [{"name": "bench", "type": "box", "size": [1.2, 1.2, 0.05], "position": [0, 0, -0.025]}],
+    "targets": [{"position": [0.25552474345050125, -0.21839958543290425, 0.9232209438991112], "tolerance": 0.005}],
+}
+
+
+def _ring_error(damping: float) -> float:
+    pb = build_problem(parse_scenario(RING, source="<ring>"))
+    prof = PROFILES["online"]["planner"]
+    base = PlannerConfig()
+    cfg = base.replace(field=dataclasses.replace(base.field, k_f=prof["field.k_f"]),
+                       attraction=dataclasses.replace(base.attraction, k_att=prof["attraction.k_att"],
+                                                      capture_radius_m=prof["attraction.capture_radius_m"],
+                                                      capture_damping_n_s_m=damping))
+    r = run_online(pb, OnlineOptions(duration_s=18.0), config=cfg)
+    err = np.array([np.linalg.norm(pb.robot.ee_position(q) - np.asarray(RING["targets"][0]["position"]))
+                    for q in r.q])
+    assert err.min() <= 0.005  # reached either way
+    return float(err[r.times >= 14.0].max())
+
+
+def test_the_capture_damping_settles_what_the_radius_alone_rings():
+    assert _ring_error(0.0) > 0.005  # the linear well alone: the swing grows out of the tolerance
+    assert _ring_error(PROFILES["online"]["planner"]["attraction.capture_damping_n_s_m"]) <= 0.002
