@@ -309,6 +309,8 @@ class TimingOptions:
         check_params(self)
 
 
+#: The ``online`` profile's ``static_in_field`` (README, "Moving obstacles": measured both ways).
+STATIC_IN_FIELD = False
 #: The online run's profiles (``OnlineOptions.profile``, ``vfplan run --profile``): each gives the value of
 #: every profile field of :class:`OnlineOptions` left unset (``None``) and of every planner constant a
 #: scenario's ``planner:`` block does not set (:func:`profile_planner`; dotted paths of
@@ -317,17 +319,17 @@ class TimingOptions:
 #: before the safety layer (time scale 3, no look-ahead, Er from ``|v_rel|``, HaltGuard).
 PROFILES: dict[str, dict[str, dict[str, object]]] = {
     "online": {"online": {"time_scale": 4.0, "extrapolate_s": 0.5, "safety": True, "er_mode": "approach",
-                          "arms_in_field": False},
+                          "arms_in_field": False, "static_in_field": STATIC_IN_FIELD},
                "planner": {"field.k_f": 300.0, "attraction.k_att": 100.0, "attraction.capture_radius_m": 0.005,
                            "attraction.capture_damping_n_s_m": 300.0}},
     "paper": {"online": {"time_scale": 3.0, "extrapolate_s": 0.0, "safety": False, "er_mode": "magnitude",
-                         "arms_in_field": True},
+                         "arms_in_field": True, "static_in_field": True},
               "planner": {}},
 }
 #: The profile ``vfplan run`` uses when none is named.
 DEFAULT_PROFILE = "online"
 #: The ``online:`` fields a profile sets when they are left unset.
-PROFILE_FIELDS = ("time_scale", "extrapolate_s", "safety", "er_mode", "arms_in_field")
+PROFILE_FIELDS = ("time_scale", "extrapolate_s", "safety", "er_mode", "arms_in_field", "static_in_field")
 #: Er of eq (10) among moving obstacles (:data:`vfplan_pin.forces.ellipsoid_force.ER_MODES`; a test keeps
 #: them equal).
 ER_MODE_NAMES = ("approach", "magnitude", "paper")
@@ -416,6 +418,10 @@ class OnlineOptions:
             safety layer's arm-to-arm dampers only, and an arm holding its goal does not push
             another off its own (the two-arm scene: measured both ways in the README).  Without the
             safety layer it is always on.
+        static_in_field: The static obstacles push in the field (eqs (10)-(14)).  Off, the static
+            scene is left to the safety layer's static dampers (d_i 15 cm, d_s 1 cm), which let the
+            arm slide along it, and the field pushes from moving obstacles only; without the safety
+            layer it is always on.
     """
 
     profile: str = param(DEFAULT_PROFILE, choices=tuple(PROFILES))
@@ -436,6 +442,7 @@ class OnlineOptions:
     moving_ds_m: float = param(0.05, ge=0.0, lt=1.0, unit="m")
     moving_xi_m_s: float = param(1.0, gt=0.0, le=10.0, unit="m/s")
     arms_in_field: bool = param(None, kind="boolean")
+    static_in_field: bool = param(None, kind="boolean")
 
     def __post_init__(self) -> None:
         check_params(self)
@@ -445,13 +452,14 @@ class OnlineOptions:
                 value = prof[name]
                 if name == "extrapolate_s" and self.predict_s > 0:
                     value = 0.0  # the profile's look-ahead yields to a prediction asked for
-                if name == "arms_in_field" and not self.safety:
-                    value = True  # without the layer's dampers the field is all that keeps the arms apart
+                if name in ("arms_in_field", "static_in_field") and not self.safety:
+                    value = True  # without the layer's dampers the field is all that keeps them apart
                 object.__setattr__(self, name, value)
         check_params(self)
-        if not self.arms_in_field and not self.safety:
-            raise ConfigError("OnlineOptions.arms_in_field", "true when the safety layer is off (the field is "
-                              "then all that keeps the arms apart)", self.arms_in_field)
+        for name in ("arms_in_field", "static_in_field"):
+            if not getattr(self, name) and not self.safety:
+                raise ConfigError(f"OnlineOptions.{name}", "true when the safety layer is off (the field is "
+                                  "then all that keeps the arm off it)", getattr(self, name))
         if self.predict_s > 0 and self.extrapolate_s > 0:
             raise ConfigError("OnlineOptions.extrapolate_s", "0 when predict_s is set (one ghost per obstacle)",
                               self.extrapolate_s)

@@ -33,7 +33,8 @@ RUN_FLAGS = {"rate_hz": ("rate", "--rate"), "duration_s": ("duration", "--durati
              "safety": ("safety", "--safety"), "qp_solver": ("qp_solver", "--qp-solver"),
              "er_mode": ("er_mode", "--er-mode"), "moving_di_m": ("damper_di", "--damper-di"),
              "moving_ds_m": ("damper_ds", "--damper-ds"), "moving_xi_m_s": ("damper_xi", "--damper-xi"),
-             "arms_in_field": ("arms_in_field", "--arms-in-field")}
+             "arms_in_field": ("arms_in_field", "--arms-in-field"),
+             "static_in_field": ("static_in_field", "--static-in-field")}
 
 
 def _profile_default(name: str) -> str:
@@ -77,6 +78,10 @@ def add_parser(sub) -> None:
                     help="several arms: each arm's covers are also obstacles of the other arms' fields (off: "
                          "the safety layer's arm-to-arm dampers alone keep them apart; "
                          f"{_profile_default('arms_in_field')}; always on without the safety layer)")
+    pr.add_argument("--static-in-field", action=argparse.BooleanOptionalAction, default=None,
+                    help="the static obstacles push in the field (off: the safety layer's static dampers alone keep "
+                         f"the arm off them; {_profile_default('static_in_field')}; always on without the safety "
+                         "layer)")
     pr.add_argument("--rate", type=float, default=None, help="control rate [Hz] (default 250)")
     pr.add_argument("--duration", type=float, default=None, help="simulated time [s] (default 10)")
     pr.add_argument("--predict", type=float, default=None, metavar="S",

@@ -47,6 +47,9 @@ class EllipsoidFieldForce:
         params: Kf, the Er -> 0 threshold.
         allowed_contacts: Accepted for the field contract (every field is built alike); the
             ellipsoids push from every obstacle (allowed contacts concern the collision check).
+        skip_obstacles: Indices of ``obstacles`` that push nothing (kept in the list, so that an
+            obstacle's index and twist row stay the scene's): the online run leaves the static
+            scene to its safety layer this way (``OnlineOptions.static_in_field``).
 
     Raises:
         ConfigError: a robot whose Vmax or covers break eqs (10)-(11) (coincident foci, Kp <= 1;
@@ -54,7 +57,7 @@ class EllipsoidFieldForce:
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], params: FieldParams,
-                 allowed_contacts: Sequence[tuple[str, str]] = ()):
+                 allowed_contacts: Sequence[tuple[str, str]] = (), *, skip_obstacles: Sequence[int] = ()):
         check_robot(robot)
         if not isinstance(params, FieldParams):
             raise ConfigError("EllipsoidFieldForce.params", "a FieldParams", type(params).__name__)
@@ -64,7 +67,7 @@ class EllipsoidFieldForce:
         self.kp = np.array([e.kp for e in robot.ellipsoids], dtype=float)
         self.carrier_kp = self.kp
         self.lengths = np.linalg.norm(robot.ellipsoid_foci[:, 1] - robot.ellipsoid_foci[:, 0], axis=1)
-        self.proximity = ObstacleProximity(self.obstacles, self.lengths, self.kp)
+        self.proximity = ObstacleProximity(self.obstacles, self.lengths, self.kp, skip=skip_obstacles)
         self.carrier_joints = tuple(robot.ellipsoid_joint)
         self.carrier_names = tuple(e.name for e in robot.ellipsoids)
         self._joints = np.array(self.carrier_joints, dtype=np.int64)

@@ -78,13 +78,15 @@ class ObstacleProximity:
         segment_lengths: |L| of each ellipsoid [m], each at least
             :data:`~vfplan_pin.forces.arguments.MIN_FOCAL_DISTANCE_M`.
         kps: Kp of each ellipsoid [-], each > 1.
+        skip: Indices of ``obstacles`` never reported (no parts, no witness points; their
+            centres are kept, so the indices stay the scene's).
 
     Raises:
         ConfigError: lengths or Kps of another count, not finite, or out of range.
     """
 
     def __init__(self, obstacles: Sequence[Obstacle], segment_lengths: Sequence[float] | np.ndarray,
-                 kps: Sequence[float] | np.ndarray):
+                 kps: Sequence[float] | np.ndarray, skip: Sequence[int] = ()):
         lengths = real_array(segment_lengths, "ObstacleProximity.segment_lengths", (None,),
                              "finite focal distances |L| [m], one per ellipsoid")
         kps = real_array(kps, "ObstacleProximity.kps", (len(lengths),), f"{len(lengths)} finite Kp (one per length)")
@@ -97,7 +99,10 @@ class ObstacleProximity:
         parts: list[tuple[int, object, coal.Transform3s]] = []
         lo, hi = [], []
         self._clouds: list[int] = []
+        self.skipped = frozenset(int(i) for i in skip)
         for oi, ob in enumerate(self.obstacles):
+            if oi in self.skipped:
+                continue  # kept in the list (its index, its centre) but never near: no witness points
             if ob.points is not None:
                 self._clouds.append(oi)
                 continue

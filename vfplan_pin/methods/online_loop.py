@@ -39,6 +39,7 @@ that the parts add up to the cycle.  Everything a first cycle does for the first
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from collections.abc import Sequence
@@ -128,8 +129,9 @@ class ArmLoop:
             obs.extend(b.capsules.obstacles)
         self.n_shared = n_shared
         problem = self.problem
+        skip = () if self.opt.static_in_field else [i for i, ob in enumerate(field_obs) if ob.spec.motion is None]
         engine = build_engine(self.robot, obs, self.cfg, problem.allowed_contacts, problem.checker,
-                              field=EllipsoidFieldForce)
+                              field=functools.partial(EllipsoidFieldForce, skip_obstacles=skip))
         fieldf = engine.assembly.field
         assert isinstance(fieldf, EllipsoidFieldForce)  # built with field=EllipsoidFieldForce
         self.twists = np.zeros((len(obs), 9))
