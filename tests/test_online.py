@@ -28,6 +28,38 @@ def swing():
     return build_problem(load_scenario(SCENARIOS / "dynamic_ur5_swing.yaml"))
 
 
+def test_moved_boxes_are_the_bounds_of_each_parts_world_corners():
+    """A spinning, translating plate with holes (several parts, off the obstacle's frame), extrapolated: each
+    part's world box is the bounds of its local box's eight corners where the part is, and its Coal pose is
+    the obstacle's pose times the part's own placement."""
+    import pinocchio as pin
+
+    spec = {"name": "boxes", "robot": "ur5", "start": [0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0],
+            "obstacles": [{"name": "plate", "type": "plate", "size": [0.02, 0.6, 0.4], "position": [0.6, 0.0, 0.9],
+                           "orientation": [0.0, 0.0, 0.3826834, 0.9238795],
+                           "holes": [{"center": [0.0, 0.0], "size": [0.2, 0.1]}],
+                           "motion": {"type": "linear", "velocity": [0.1, -0.05, 0.02],
+                                      "angular_velocity": [0.3, -0.2, 0.5]}}],
+            "targets": [{"position": [0.4, 0.0, 0.3]}]}
+    pb = build_problem(parse_scenario(spec, source="<boxes>"))
+    ob = pb.obstacles[0]
+    assert len(ob.shapes) > 1
+    scene = MovingScene(pb.obstacles, extrapolate_s=0.25)
+    for t in (0.0, 0.4, 1.7):
+        scene.update(t)
+        v, w = ob.spec.motion.twist(t)
+        pose = ob.spec.pose_at(t).se3()
+        moved = pin.SE3(pin.exp3(np.asarray(w) * 0.25) @ pose.rotation, pose.translation + np.asarray(v) * 0.25)
+        for k, (lr, lp, corners) in enumerate(scene._parts[0]):
+            part = moved * pin.SE3(lr, lp)
+            np.testing.assert_allclose(ob.placements[k].rotation, part.rotation, atol=1e-12)
+            np.testing.assert_allclose(ob.placements[k].translation, part.translation, atol=1e-12)
+            np.testing.assert_allclose(ob.transforms[k].getTranslation(), part.translation, atol=1e-12)
+            world = corners @ part.rotation.T + part.translation
+            np.testing.assert_allclose(ob.aabb_min[k], world.min(axis=0), atol=1e-12)
+            np.testing.assert_allclose(ob.aabb_max[k], world.max(axis=0), atol=1e-12)
+
+
 def test_scene_moves_in_place_and_tells_the_checker(swing):
     obs = swing.obstacles
     i = next(k for k, ob in enumerate(obs) if ob.spec.motion is not None)

@@ -378,6 +378,34 @@ def test_conflicting_dampers_are_softened_within_the_hard_limits(solver):
     assert np.all(rows.G[3:] @ x <= rows.h[3:] + 1e-6)  # the hard rows hold
 
 
+@pytest.mark.parametrize("solver", sorted(SOLVERS))
+def test_softened_rows_give_up_the_moving_obstacle_first(solver):
+    """Two conflicting dampers: with equal weights each gives half; a static-scene row (CONTROLLED_PRIORITY)
+    against a moving obstacle's keeps nearly all of its own."""
+    from vfplan_pin.engine.safety.dampers import CONTROLLED_PRIORITY
+
+    class Prioritised(_Rows):
+        def __init__(self, G, h, prio):
+            super().__init__(G, h)
+            self.prio = np.asarray(prio, float)
+
+        def row_priority(self):
+            return self.prio
+
+    G = np.zeros((2, 6))
+    G[0, 0], G[1, 0] = 1.0, -1.0  # x0 <= -0.2 (moving) and x0 >= 0.2 (static): they conflict
+    qd_star = np.zeros(6)
+    xs = {}
+    for name, prio in (("equal", [1.0, 1.0]), ("static first", [1.0, CONTROLLED_PRIORITY])):
+        layer = _bare_layer(Prioritised(G, [-0.2, -0.2], prio), solver, soft_solver=make_qp_solver(solver, 6))
+        layer.build()
+        xs[name] = layer.project(qd_star)[0]
+        assert layer.stats.softened == 1
+    assert xs["equal"] == pytest.approx(0.0, abs=1e-3)
+    # weights 1 and 100 on the violations (x0 + 0.2) and (0.2 - x0): x0 = 0.2 (100 - 1) / (100 + 1)
+    assert xs["static first"] == pytest.approx(0.2 * (CONTROLLED_PRIORITY - 1) / (CONTROLLED_PRIORITY + 1), abs=2e-3)
+
+
 def test_infeasible_rows_fall_back_and_are_counted():
     # x0 <= -1 and x0 >= 1: no solution; clipped at 0, x0 = 0 is the only choice
     G = np.zeros((2, 6))

@@ -155,16 +155,26 @@ class ObstacleProximity:
         are copies, refreshed here.
         """
         n = len(self.obstacles)
-        indices = [index(oi, n, "ObstacleProximity.obstacles_moved.indices", f"obstacle indices in [0, {n})")
-                   for oi in indices]
+        self._obstacles_moved([index(oi, n, "ObstacleProximity.obstacles_moved.indices",
+                                     f"obstacle indices in [0, {n})") for oi in indices])
+
+    def _obstacles_moved(self, indices: Sequence[int]) -> None:
+        """:meth:`obstacles_moved` without the argument checks (the online loop's call, its own indices)."""
         for oi in indices:
             ob = self.obstacles[oi]
             rows = self._obstacle_rows.get(oi)
             if rows is None:
                 continue
-            for r, lo, hi in zip(rows, ob.aabb_min, ob.aabb_max, strict=True):
-                self._centre[r] = 0.5 * (lo + hi)
-                self._half[r] = 0.5 * (hi - lo)
+            lo, hi = ob.aabb_min, ob.aabb_max
+            if len(rows) == 1:
+                r = rows[0]
+                self._centre[r] = 0.5 * (lo[0] + hi[0])
+                self._half[r] = 0.5 * (hi[0] - lo[0])
+                self.centres[oi] = ob.placements[0].translation
+                continue
+            for r, lo_r, hi_r in zip(rows, lo, hi, strict=True):
+                self._centre[r] = 0.5 * (lo_r + hi_r)
+                self._half[r] = 0.5 * (hi_r - lo_r)
             c = self.centres[oi]
             c[:] = 0.0
             for pl in ob.placements:

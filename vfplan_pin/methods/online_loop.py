@@ -182,7 +182,7 @@ class ArmLoop:
             assert b.capsules is not None
             tw[off:off + len(b.capsules.obstacles)] = b.capsules.twists
         if self.moved_others:
-            self.prox.obstacles_moved(self.moved_others)
+            self.prox._obstacles_moved(self.moved_others)
 
     def record(self, k: int, sub: int) -> None:
         """The command after cycle ``k``, and Ruckig's trajectory within it at the check rate."""
@@ -288,7 +288,7 @@ class _Relay:
         moved = [off + i for i in indices]
         for a in self.arms:
             a.twists[off:off + m] = self.scene.twists
-            a.prox.obstacles_moved(moved)
+            a.prox._obstacles_moved(moved)  # the scene's own indices, in range
 
 
 def _set_up(arms: list[ArmLoop], obstacles: list[Obstacle], opt: OnlineOptions, source: str,

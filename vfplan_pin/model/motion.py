@@ -81,6 +81,8 @@ def _vec(key: str, v: object, n: int) -> tuple[float, ...]:
 
 
 def _check_time(t: float) -> float:
+    if t.__class__ is float and 0.0 <= t < math.inf:  # the loops' call (a plain float): no more to check
+        return t
     if not (_real(t) and float(t) >= 0.0):
         raise ConfigError("Motion.t", "a finite time >= 0 [s] from the start of the motion", t)
     return float(t)
@@ -173,6 +175,10 @@ class LinearMotion(Motion):
         for name in ("velocity", "angular_velocity"):
             object.__setattr__(self, name, _vec(f"LinearMotion.{name}", getattr(self, name), 3))
         _check_speeds(self, "LinearMotion.velocity", "LinearMotion.angular_velocity")
+        # the vectors as arrays once (not dataclass fields: equality and repr are the declared ones)
+        object.__setattr__(self, "_v", np.array(self.velocity))
+        object.__setattr__(self, "_w", np.array(self.angular_velocity))
+        object.__setattr__(self, "_still", not any(self.angular_velocity))
 
     def peak_speeds(self) -> tuple[float, float]:
         """See :meth:`Motion.peak_speeds`."""
@@ -181,12 +187,12 @@ class LinearMotion(Motion):
     def displacement(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """See :meth:`Motion.displacement`."""
         t = _check_time(t)
-        return np.asarray(self.velocity) * t, pin.exp3(np.asarray(self.angular_velocity) * t)
+        return self._v * t, np.eye(3) if self._still else pin.exp3(self._w * t)  # exp3(0) is the identity
 
     def twist(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """See :meth:`Motion.twist`."""
         _check_time(t)
-        return np.array(self.velocity), np.array(self.angular_velocity)
+        return self._v.copy(), self._w.copy()
 
 
 @dataclass(frozen=True, kw_only=True)

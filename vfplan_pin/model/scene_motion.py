@@ -4,8 +4,8 @@ An online loop reads the obstacles' poses every control cycle.  Building new
 Coal geometry per cycle would allocate (and Coal objects dropped by Python
 under C++'s feet crash later), so a :class:`MovingScene` moves the geometry
 that exists: each part's ``pin.SE3`` placement and ``coal.Transform3s`` are
-overwritten, and its world bounding box is recomputed from the part's eight
-local box corners.  The consumers that copied placements (the collision
+overwritten, and its world bounding box is recomputed from the part's local
+box (centre ``R c + p``, half extents ``|R| h``: the bounds of its eight corners).  The consumers that copied placements (the collision
 checker's geometry model, the field's proximity culling) are told which
 obstacles moved (:meth:`MovingScene.attach`), and the field reads each
 obstacle's twist from :attr:`MovingScene.twists` (its velocity term Er, eq
@@ -106,8 +106,15 @@ class MovingScene:
                 ob._scene_locals = parts  # every later scene moves the parts the same way, wherever they are
             self._parts[i] = parts
         self._consumers: list[SceneConsumer] = []
-        self._base = {i: (self.obstacles[i].spec.pose.position, self.obstacles[i].spec.pose.rotation)
-                      for i in self.moving}
+        self._base = {i: (np.array(self.obstacles[i].spec.pose.position, dtype=float),
+                          self.obstacles[i].spec.pose.rotation) for i in self.moving}
+        # per moving obstacle and part: whether the part sits at the obstacle's own frame (then it is placed
+        # at the pose itself), and its local box as centre and half extents (the world box is then
+        # centre +- |R| half: the bounds of the box's eight corners, in two products)
+        self._at_origin = {i: [bool(np.array_equal(lr, np.eye(3)) and not np.any(lp)) for lr, lp, _ in self._parts[i]]
+                           for i in self.moving}
+        self._boxes = {i: [(0.5 * (c.min(axis=0) + c.max(axis=0)), 0.5 * (c.max(axis=0) - c.min(axis=0)))
+                           for _, _, c in self._parts[i]] for i in self.moving}
         self.time = built_at
 
     def point_speed_bounds(self) -> np.ndarray:
@@ -145,23 +152,30 @@ class MovingScene:
             if self.extrapolate_s > 0.0:  # a constant-twist guess from the state at ts alone
                 s_ = self.extrapolate_s
                 p = p + v * s_
-                R = _rotation(w * s_) @ R
+                if w.any():  # no spin: the rotation stays (Rodrigues' identity, exactly)
+                    R = _rotation(w * s_) @ R
             tw = self.twists[i]
             tw[0:3] = v
             tw[3:6] = w
             tw[6:9] = p
-            for k, (lr, lp, corners) in enumerate(self._parts[i]):
-                Rk = R @ lr
-                pk = R @ lp + p
+            at_origin, boxes = self._at_origin[i], self._boxes[i]
+            for k, (lr, lp, _) in enumerate(self._parts[i]):
+                if at_origin[k]:
+                    Rk, pk = R, p
+                else:
+                    Rk = R @ lr
+                    pk = R @ lp + p
                 pl = ob.placements[k]
                 pl.rotation = Rk
                 pl.translation = pk
                 tf = ob.transforms[k]
                 tf.setRotation(Rk)
                 tf.setTranslation(pk)
-                wc = corners @ Rk.T
-                ob.aabb_min[k] = wc.min(axis=0) + pk
-                ob.aabb_max[k] = wc.max(axis=0) + pk
+                centre, half = boxes[k]
+                c = Rk @ centre + pk
+                e = np.abs(Rk) @ half
+                ob.aabb_min[k] = c - e
+                ob.aabb_max[k] = c + e
         if self.moving:
             for c in self._consumers:
                 c.obstacles_moved(self.moving)
