@@ -131,7 +131,8 @@ class ForceAssembly:
 
     def _step(self, state: RobotState, target: np.ndarray | None, field_on: bool = True) -> Step:
         """:meth:`step` without the argument checks (the loops' per-iteration call)."""
-        f_att = _attractive_force(target, state.ee, self.attraction.params, state.ee_velocity) if target is not None else self._zero3
+        f_att = (_attractive_force(target, state.ee, self.attraction.params, state.ee_velocity) if target is not None
+                 else self._zero3)
         if field_on:
             rep, act = self.field.repulsion(state)
             mode = self._cancel_code
