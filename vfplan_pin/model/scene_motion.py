@@ -7,9 +7,10 @@ that exists: each part's ``pin.SE3`` placement and ``coal.Transform3s`` are
 overwritten, and its world bounding box is recomputed from the part's local
 box (centre ``R c + p``, half extents ``|R| h``: the bounds of its eight
 corners).  The consumers that copied placements (the collision checker's
-geometry model, the field's proximity culling) are told which obstacles moved (:meth:`MovingScene.attach`), and the field reads each
-obstacle's twist from :attr:`MovingScene.twists` (its velocity term Er, eq
-(10), is relative to the obstacle).
+geometry model, the field's proximity culling) are told which obstacles
+moved (:meth:`MovingScene.attach`), and the field reads each obstacle's
+twist from :attr:`MovingScene.twists` (its velocity term Er, eq (10), is
+relative to the obstacle).
 
 Poses come from each obstacle's :class:`~vfplan_pin.model.motion.Motion`
 (seconds of real time from the start of the motion).  ``lookahead_s`` places
