@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from vfplan_pin._jit import warm_up
 from vfplan_pin.config import PlannerConfig
@@ -20,7 +21,7 @@ __all__ = ["build_engine"]
 
 def build_engine(robot: Robot, obstacles: Sequence[Obstacle], config: PlannerConfig,
                  allowed_contacts: Sequence[tuple[str, str]] = (), checker: CollisionChecker | None = None,
-                 step_check_rad: float = STEP_CHECK_RAD, *, field: type = EllipsoidFieldForce) -> Engine:
+                 step_check_rad: float = STEP_CHECK_RAD, *, field: Callable[..., Any] = EllipsoidFieldForce) -> Engine:
     """The engine of ``config`` with the repulsive field ``field``.
 
     Args:

@@ -31,6 +31,7 @@ its default rate :data:`REFERENCE_CHECK_RATE_HZ`), and waypoints at least
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 from abc import ABC, abstractmethod
@@ -140,7 +141,7 @@ class Motion(ABC):
         at distance ``r`` [m] from the centre moves at most ``|v| + |w| r``.
         """
 
-    def pose(self, t: float, base_position: Sequence[float] = (0.0, 0.0, 0.0),
+    def pose(self, t: float, base_position: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
              base_rotation: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The obstacle's pose at time ``t``: ``(p0 + d(t), dR(t) @ R0)``.
 
@@ -175,10 +176,19 @@ class LinearMotion(Motion):
         for name in ("velocity", "angular_velocity"):
             object.__setattr__(self, name, _vec(f"LinearMotion.{name}", getattr(self, name), 3))
         _check_speeds(self, "LinearMotion.velocity", "LinearMotion.angular_velocity")
-        # the vectors as arrays once (not dataclass fields: equality and repr are the declared ones)
-        object.__setattr__(self, "_v", np.array(self.velocity))
-        object.__setattr__(self, "_w", np.array(self.angular_velocity))
-        object.__setattr__(self, "_still", not any(self.angular_velocity))
+
+    # the vectors as arrays, made once (not dataclass fields: equality and repr stay the declared ones)
+    @functools.cached_property
+    def _v(self) -> np.ndarray:
+        return np.array(self.velocity)
+
+    @functools.cached_property
+    def _w(self) -> np.ndarray:
+        return np.array(self.angular_velocity)
+
+    @functools.cached_property
+    def _still(self) -> bool:
+        return not any(self.angular_velocity)
 
     def peak_speeds(self) -> tuple[float, float]:
         """See :meth:`Motion.peak_speeds`."""
