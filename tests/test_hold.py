@@ -86,7 +86,8 @@ def _ring_error(damping: float) -> float:
     cfg = base.replace(field=dataclasses.replace(base.field, k_f=prof["field.k_f"]),
                        attraction=dataclasses.replace(base.attraction, k_att=prof["attraction.k_att"],
                                                       capture_radius_m=prof["attraction.capture_radius_m"],
-                                                      capture_damping_n_s_m=damping))
+                                                      capture_damping_n_s_m=damping,
+                                                      capture_damping_radius_m=prof["attraction.capture_damping_radius_m"]))
     r = run_online(pb, OnlineOptions(duration_s=18.0), config=cfg)
     err = np.array([np.linalg.norm(pb.robot.ee_position(q) - np.asarray(RING["targets"][0]["position"]))
                     for q in r.q])
@@ -97,3 +98,18 @@ def _ring_error(damping: float) -> float:
 def test_the_capture_damping_settles_what_the_radius_alone_rings():
     assert _ring_error(0.0) > 0.005  # the linear well alone: the swing grows out of the tolerance
     assert _ring_error(PROFILES["online"]["planner"]["attraction.capture_damping_n_s_m"]) <= 0.002
+
+
+def test_the_damping_acts_within_its_own_radius_when_wider():
+    from vfplan_pin.forces.eq01_04_attraction import _attractive_force, damping_radius
+
+    params = AttractionParams(k_att=100.0, capture_radius_m=0.005, capture_damping_n_s_m=300.0,
+                              capture_damping_radius_m=0.025)
+    assert damping_radius(params) == 0.025
+    assert damping_radius(dataclasses.replace(params, capture_damping_radius_m=0.0)) == 0.005  # 0: the well's
+    plain = dataclasses.replace(params, capture_damping_n_s_m=0.0)
+    target, v = np.zeros(3), np.array([0.0, 0.1, 0.0])
+    for s, damped in ((0.004, True), (0.02, True), (0.03, False)):
+        p = np.array([s, 0.0, 0.0])
+        d = _attractive_force(target, p, params, v) - _attractive_force(target, p, plain, v)
+        np.testing.assert_allclose(d, -300.0 * v if damped else np.zeros(3))

@@ -107,6 +107,10 @@ class AttractionParams:
             quadratic well be stiff (a small radius, to hold against a steady push) without the
             arm ringing about the goal behind the command filter's lag.  Its magnitude is capped
             at ``k_att``.  0 (default): none (the paper).  The ``online`` profile sets it.
+        capture_damping_radius_m: Where the damping acts: within this distance [m] of the target,
+            or within the capture radius if that is larger (0, the default: the capture radius).
+            Wider than the well, it also catches an arm that swings through the well too fast to
+            be stopped in it (a limit cycle under eq (2)'s constant pull outside).
     """
 
     k_att: float = param(200.0, gt=0.0, unit="N")
@@ -114,6 +118,7 @@ class AttractionParams:
     k_zero: float = param(1.0e-3, gt=0.0)
     capture_radius_m: float = param(0.0, ge=0.0, le=1.0, unit="m")
     capture_damping_n_s_m: float = param(0.0, ge=0.0, le=1.0e6, unit="N s/m")
+    capture_damping_radius_m: float = param(0.0, ge=0.0, le=1.0, unit="m")
 
     def __post_init__(self) -> None:
         check_params(self)
@@ -309,8 +314,9 @@ class TimingOptions:
         check_params(self)
 
 
-#: The ``online`` profile's ``static_in_field`` (README, "Moving obstacles": measured both ways).
-STATIC_IN_FIELD = False
+#: The ``online`` profile's ``static_in_field`` (README, "Moving obstacles": measured both ways; off gained 4 UR5
+#: crossings in RUN15 but left dynamic_ur5_swing 572 mm short, the arm folded back along the bench).
+STATIC_IN_FIELD = True
 #: The online run's profiles (``OnlineOptions.profile``, ``vfplan run --profile``): each gives the value of
 #: every profile field of :class:`OnlineOptions` left unset (``None``) and of every planner constant a
 #: scenario's ``planner:`` block does not set (:func:`profile_planner`; dotted paths of
@@ -321,7 +327,7 @@ PROFILES: dict[str, dict[str, dict[str, object]]] = {
     "online": {"online": {"time_scale": 4.0, "extrapolate_s": 0.5, "safety": True, "er_mode": "approach",
                           "arms_in_field": False, "static_in_field": STATIC_IN_FIELD},
                "planner": {"field.k_f": 300.0, "attraction.k_att": 100.0, "attraction.capture_radius_m": 0.005,
-                           "attraction.capture_damping_n_s_m": 300.0}},
+                           "attraction.capture_damping_n_s_m": 300.0, "attraction.capture_damping_radius_m": 0.025}},
     "paper": {"online": {"time_scale": 3.0, "extrapolate_s": 0.0, "safety": False, "er_mode": "magnitude",
                          "arms_in_field": True, "static_in_field": True},
               "planner": {}},

@@ -5,7 +5,7 @@
 # NEO's and vf-paper's records are RUN13's (benchmarks/results/dynamic_v3), copied into runs.jsonl before this
 # ran (this script asks for vf-safe only): neither method's code changed since (the paper profile sets no capture damping, has no safety layer and
 # keeps the arms in the field), and every outcome is simulated time, deterministic and seeded.  The two families
-# ran at once (one process each) on the 2-core machine: the cycle-time columns are load-polluted; RUN14_timing.sh
+# ran at once (one process each) on the 2-core machine: the cycle-time columns are load-polluted; RUN16_timing.sh
 # measures those alone.  --problems 40/50 with --resume completes the sets.
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 OUT=benchmarks/results/dynamic_v4

@@ -25,7 +25,8 @@ from vfplan_pin.forces.arguments import point
 from vfplan_pin.forces.base import ForceArrays, RobotState
 from vfplan_pin.model.robot import Robot
 
-__all__ = ["target_distance", "attraction_magnitude", "attractive_force", "capture_damping", "AttractiveForce"]
+__all__ = ["target_distance", "attraction_magnitude", "attractive_force", "capture_damping", "damping_radius",
+           "AttractiveForce"]
 
 
 def target_distance(p_target: np.ndarray, p_ee: np.ndarray) -> float:
@@ -74,7 +75,7 @@ def _attractive_force(p_target: np.ndarray, p_ee: np.ndarray, params: Attraction
                       v_ee: np.ndarray | None = None) -> np.ndarray:
     """:func:`attractive_force` without the argument checks (the VF loop's call: its own finite points).
 
-    With ``v_ee`` [m/s] and a ``capture_damping_n_s_m`` c > 0, within the capture radius the
+    With ``v_ee`` [m/s] and a ``capture_damping_n_s_m`` c > 0, within :func:`damping_radius` the
     force also has ``-c v_ee``, its magnitude capped at ``k_att`` (:func:`capture_damping`).
     """
     (ax, ay, az), (bx, by, bz) = p_target.tolist(), p_ee.tolist()  # Python floats: overflow gives inf, silently
@@ -82,7 +83,7 @@ def _attractive_force(p_target: np.ndarray, p_ee: np.ndarray, params: Attraction
     s_t = math.sqrt(tx * tx + ty * ty + tz * tz)
     if s_t <= 1e-12:
         f0 = np.zeros(3)
-        if v_ee is not None and params.capture_damping_n_s_m > 0.0 and params.capture_radius_m > 0.0:
+        if v_ee is not None and params.capture_damping_n_s_m > 0.0 and damping_radius(params) > 0.0:
             f0 += capture_damping(v_ee, params)
         return f0
     if not math.isfinite(s_t):  # |P_t - P_e| beyond 1e154 m: the squares (or, past 1e308 m, the difference)
@@ -91,9 +92,14 @@ def _attractive_force(p_target: np.ndarray, p_ee: np.ndarray, params: Attraction
         return np.array([tx / h, ty / h, tz / h]) * params.k_att
     s = _magnitude(s_t, params) / s_t
     f = np.array([tx * s, ty * s, tz * s])
-    if v_ee is not None and params.capture_damping_n_s_m > 0.0 and s_t < params.capture_radius_m:
+    if v_ee is not None and params.capture_damping_n_s_m > 0.0 and s_t < damping_radius(params):
         f += capture_damping(v_ee, params)
     return f
+
+
+def damping_radius(params: AttractionParams) -> float:
+    """Where the capture damping acts [m]: the larger of its own radius and the capture radius."""
+    return max(params.capture_damping_radius_m, params.capture_radius_m)
 
 
 def capture_damping(v_ee: np.ndarray, params: AttractionParams) -> np.ndarray:
