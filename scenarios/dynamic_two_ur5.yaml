@@ -8,16 +8,15 @@ description: >
   left's side.  Run online with vfplan run (both arms stepped in the same control cycle,
   checked arm against arm, against the scene and for self-collision in space-time).
 notes: >
-  With vfplan run's defaults (the online profile) the left arm reaches and holds its goal (0.8 mm
-  at the end) but the right arm is held off about 63 mm short of its own by the left arm: not a
-  success (README, "Moving obstacles and two arms").  With the paper profile,
-  `vfplan run scenarios/dynamic_two_ur5.yaml --profile paper --time-scale 2 --duration 20`
-  (measured before the profiles existed, with those settings): both arms reach (about 8.6 s and
-  8.9 s) and hold their goals (2.4 and 2.8 mm from them at the end), nothing touches.  At time
-  scale 5 the left arm ended about 3 cm short of its target after 10 s (it oscillates about it).
-  Earlier cuts of this scene (targets at the same x, left's at z = 0.30 above the table) left the
-  arms blocking each other, or drove the left wrist into the table at time scale 5; the check
-  reported it as a collision.
+  With vfplan run's defaults (the online profile) both arms reach and hold their goals, nothing
+  touches: the arms are kept apart by the safety layer's arm-to-arm dampers (62-63 mm at the
+  closest).  With each arm's covers also in the other's field (`--arms-in-field`, as before issue
+  23) the left arm holds its goal in the right arm's way and pushes it off its own: the right arm
+  stays about 63 mm short (README, "Moving obstacles and two arms").  With the paper profile,
+  `vfplan run scenarios/dynamic_two_ur5.yaml --profile paper --time-scale 2 --duration 20`: both
+  arms reach (about 8.6 s and 8.9 s) and hold their goals.  Earlier cuts of this scene (targets at
+  the same x, left's at z = 0.30 above the table) left the arms blocking each other, or drove the
+  left wrist into the table at time scale 5; the check reported it as a collision.
 arms:
   - name: left
     robot: ur5

@@ -184,20 +184,19 @@ def test_space_time_finds_arm_arm_collision_with_pair():
 
 
 def test_shipped_two_arm_scene_reaches():
-    """Both arms reach their goals (at 8.6 s and 8.9 s) and nothing touches; at 10 s they are still settling
-    (they come back within the tolerance later: 20 s holds), which is reported as not held, not a success.
-
-    The paper profile: with the online profile the right arm is trapped (README, "Moving obstacles")."""
+    """vfplan run's defaults (the online profile: the arms kept apart by the layer's arm dampers, not by each
+    other's fields): both arms reach their goals and hold them, and nothing touches (README, "Moving obstacles").
+    With the other arm's capsules in the field the right arm is held off its goal by the left arm, which holds
+    its own in the way."""
     mp = build_multi_problem(parse_scenario(_data(), source=str(SCENE)))
-    res = run_online_multi(mp, OnlineOptions(duration_s=10.0, time_scale=2.0, check_rate_hz=250.0, profile="paper"))
-    assert all(a.time_to_goal_s is not None for a in res.arms), res.message
-    assert res.status in (Status.REACHED, Status.NOT_HELD), res.message
-    assert res.success == all(a.at_goal_at_end for a in res.arms)
-    if not res.success:
-        assert "not held" in res.message
+    res = run_online_multi(mp, OnlineOptions(duration_s=10.0, check_rate_hz=250.0))
+    assert res.status == Status.REACHED and res.success, res.message
+    assert all(a.time_to_goal_s is not None and a.at_goal_at_end for a in res.arms)
     m = res.metrics()
     assert all(v["reached_once"] for v in m["arms"].values())
     assert set(m["arms"]) == {"left", "right"}
+    held_off = run_online_multi(mp, OnlineOptions(duration_s=10.0, check_rate_hz=250.0, arms_in_field=True))
+    assert not held_off.success and held_off.arms[1].time_to_goal_s is None  # the right arm, behind the left
     assert m["arm_arm"]["min_clearance_m"] > 0.0
 
 
