@@ -1,6 +1,7 @@
 # Two UR5s on one bench, 0.9 m apart, reaching across a shared table to targets on each
-# other's side: their straight paths cross above the table.  Each arm's links are moving
-# obstacles for the other arm's field (capsules along its ellipsoid covers).
+# other's side: their straight paths cross above the table.  The safety layer keeps the arms
+# apart (arm-to-arm dampers); with --arms-in-field each arm's links are also moving obstacles
+# for the other arm's field (capsules along its ellipsoid covers).
 name: dynamic_two_ur5
 description: >
   Two UR5 arms (left at y = -0.45 m, right at y = +0.45 m, both facing +x) reach over a
