@@ -55,8 +55,8 @@ __all__ = ["ObstacleDamper", "SelfDamper", "ArmDamper", "PairReport", "PART_SPEE
 PART_SPEED_FACTOR = 1.1
 PART_SPEED_SLACK = 0.01
 #: When the dampers conflict (:class:`~vfplan_pin.engine.safety.layer.SafetyLayer`'s soft QP), a row of a
-#: pair the arms control (the static scene, the arm itself, another arm) costs this many times a moving
-#: obstacle's row for the same violation [-].
+#: pair that cannot move on its own (the static scene, the arm itself) costs this many times the row of a
+#: moving obstacle or of another arm for the same violation [-].
 CONTROLLED_PRIORITY = 100.0
 
 
@@ -202,10 +202,10 @@ class _PairDamper:
     def row_priority(self) -> np.ndarray:
         """The weight of each row of the last cycle's violation when the dampers conflict [-].
 
-        1 for a pair with a moving obstacle, :data:`CONTROLLED_PRIORITY` for every other pair (the
-        static scene, the arm itself, another arm): what the arm can always keep clear of is given
-        up last.  A moving obstacle that cannot be escaped may come closer; the arm is not driven
-        into the bench or into itself to escape it.
+        1 for a pair whose other side moves on its own (a moving obstacle, another arm),
+        :data:`CONTROLLED_PRIORITY` for every other pair (the static scene, the arm itself): what the
+        arm alone decides is given up last.  A moving obstacle that cannot be escaped may come
+        closer; the arm is not driven into the bench or into itself to escape it.
         """
         kept = self._kept_pairs[:self._kept]
         return np.where(self._moving_pair[kept], 1.0, CONTROLLED_PRIORITY)

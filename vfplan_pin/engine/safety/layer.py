@@ -23,9 +23,9 @@ When the QP has no solution the layer falls back, and counts each step:
    rows of the *soft* members (the dampers; joint limits stay hard) get a slack each,
    ``G_r x <= h_r + s_r``, ``s_r >= 0``, paid ``SOFT_WEIGHT w_r s_r^2``: the arm does the least
    violation it can, fleeing as far as it can from every row at once, where ``w_r`` is the row's
-   member's ``row_priority()`` (the dampers: 1 for a moving obstacle,
-   :data:`~vfplan_pin.engine.safety.dampers.CONTROLLED_PRIORITY` for the static scene, the arm
-   itself and other arms, so the arm is not driven into the bench to escape a box)
+   member's ``row_priority()`` (the dampers: 1 for a moving obstacle or another arm,
+   :data:`~vfplan_pin.engine.safety.dampers.CONTROLLED_PRIORITY` for the static scene and the arm
+   itself, so the arm is not driven into the bench to escape a box)
    (:attr:`SafetyStats.softened`; needs the layer's ``soft_solver``);
 3. without a soft solver, or should it fail, the QP is solved with every soft row's ``h``
    clipped at 0, "do not approach anything any further", which ``x = 0`` satisfies
