@@ -325,17 +325,18 @@ STATIC_IN_FIELD = True
 #: before the safety layer (time scale 3, no look-ahead, Er from ``|v_rel|``, HaltGuard).
 PROFILES: dict[str, dict[str, dict[str, object]]] = {
     "online": {"online": {"time_scale": 4.0, "extrapolate_s": 0.5, "safety": True, "er_mode": "approach",
-                          "arms_in_field": False, "static_in_field": STATIC_IN_FIELD},
+                          "arms_in_field": False, "static_in_field": STATIC_IN_FIELD, "static_k_f_n": 100.0},
                "planner": {"field.k_f": 300.0, "attraction.k_att": 100.0, "attraction.capture_radius_m": 0.005,
                            "attraction.capture_damping_n_s_m": 300.0, "attraction.capture_damping_radius_m": 0.025}},
     "paper": {"online": {"time_scale": 3.0, "extrapolate_s": 0.0, "safety": False, "er_mode": "magnitude",
-                         "arms_in_field": True, "static_in_field": True},
+                         "arms_in_field": True, "static_in_field": True, "static_k_f_n": 0.0},
               "planner": {}},
 }
 #: The profile ``vfplan run`` uses when none is named.
 DEFAULT_PROFILE = "online"
 #: The ``online:`` fields a profile sets when they are left unset.
-PROFILE_FIELDS = ("time_scale", "extrapolate_s", "safety", "er_mode", "arms_in_field", "static_in_field")
+PROFILE_FIELDS = ("time_scale", "extrapolate_s", "safety", "er_mode", "arms_in_field", "static_in_field",
+                  "static_k_f_n")
 #: Er of eq (10) among moving obstacles (:data:`vfplan_pin.forces.ellipsoid_force.ER_MODES`; a test keeps
 #: them equal).
 ER_MODE_NAMES = ("approach", "magnitude", "paper")
@@ -428,6 +429,10 @@ class OnlineOptions:
             scene is left to the safety layer's static dampers (d_i 15 cm, d_s 1 cm), which let the
             arm slide along it, and the field pushes from moving obstacles only; without the safety
             layer it is always on.
+        static_k_f_n: Kf of eq (12) for the static obstacles [N], the moving ones keeping the
+            planner's ``field.k_f`` (0: that Kf for all).  The ``online`` profile: 100 N, the
+            paper's, beside 300 N for the moving obstacles: a bench pushing at 300 N held the UR5's
+            upper arm off low targets against Katt 100 N (README, "Moving obstacles").
     """
 
     profile: str = param(DEFAULT_PROFILE, choices=tuple(PROFILES))
@@ -449,6 +454,7 @@ class OnlineOptions:
     moving_xi_m_s: float = param(1.0, gt=0.0, le=10.0, unit="m/s")
     arms_in_field: bool = param(None, kind="boolean")
     static_in_field: bool = param(None, kind="boolean")
+    static_k_f_n: float = param(None, kind="number", ge=0.0, le=1.0e5, unit="N")
 
     def __post_init__(self) -> None:
         check_params(self)

@@ -34,7 +34,8 @@ RUN_FLAGS = {"rate_hz": ("rate", "--rate"), "duration_s": ("duration", "--durati
              "er_mode": ("er_mode", "--er-mode"), "moving_di_m": ("damper_di", "--damper-di"),
              "moving_ds_m": ("damper_ds", "--damper-ds"), "moving_xi_m_s": ("damper_xi", "--damper-xi"),
              "arms_in_field": ("arms_in_field", "--arms-in-field"),
-             "static_in_field": ("static_in_field", "--static-in-field")}
+             "static_in_field": ("static_in_field", "--static-in-field"),
+             "static_k_f_n": ("static_kf", "--static-kf")}
 
 
 def _profile_default(name: str) -> str:
@@ -82,6 +83,9 @@ def add_parser(sub) -> None:
                     help="the static obstacles push in the field (off: the safety layer's static dampers alone keep "
                          f"the arm off them; {_profile_default('static_in_field')}; always on without the safety "
                          "layer)")
+    pr.add_argument("--static-kf", type=float, default=None, metavar="N",
+                    help="Kf of eq (12) for the static obstacles [N], the moving ones keeping the field's Kf "
+                         f"(0: that Kf for all; {_profile_default('static_k_f_n')})")
     pr.add_argument("--rate", type=float, default=None, help="control rate [Hz] (default 250)")
     pr.add_argument("--duration", type=float, default=None, help="simulated time [s] (default 10)")
     pr.add_argument("--predict", type=float, default=None, metavar="S",

@@ -50,6 +50,8 @@ class EllipsoidFieldForce:
         skip_obstacles: Indices of ``obstacles`` that push nothing (kept in the list, so that an
             obstacle's index and twist row stay the scene's): the online run leaves the static
             scene to its safety layer this way (``OnlineOptions.static_in_field``).
+        kf_scale: Per obstacle, a factor on its pushes (eq (12)'s Kf times it; default 1 each):
+            the online run's Kf for the static scene (``OnlineOptions.static_k_f_n``).
 
     Raises:
         ConfigError: a robot whose Vmax or covers break eqs (10)-(11) (coincident foci, Kp <= 1;
@@ -57,7 +59,8 @@ class EllipsoidFieldForce:
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], params: FieldParams,
-                 allowed_contacts: Sequence[tuple[str, str]] = (), *, skip_obstacles: Sequence[int] = ()):
+                 allowed_contacts: Sequence[tuple[str, str]] = (), *, skip_obstacles: Sequence[int] = (),
+                 kf_scale: Sequence[float] | None = None):
         check_robot(robot)
         if not isinstance(params, FieldParams):
             raise ConfigError("EllipsoidFieldForce.params", "a FieldParams", type(params).__name__)
@@ -68,6 +71,12 @@ class EllipsoidFieldForce:
         self.carrier_kp = self.kp
         self.lengths = np.linalg.norm(robot.ellipsoid_foci[:, 1] - robot.ellipsoid_foci[:, 0], axis=1)
         self.proximity = ObstacleProximity(self.obstacles, self.lengths, self.kp, skip=skip_obstacles)
+        scale = np.ones(len(self.obstacles)) if kf_scale is None else np.asarray(kf_scale, dtype=float)
+        if scale.shape != (len(self.obstacles),) or not np.all(np.isfinite(scale) & (scale >= 0.0)):
+            raise ConfigError("EllipsoidFieldForce.kf_scale", f"{len(self.obstacles)} finite factors >= 0 "
+                              "(one per obstacle)", np.shape(kf_scale))
+        #: per obstacle, the factor on its pushes (``None``: all 1, nothing to do)
+        self.kf_scale = scale if np.any(scale != 1.0) else None
         self.carrier_joints = tuple(robot.ellipsoid_joint)
         self.carrier_names = tuple(e.name for e in robot.ellipsoids)
         self._joints = np.array(self.carrier_joints, dtype=np.int64)
@@ -150,6 +159,13 @@ class EllipsoidFieldForce:
                              act.deepest_point, self._relative, state.J, state.v, self._support, self._twists,
                              self._vmax, self._row_er[:m])
         np.less_equal(deepest_cx, self.kp, out=act.in_dmin)
+        if self.kf_scale is not None and m:
+            f = self.kf_scale[c.obstacle]
+            forces *= f[:, None]
+            self._mags[:m] *= f
+            summed = np.zeros((n, 3))
+            np.add.at(summed, c.k, forces)
+            act.force[:] = np.linalg.norm(summed, axis=1)  # the carriers' summed repulsion, scaled
         return ForceArrays(bodies, points, forces, c.k, c.obstacle, "field"), act
 
     def compute(self, state: RobotState, target: np.ndarray) -> ForceArrays:

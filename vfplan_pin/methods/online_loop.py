@@ -129,9 +129,13 @@ class ArmLoop:
             obs.extend(b.capsules.obstacles)
         self.n_shared = n_shared
         problem = self.problem
-        skip = () if self.opt.static_in_field else [i for i, ob in enumerate(field_obs) if ob.spec.motion is None]
+        static = [i for i, ob in enumerate(field_obs) if ob.spec.motion is None]  # the scene's, not the arms'
+        skip = () if self.opt.static_in_field else static
+        scale = np.ones(len(obs))
+        if self.opt.static_k_f_n > 0.0:
+            scale[static] = self.opt.static_k_f_n / self.cfg.field.k_f
         engine = build_engine(self.robot, obs, self.cfg, problem.allowed_contacts, problem.checker,
-                              field=functools.partial(EllipsoidFieldForce, skip_obstacles=skip))
+                              field=functools.partial(EllipsoidFieldForce, skip_obstacles=skip, kf_scale=scale))
         fieldf = engine.assembly.field
         assert isinstance(fieldf, EllipsoidFieldForce)  # built with field=EllipsoidFieldForce
         self.twists = np.zeros((len(obs), 9))
