@@ -72,3 +72,43 @@ def test_the_online_field_skips_exactly_the_static_scene(monkeypatch, inside):
     assert seen["names"][:3] == ["bench", "post", "mover"] and len(seen["names"]) == 4  # and the mover's ghost
     assert seen["skipped"] == (frozenset() if inside else frozenset({0, 1}))
     assert r.metrics()["options"]["static_in_field"] is inside
+
+
+def test_kf_scale_scales_each_obstacles_pushes_and_the_carriers_sums():
+    pb = _problem()
+    r = pb.robot
+    state = Kinematics(r).state(r.model.createData(), np.array(UR5_START), np.zeros(r.nq))
+    plain = EllipsoidFieldForce(r, pb.obstacles, FieldParams(k_f=300.0))
+    rep, act = plain.repulsion(state)
+    f0, ob0, k0, a0 = rep.force.copy(), rep.obstacle.copy(), rep.carrier.copy(), act.force.copy()
+    scaled = EllipsoidFieldForce(r, pb.obstacles, FieldParams(k_f=300.0), kf_scale=[1.0, 1.0 / 3.0, 1.0])
+    rep2, act2 = scaled.repulsion(state)
+    assert np.array_equal(rep2.obstacle, ob0) and np.array_equal(rep2.carrier, k0)
+    factor = np.where(ob0 == 1, 1.0 / 3.0, 1.0)
+    np.testing.assert_allclose(rep2.force, f0 * factor[:, None], rtol=1e-12, atol=1e-12)
+    assert np.any(ob0 == 1) and np.any(ob0 == 2)  # the post (scaled) and the mover (not) both push here
+    summed = np.zeros((len(act2.force), 3))
+    np.add.at(summed, rep2.carrier, rep2.force)
+    np.testing.assert_allclose(act2.force, np.linalg.norm(summed, axis=1), atol=1e-9)
+    assert not np.allclose(act2.force, a0)
+    with pytest.raises(ConfigError, match="kf_scale"):
+        EllipsoidFieldForce(r, pb.obstacles, FieldParams(k_f=300.0), kf_scale=[1.0, -1.0, 1.0])
+
+
+def test_the_online_field_gets_the_static_kf(monkeypatch):
+    assert OnlineOptions().static_k_f_n == PROFILES["online"]["online"]["static_k_f_n"] == 100.0
+    assert OnlineOptions(profile="paper").static_k_f_n == 0.0
+    pb = _problem()
+    seen = {}
+    real = online_loop.ArmLoop.build_field
+
+    def spy(self, field_obs, others, n_shared):
+        real(self, field_obs, others, n_shared)
+        seen["scale"] = self.stepper.engine.assembly.field.kf_scale
+        seen["kf"] = self.cfg.field.k_f
+
+    monkeypatch.setattr(online_loop.ArmLoop, "build_field", spy)
+    run_online(pb, OnlineOptions(duration_s=0.1, check_rate_hz=250.0))
+    np.testing.assert_allclose(seen["scale"], [100.0 / seen["kf"]] * 2 + [1.0, 1.0])  # bench, post; mover, ghost
+    run_online(pb, OnlineOptions(duration_s=0.1, check_rate_hz=250.0, static_k_f_n=0.0))
+    assert seen["scale"] is None
