@@ -60,7 +60,7 @@ class EllipsoidFieldForce:
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], params: FieldParams,
                  allowed_contacts: Sequence[tuple[str, str]] = (), *, skip_obstacles: Sequence[int] = (),
-                 kf_scale: Sequence[float] | None = None):
+                 kf_scale: Sequence[float] | np.ndarray | None = None):
         check_robot(robot)
         if not isinstance(params, FieldParams):
             raise ConfigError("EllipsoidFieldForce.params", "a FieldParams", type(params).__name__)
@@ -74,7 +74,7 @@ class EllipsoidFieldForce:
         scale = np.ones(len(self.obstacles)) if kf_scale is None else np.asarray(kf_scale, dtype=float)
         if scale.shape != (len(self.obstacles),) or not np.all(np.isfinite(scale) & (scale >= 0.0)):
             raise ConfigError("EllipsoidFieldForce.kf_scale", f"{len(self.obstacles)} finite factors >= 0 "
-                              "(one per obstacle)", np.shape(kf_scale))
+                              "(one per obstacle)", scale.tolist())
         #: per obstacle, the factor on its pushes (``None``: all 1, nothing to do)
         self.kf_scale = scale if np.any(scale != 1.0) else None
         self.carrier_joints = tuple(robot.ellipsoid_joint)
