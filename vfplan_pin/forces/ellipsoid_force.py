@@ -159,13 +159,8 @@ class EllipsoidFieldForce:
                              act.deepest_point, self._relative, state.J, state.v, self._support, self._twists,
                              self._vmax, self._row_er[:m])
         np.less_equal(deepest_cx, self.kp, out=act.in_dmin)
-        if self.kf_scale is not None and m:
-            f = self.kf_scale[c.obstacle]
-            forces *= f[:, None]
-            self._mags[:m] *= f
-            summed = np.zeros((n, 3))
-            np.add.at(summed, c.k, forces)
-            act.force[:] = np.linalg.norm(summed, axis=1)  # the carriers' summed repulsion, scaled
+        if self.kf_scale is not None and m:  # the carriers' summed repulsion, scaled with the pushes
+            kernels.scale_pushes(forces, c.k, c.obstacle, self.kf_scale, act.force)
         return ForceArrays(bodies, points, forces, c.k, c.obstacle, "field"), act
 
     def compute(self, state: RobotState, target: np.ndarray) -> ForceArrays:

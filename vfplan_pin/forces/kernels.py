@@ -33,8 +33,8 @@ import numpy as np
 
 from vfplan_pin._jit import JIT, njit
 
-__all__ = ["JIT", "kinematics", "cull", "relative_er", "approach_er", "field_forces", "accumulate_torques",
-           "step_torques", "paper_step", "ER_MAGNITUDE", "ER_APPROACH"]
+__all__ = ["JIT", "kinematics", "cull", "relative_er", "approach_er", "field_forces", "scale_pushes",
+           "accumulate_torques", "step_torques", "paper_step", "ER_MAGNITUDE", "ER_APPROACH"]
 
 #: ``field_forces``'s ``relative`` argument: Er from the state (0, the paper's end-effector speed), from the
 #: magnitude of the relative velocity (1, :func:`relative_er`; ``True`` reads as this), or from the approach
@@ -100,6 +100,26 @@ def kinematics(placements, J, v, foci_local, foci_slot, ell_R_local, ell_c_local
     if not er > 0.0:
         return 0.0
     return min(er, 1.0)
+
+
+@njit(warm="(f8[:, ::1], i8[::1], i8[::1], f8[::1], f8[::1])")
+def scale_pushes(forces, carrier, obstacle, scale, carrier_force):
+    """Each push times its obstacle's factor (Kf per obstacle, eq (12)), in place [N].
+
+    ``forces`` (m, 3) rows of :func:`field_forces`, ``carrier``/``obstacle`` their ellipsoid and
+    obstacle, ``scale`` one factor per obstacle; ``carrier_force`` (one per ellipsoid) receives the
+    norm of each ellipsoid's summed pushes anew [N].
+    """
+    n = carrier_force.shape[0]
+    sums = np.zeros((n, 3))
+    for r in range(forces.shape[0]):
+        f = scale[obstacle[r]]
+        k = carrier[r]
+        for j in range(3):
+            forces[r, j] *= f
+            sums[k, j] += forces[r, j]
+    for k in range(n):
+        carrier_force[k] = math.sqrt(sums[k, 0] * sums[k, 0] + sums[k, 1] * sums[k, 1] + sums[k, 2] * sums[k, 2])
 
 
 @njit(warm="(f8[:, :, ::1], f8[::1], f8[:, ::1], f8[:, ::1], i8[:, ::1])")
