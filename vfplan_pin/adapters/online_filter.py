@@ -34,7 +34,6 @@ __all__ = ["OnlineFilter", "RuckigTrack", "SYNCHRONIZATIONS"]
 SYNCHRONIZATIONS = {"time": Synchronization.Time, "phase": Synchronization.Phase, "none": Synchronization.No}
 
 
-
 def _velocity_input(limits: TimingLimits, synchronization: str) -> InputParameter:
     """Ruckig's input for the velocity interface: ``limits``' velocity, acceleration and jerk limits, synchronized."""
     inp = InputParameter(limits.nq)
@@ -44,6 +43,7 @@ def _velocity_input(limits: TimingLimits, synchronization: str) -> InputParamete
     inp.max_acceleration = list(limits.acceleration)
     inp.max_jerk = list(limits.jerk)
     return inp
+
 
 class OnlineFilter:
     """Jerk-limited velocity tracking, one Ruckig ``update`` per control cycle.

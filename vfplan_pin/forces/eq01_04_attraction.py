@@ -82,16 +82,14 @@ def _attractive_force(p_target: np.ndarray, p_ee: np.ndarray, params: Attraction
     tx, ty, tz = ax - bx, ay - by, az - bz
     s_t = math.sqrt(tx * tx + ty * ty + tz * tz)
     if s_t <= 1e-12:
-        f0 = np.zeros(3)
-        if v_ee is not None and params.capture_damping_n_s_m > 0.0 and damping_radius(params) > 0.0:
-            f0 += capture_damping(v_ee, params)
-        return f0
-    if not math.isfinite(s_t):  # |P_t - P_e| beyond 1e154 m: the squares (or, past 1e308 m, the difference)
+        f = np.zeros(3)  # at the target eq (3)'s direction is undefined: no pull
+    elif not math.isfinite(s_t):  # |P_t - P_e| beyond 1e154 m: the squares (or, past 1e308 m, the difference)
         tx, ty, tz = 0.5 * ax - 0.5 * bx, 0.5 * ay - 0.5 * by, 0.5 * az - 0.5 * bz
         h = math.hypot(tx, ty, tz)  # half the distance: finite for finite points; there |F_att| = K_att
         return np.array([tx / h, ty / h, tz / h]) * params.k_att
-    s = _magnitude(s_t, params) / s_t
-    f = np.array([tx * s, ty * s, tz * s])
+    else:
+        s = _magnitude(s_t, params) / s_t
+        f = np.array([tx * s, ty * s, tz * s])
     if v_ee is not None and params.capture_damping_n_s_m > 0.0 and s_t < damping_radius(params):
         f += capture_damping(v_ee, params)
     return f

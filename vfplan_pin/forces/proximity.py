@@ -165,14 +165,7 @@ class ObstacleProximity:
             rows = self._obstacle_rows.get(oi)
             if rows is None:
                 continue
-            lo, hi = ob.aabb_min, ob.aabb_max
-            if len(rows) == 1:
-                r = rows[0]
-                self._centre[r] = 0.5 * (lo[0] + hi[0])
-                self._half[r] = 0.5 * (hi[0] - lo[0])
-                self.centres[oi] = ob.placements[0].translation
-                continue
-            for r, lo_r, hi_r in zip(rows, lo, hi, strict=True):
+            for r, lo_r, hi_r in zip(rows, ob.aabb_min, ob.aabb_max, strict=True):
                 self._centre[r] = 0.5 * (lo_r + hi_r)
                 self._half[r] = 0.5 * (hi_r - lo_r)
             c = self.centres[oi]

@@ -199,7 +199,7 @@ class SafetyLayer:
         G, h = rows if rows is not None else self.last
         if soft is None:
             soft = self.last_soft if rows is None else np.zeros(len(h), dtype=bool)
-        prio = self.last_priority if rows is None and len(self.last_priority) == len(h) else np.ones(len(h))
+        prio = self.last_priority if rows is None else np.ones(len(h))
         st.max_rows = max(st.max_rows, len(h))
         qd_star = np.asarray(qd_star, float)
         vlim = self.cycle.vlim
