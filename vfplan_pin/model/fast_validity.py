@@ -39,13 +39,42 @@ from vfplan_pin.model.collision import CollisionChecker
 from vfplan_pin.model.obstacles import POINTS_OCTREE_RESOLUTION
 from vfplan_pin.model.spheres import RobotSpheres, robot_spheres
 
-__all__ = ["FastValidity", "fast_validity", "existing_fast_validity", "bisection_order"]
+__all__ = ["FastValidity", "fast_validity", "existing_fast_validity", "bisection_order", "joint_chain"]
 
 _JOINT_KINDS = {"JointModelRX": sk.J_RX, "JointModelRY": sk.J_RY, "JointModelRZ": sk.J_RZ,
                 "JointModelRevoluteUnaligned": sk.J_R, "JointModelPX": sk.J_PX, "JointModelPY": sk.J_PY,
                 "JointModelPZ": sk.J_PZ, "JointModelPrismaticUnaligned": sk.J_P}
 #: Triangles (meshes) or points (clouds) per bounding ball of an obstacle that is neither a primitive nor a hull.
 CHUNK = 24
+
+
+def joint_chain(model: pin.Model) -> dict[str, np.ndarray] | None:
+    """The arrays of :func:`~vfplan_pin.model.sphere_kernels.forward_kinematics` for ``model``.
+
+    ``parent``, ``kind``, ``iq`` (nj,), ``R0`` (nj, 3, 3), ``p0`` (nj, 3) (Pinocchio's joint placements) and
+    ``axis`` (nj, 3); ``None`` when a joint is not revolute or prismatic with one coordinate.
+    """
+    nj = model.njoints
+    parent = np.zeros(nj, dtype=np.int64)
+    kind = np.zeros(nj, dtype=np.int64)
+    axis = np.zeros((nj, 3))
+    R0 = np.zeros((nj, 3, 3))
+    p0 = np.zeros((nj, 3))
+    iq = np.zeros(nj, dtype=np.int64)
+    R0[0] = np.eye(3)
+    for j in range(1, nj):
+        jm = model.joints[j]
+        name = jm.shortname()
+        if name not in _JOINT_KINDS or jm.nq != 1:
+            return None
+        kind[j] = _JOINT_KINDS[name]
+        if kind[j] in (sk.J_R, sk.J_P):
+            axis[j] = np.asarray(jm.extract().axis, float)
+        parent[j] = int(model.parents[j])
+        R0[j] = model.jointPlacements[j].rotation
+        p0[j] = model.jointPlacements[j].translation
+        iq[j] = jm.idx_q
+    return {"parent": parent, "kind": kind, "iq": iq, "R0": R0, "p0": p0, "axis": axis}
 
 
 def bisection_order(nd: int) -> np.ndarray:
@@ -128,28 +157,11 @@ class FastValidity:
 
     # ------------------------------------------------------------------ building
     def _build_kinematics(self, model: pin.Model) -> bool:
-        nj = model.njoints
-        parent = np.zeros(nj, dtype=np.int64)
-        kind = np.zeros(nj, dtype=np.int64)
-        axis = np.zeros((nj, 3))
-        R0 = np.zeros((nj, 3, 3))
-        p0 = np.zeros((nj, 3))
-        iq = np.zeros(nj, dtype=np.int64)
-        R0[0] = np.eye(3)
-        for j in range(1, nj):
-            jm = model.joints[j]
-            name = jm.shortname()
-            if name not in _JOINT_KINDS or jm.nq != 1:
-                return False
-            kind[j] = _JOINT_KINDS[name]
-            if kind[j] in (sk.J_R, sk.J_P):
-                axis[j] = np.asarray(jm.extract().axis, float)
-            parent[j] = int(model.parents[j])
-            R0[j] = model.jointPlacements[j].rotation
-            p0[j] = model.jointPlacements[j].translation
-            iq[j] = jm.idx_q
-        self._seg_kin = {"parent": parent, "kind": kind, "iq": iq, "R0": R0, "p0": p0, "axis": axis}
-        self._nj = nj
+        chain = joint_chain(model)
+        if chain is None:
+            return False
+        self._seg_kin = chain
+        self._nj = model.njoints
         self._nq = model.nq
         return True
 

@@ -675,10 +675,12 @@ def _geometry_bytes(geom, mesh) -> bytes:
     return h.digest()
 
 
-def _key(robot: Robot, tol: float, n_fine: int, n_coarse: int) -> str:
-    h = hashlib.sha256(json.dumps([FIT_VERSION, tol, n_fine, n_coarse, SURFACE_FACTOR, TRIANGLE_EDGE, CYLINDER_SIDES,
-                                   CAPSULE_DIRECTIONS,
-                                   ROUND_OFF]).encode())
+def _key(robot: Robot, tol: float, n_fine: int, n_coarse: int, surface: bool = True) -> str:
+    params: list = [FIT_VERSION, tol, n_fine, n_coarse, SURFACE_FACTOR, TRIANGLE_EDGE, CYLINDER_SIDES,
+                    CAPSULE_DIRECTIONS, ROUND_OFF]
+    if not surface:  # (the surface sets' key as before: their cached fits stay valid)
+        params.append("solids only")
+    h = hashlib.sha256(json.dumps(params).encode())
     for i, g in enumerate(robot.collision_model.geometryObjects):
         h.update(_geometry_bytes(g.geometry, robot.meshes.get(i)))
     return h.hexdigest()[:24]
@@ -722,16 +724,18 @@ _MEMORY: dict[str, RobotSpheres] = {}
 
 
 def robot_spheres(robot: Robot, *, tol: float = OUTER_TOLERANCE, n_fine: int = MAX_SPHERES,
-                  n_coarse: int = COARSE_SPHERES, use_cache: bool = True) -> RobotSpheres:
+                  n_coarse: int = COARSE_SPHERES, surface: bool = True, use_cache: bool = True) -> RobotSpheres:
     """The fitted sphere sets of every collision geometry of ``robot`` (from the cache, or fitted and cached).
 
     Args:
         robot: The robot (its collision geometries and, for mesh-backed ones, ``robot.meshes``).
         tol: Outer tolerance [m].
         n_fine, n_coarse: Largest number of fine and coarse spheres per set.
+        surface: Fit the sets over the meshes' triangles too (``False``: the solids only, every
+            ``surface`` tree empty; what a bound on the solids' distances needs, in a fraction of the time).
         use_cache: Read and write the cache file (memory and disk); ``False`` always fits afresh.
     """
-    key = _key(robot, tol, n_fine, n_coarse)
+    key = _key(robot, tol, n_fine, n_coarse, surface)
     if use_cache and key in _MEMORY:
         return _MEMORY[key]
     d = cache_dir() if use_cache else None
@@ -740,7 +744,8 @@ def robot_spheres(robot: Robot, *, tol: float = OUTER_TOLERANCE, n_fine: int = M
     t_fit = 0.0
     if geoms is None:
         t0 = time.perf_counter()
-        geoms = tuple(fit_geometry(g.geometry, robot.meshes.get(i), tol=tol, n_fine=n_fine, n_coarse=n_coarse)
+        geoms = tuple(fit_geometry(g.geometry, robot.meshes.get(i) if surface else None, tol=tol, n_fine=n_fine,
+                                   n_coarse=n_coarse)
                       for i, g in enumerate(robot.collision_model.geometryObjects))
         t_fit = time.perf_counter() - t0
         if path is not None:

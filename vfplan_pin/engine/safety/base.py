@@ -25,11 +25,13 @@ import pinocchio as pin
 
 from vfplan_pin._jit import njit
 from vfplan_pin.engine.safety import braking
+from vfplan_pin.engine.safety.sphere_bounds import SphereBounds
 from vfplan_pin.errors import ConfigError
 from vfplan_pin.forces.base import support_matrix
+from vfplan_pin.model.collision import geometry_reach
 from vfplan_pin.model.robot import Robot
 
-__all__ = ["Constraint", "SafetyLimit", "SafetyCycle", "DamperParams", "geometry_levers"]
+__all__ = ["Constraint", "SafetyLimit", "SafetyCycle", "DamperParams", "geometry_levers", "pair_levers"]
 
 
 class Constraint(NamedTuple):
@@ -140,24 +142,29 @@ def _bounds(qd, lo, hi):
 def geometry_levers(robot: Robot) -> np.ndarray:
     """Per collision geometry: a bound on its distance from any joint origin that moves it [m].
 
-    The sum of the joint offsets from that joint down to the geometry's, plus the
-    geometry's own offset and bounding radius: no configuration puts a point of the
-    geometry further from the joint (the lever ``rho`` of the braking remainder).
+    The largest of its :func:`~vfplan_pin.model.collision.geometry_reach` over the joints (the
+    chain of joint offsets from that joint down to the geometry's, plus the farthest reach of its
+    local box from its own joint): no configuration puts a point of the geometry further from the
+    joint (the lever ``rho`` of the braking remainder).  (Until 2026-12-22 the box's offset from
+    the geometry's origin was left out: 0.29 m instead of 0.50 m for the UR5's upper arm.)
     """
-    model = robot.model
-    out = np.zeros(len(robot.collision_model.geometryObjects))
-    for k, g in enumerate(robot.collision_model.geometryObjects):
-        g.geometry.computeLocalAABB()
-        reach = float(np.linalg.norm(g.placement.translation)) + float(g.geometry.aabb_radius)
-        j = int(g.parentJoint)
-        chain = 0.0
-        best = reach if j > 0 else 0.0
-        while j > 0:
-            best = max(best, reach + chain)
-            chain += float(np.linalg.norm(model.jointPlacements[j].translation))
-            j = int(model.parents[j])
-        out[k] = best
-    return out
+    return geometry_reach(robot).max(axis=1, initial=0.0)
+
+
+def pair_levers(robot: Robot, a: int, b: int | None = None) -> np.ndarray:
+    """(nv,) a bound on ``|n^T (J_a - J_b)_i|`` [m/rad] for geometry ``a`` against ``b`` (or a side of its own).
+
+    The rate, per joint velocity, at which joint i can change the distance of a pair: geometry a's
+    :func:`~vfplan_pin.model.collision.geometry_reach` against anything that joint does not carry
+    with it. A joint that carries both geometries of a self pair moves them rigidly, so their
+    distance keeps (0); one that carries only one of them, that one's reach.
+    """
+    R = geometry_reach(robot)
+    if b is None:
+        return R[a].copy()
+    ra, rb = R[a], R[b]
+    both = (ra > 0.0) & (rb > 0.0)
+    return np.where(both, 0.0, ra + rb)
 
 
 class SafetyCycle:
@@ -172,6 +179,9 @@ class SafetyCycle:
             the limits the command filter keeps (Ruckig's).
         period_s: The control period [s].
         latency_s: How long a new command takes to act [s] (default one control period).
+        sphere_bounds: Place the links' outer spheres each cycle, so that the dampers ask Coal only
+            about the pairs the spheres cannot prove out of reach
+            (:mod:`~vfplan_pin.engine.safety.sphere_bounds`; the same rows).
 
     Attributes:
         q, qd, qdd: The commanded state of this cycle [rad, rad/s, rad/s^2].
@@ -186,10 +196,12 @@ class SafetyCycle:
         qd_sum: ``sum_i |qd_i|`` [rad/s]; with ``a_sum`` (``sum_i a_i``), :meth:`speed_bound`.
         support: (njoints, nv) 0/1: the joints that move each body.
         levers: Per collision geometry, :func:`geometry_levers` [m].
+        spheres: The links' outer spheres at ``q`` (``None``: off, or not supported for this robot).
     """
 
     def __init__(self, robot: Robot, velocity_limit: np.ndarray, acceleration_limit: np.ndarray,
-                 jerk_limit: np.ndarray, period_s: float, latency_s: float | None = None):
+                 jerk_limit: np.ndarray, period_s: float, latency_s: float | None = None,
+                 sphere_bounds: bool = True):
         self.robot = robot
         self.model = robot.model
         nv = robot.model.nv
@@ -219,6 +231,10 @@ class SafetyCycle:
         self.a_sum = float(np.sum(self.alim))
         self.J = self.data.J
         self._geometry_placed = False
+        self.spheres: SphereBounds | None = None
+        if sphere_bounds:
+            sb = SphereBounds(robot)
+            self.spheres = sb if sb.supported else None
 
     @staticmethod
     def _limits(name: str, v: np.ndarray, nv: int) -> np.ndarray:
@@ -241,6 +257,8 @@ class SafetyCycle:
         braking.braking_extremes(self.qd, self.qdd, self.alim, self.jlim, self.latency, self.lo, self.hi,
                                  self.t_stop)
         self.extent, self.qd_sum = _bounds(self.qd, self.lo, self.hi)
+        if self.spheres is not None:
+            self.spheres.update(self.q)
 
     def transform(self, k: int) -> coal.Transform3s:
         """The Coal transform of collision geometry ``k`` at ``q`` (this cycle's, set on first use)."""

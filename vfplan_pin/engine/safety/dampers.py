@@ -40,10 +40,11 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from vfplan_pin.engine.safety import rows
-from vfplan_pin.engine.safety.base import Constraint, DamperParams, SafetyCycle, geometry_levers
+from vfplan_pin.engine.safety import rows, sphere_bounds
+from vfplan_pin.engine.safety.base import Constraint, DamperParams, SafetyCycle, geometry_levers, pair_levers
 from vfplan_pin.engine.safety.rows import NORMAL_FROM_POINTS
 from vfplan_pin.errors import ConfigError
+from vfplan_pin.model.collision import geometry_reach
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.robot import Robot
 
@@ -90,11 +91,14 @@ class _PairDamper:
     name = "damper"
     #: the layer may pay for a damper's violation when the dampers conflict (joint limits stay hard)
     soft = True
+    #: measure every pair every cycle, no bound (the reference the filters are tested against)
+    exhaustive = False
 
     def __init__(self, params: DamperParams | Sequence[DamperParams], names: list[tuple[str, str]], nv: int,
                  body_a: Sequence[int], body_b: Sequence[int], rho: Sequence[float], ob: Sequence[int] | None = None,
                  body_o: Sequence[int] | None = None, rho_o: Sequence[float] | None = None,
-                 part: Sequence[int] | None = None, moving: Sequence[bool] | None = None):
+                 part: Sequence[int] | None = None, moving: Sequence[bool] | None = None,
+                 lever: np.ndarray | None = None):
         n = len(names)
         per_pair = [params] * n if isinstance(params, DamperParams) else list(params)
         self.params = per_pair[0] if per_pair else (params if isinstance(params, DamperParams) else DamperParams())
@@ -104,6 +108,12 @@ class _PairDamper:
         # its sides can have moved (rows.candidates); -inf: unknown, measure
         self._d_lb = np.full(n, -np.inf)
         self._t_last: float | None = None
+        # each pair's rate per joint velocity, bounded (base.pair_levers; default its rho for every joint)
+        self._lever = np.zeros((n, nv))
+        if lever is not None:
+            self._lever[:] = np.asarray(lever, float).reshape(n, nv)
+        else:
+            self._lever[:] = np.asarray(rho, float).reshape(n, 1)
         self._rho_o = np.zeros(n)
         if rho_o is not None:
             self._rho_o[:] = rho_o
@@ -142,6 +152,12 @@ class _PairDamper:
         self._margin = np.zeros(cap)
         self._kept_pairs = np.zeros(cap, dtype=np.int64)
         self._twists = np.zeros((1, 9))
+        # the sphere bounds' view of each pair (sphere_bounds.filter_candidates; None: not bounded)
+        self._geom_a: np.ndarray | None = None
+        self._geom_b = np.zeros(0, dtype=np.int64)
+        self._box_part = np.zeros(0, dtype=np.int64)
+        self._box_lo = np.zeros((1, 3))
+        self._box_hi = np.zeros((1, 3))
         self._m = 0
         self._kept = 0
         #: counters over the run: rows given; rows whose margin hit ``max_margin``; rows asking for more
@@ -149,6 +165,25 @@ class _PairDamper:
         self.rows = 0
         self.capped = 0
         self.unchangeable = 0
+        #: pairs the temporal bound left to measure, and of those, the pairs the spheres proved out of reach
+        self.candidates = 0
+        self.sphere_cleared = 0
+
+    def _bound_pairs(self, geom_a: Sequence[int], geom_b: Sequence[int] | None = None,
+                     box_part: Sequence[int] | None = None, n_boxes: int = 0) -> None:
+        """Let the cycle's spheres bound the pairs.
+
+        Each pair's geometry of this arm, and the other side's: a geometry of the same arm, or a box
+        ``box_part`` of ``n_boxes`` (``_box_lo``, ``_box_hi``).
+        """
+        n = len(self._names)
+        self._geom_a = np.asarray(geom_a, dtype=np.int64).reshape(n)
+        self._geom_b = (np.full(n, -1, dtype=np.int64) if geom_b is None
+                        else np.asarray(geom_b, dtype=np.int64).reshape(n))
+        self._box_part = (np.zeros(n, dtype=np.int64) if box_part is None
+                          else np.asarray(box_part, dtype=np.int64).reshape(n))
+        self._box_lo = np.zeros((max(n_boxes, 1), 3))
+        self._box_hi = np.zeros((max(n_boxes, 1), 3))
 
     @property
     def n_pairs(self) -> int:
@@ -168,9 +203,25 @@ class _PairDamper:
             elapsed = 0.0
         self._t_last = t
         speed_o = other.speed_bound(elapsed) if other is not None else 0.0
-        return rows.candidates(self._d_lb, self._pair_rho, self._rho_o, self._part, self._part_speed, self._moving_pair,
-                          elapsed, cycle.speed_bound(elapsed), speed_o, cycle.extent, self._pair_params, self._reach,
-                          self._cand)
+        if self.exhaustive:
+            self._d_lb[:] = -np.inf
+        n = rows.candidates(self._d_lb, self._lever, self._pair_rho, self._rho_o, self._part, self._part_speed,
+                            self._moving_pair, elapsed, cycle.qd, cycle.alim, cycle.lo, cycle.hi, cycle.extent, speed_o,
+                            self._pair_params, self._reach, self._cand)
+        if self.exhaustive:  # every pair measured (tests: the filters must not change a row)
+            self._reach[:] = np.inf
+            self._cand[:len(self._names)] = np.arange(len(self._names))
+            self.candidates += len(self._names)
+            return len(self._names)
+        sb = cycle.spheres
+        if n and sb is not None and self._geom_a is not None:
+            self.candidates += n
+            left = sphere_bounds.filter_candidates(self._cand, n, self._geom_a, self._geom_b, self._box_part, sb.coarse,
+                                                   sb.children, sb.centres, sb.radii, self._box_lo, self._box_hi,
+                                                   self._reach, self._d_lb)
+            self.sphere_cleared += n - left
+            n = left
+        return n
 
     def _measure(self, m: int, pair: int, res) -> None:
         """Row ``m`` from the Coal result ``res`` of pair ``pair`` (the link as ``o1``)."""
@@ -274,7 +325,7 @@ class ObstacleDamper(_PairDamper):
         self._moving = [part for part, mv in zip(self._parts, moves) if mv]
         self._moving_index = [k for k, mv in enumerate(moves) if mv]
         levers = geometry_levers(robot)
-        pg, pp, names, body, rho, ob_row = [], [], [], [], [], []
+        pg, pp, names, body, rho, ob_row, lever = [], [], [], [], [], [], []
         for k, g in enumerate(geoms):
             if int(g.parentJoint) <= 0:
                 continue  # fixed to the world: no joint moves it
@@ -289,6 +340,7 @@ class ObstacleDamper(_PairDamper):
                 names.append((link, name_ob))
                 body.append(int(g.parentJoint))
                 rho.append(float(levers[k]))
+                lever.append(pair_levers(robot, k))
                 ob_row.append(oi if moves[pi] else -1)
         self.geometry_model = gm
         self.geometry_data = _signed_model(gm)
@@ -306,8 +358,12 @@ class ObstacleDamper(_PairDamper):
         p_moving = moving_params or p_static
         super().__init__([p_moving if moves[q] else p_static for q in pp], names, robot.model.nv, body,
                          [-1] * len(names), rho, ob_row, part=[q if moves[q] else -1 for q in pp],
-                         moving=[moves[q] for q in pp])
+                         moving=[moves[q] for q in pp], lever=np.array(lever).reshape(len(names), robot.model.nv))
         self.moving_params = p_moving
+        self._bound_pairs(pg, box_part=pp, n_boxes=len(self._parts))
+        for pi, (oi, p, _) in enumerate(self._parts):  # the world boxes (a moving part's again each cycle)
+            self._box_lo[pi] = self.obstacles[oi].aabb_min[p]
+            self._box_hi[pi] = self.obstacles[oi].aabb_max[p]
         self._part_speed = np.zeros(max(len(self._parts), 1))
         self._speed_now = np.zeros(max(len(self._parts), 1))
         if twists is not None:
@@ -322,8 +378,12 @@ class ObstacleDamper(_PairDamper):
             objs = gm.geometryObjects
             obs = self.obstacles
             tw = self._twists
+            lo, hi = self._box_lo, self._box_hi
             for (oi, k, gi), pi in zip(self._moving, self._moving_index):  # moved in place by the scene
-                objs[gi].placement = obs[oi].placements[k]
+                ob = obs[oi]
+                objs[gi].placement = ob.placements[k]
+                lo[pi] = ob.aabb_min[k]
+                hi[pi] = ob.aabb_max[k]
                 t = tw[oi]
                 s = (math.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
                      + math.sqrt(t[3] * t[3] + t[4] * t[4] + t[5] * t[5]) * self._part_lever[pi])
@@ -387,7 +447,10 @@ class SelfDamper(_PairDamper):
         self.mesh_queries = 0
         super().__init__(params or DamperParams(di=0.05, ds=0.0, xi=0.5, max_margin=0.05), names, robot.model.nv,
                          [joints[i] for i, _ in self._pairs], [joints[j] for _, j in self._pairs],
-                         [float(levers[i] + levers[j]) for i, j in self._pairs])
+                         [float(levers[i] + levers[j]) for i, j in self._pairs],
+                         lever=np.array([pair_levers(robot, i, j) for i, j in self._pairs]).reshape(
+                             len(self._pairs), robot.model.nv))
+        self._bound_pairs([i for i, _ in self._pairs], [j for _, j in self._pairs])
 
     def compute_qp_inequalities(self, cycle: SafetyCycle, dt: float) -> Constraint:
         """Velocity-damper rows between the arm's own links (the pairs near enough to matter this cycle)."""
@@ -478,8 +541,10 @@ class ArmDamper(_PairDamper):
         self._req = coal.DistanceRequest()
         self._req.enable_signed_distance = True
         self._res = coal.DistanceResult()
+        reach = geometry_reach(robot)
         super().__init__(params or DamperParams(), names, robot.model.nv, body, [-1] * len(names), rho,
-                         body_o=body_o, rho_o=rho_o, moving=[True] * len(names))
+                         body_o=body_o, rho_o=rho_o, moving=[True] * len(names),
+                         lever=reach[self._ga] if len(names) else np.zeros((0, robot.model.nv)))
 
     def compute_qp_inequalities(self, cycle: SafetyCycle, dt: float) -> Constraint:
         """Velocity-damper rows against the other arm's links, whose witness points move at its ``J qd``."""

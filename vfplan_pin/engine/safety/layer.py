@@ -284,25 +284,10 @@ class SafetyLayer:
         while self._soft_capacity < ms:
             self._soft_capacity *= 2
         nv, k = len(g), self._soft_capacity
+        w = np.ones(len(h)) if priority is None else priority
+        Hz, gz, Gz, hz = _soft_qp(H, g, G, h, soft, w, k, SOFT_WEIGHT * float(np.trace(H)) / nv)
         hard = ~soft
-        mh = int(hard.sum())
-        n = nv + k
-        Hz = np.zeros((n, n))
-        Hz[:nv, :nv] = H
-        w = np.ones(k)
-        if priority is not None:
-            w[:ms] = priority[soft]
-        Hz[nv:, nv:] = np.diag(w * (SOFT_WEIGHT * float(np.trace(H)) / nv))
-        gz = np.zeros(n)
-        gz[:nv] = g
-        Gz = np.zeros((mh + ms + k, n))
-        hz = np.zeros(mh + ms + k)
-        Gz[:mh, :nv] = G[hard]
-        hz[:mh] = h[hard]
-        Gz[mh:mh + ms, :nv] = G[soft]
-        Gz[mh:mh + ms, nv:nv + ms] = -np.eye(ms)
-        hz[mh:mh + ms] = h[soft]
-        Gz[mh + ms:, nv:] = -np.eye(k)  # s >= 0
+        mh = len(h) - ms
         z = solver.solve(Hz, gz, Gz, hz)
         if z is None or not np.all(np.isfinite(z)):
             return None
@@ -325,6 +310,49 @@ class SafetyLayer:
         if _violation(G, h, x, 1e-6) > 0.0:  # the solver's own tolerance, checked
             return None
         return x
+
+
+@njit
+def _soft_qp(H, g, G, h, soft, priority, k, scale):
+    """The soft QP of step 2 over ``(x, s)``, ``k`` slacks (the first ``ms`` for the soft rows, in order).
+
+    ``min 1/2 x^T H x + g^T x + 1/2 sum_r scale priority_r s_r^2`` subject to the hard rows, ``G_r x - s_r
+    <= h_r`` for the soft ones and ``s >= 0``: rows hard, then soft, then ``-s <= 0``.
+    """
+    nv = g.shape[0]
+    m = h.shape[0]
+    ms = 0
+    for r in range(m):
+        if soft[r]:
+            ms += 1
+    mh = m - ms
+    n = nv + k
+    Hz = np.zeros((n, n))
+    Hz[:nv, :nv] = H
+    gz = np.zeros(n)
+    gz[:nv] = g
+    for j in range(k):
+        Hz[nv + j, nv + j] = scale
+    rows = mh + ms + k
+    Gz = np.zeros((rows, n))
+    hz = np.zeros(rows)
+    a = 0
+    b = 0
+    for r in range(m):
+        if soft[r]:
+            i = mh + b
+            Hz[nv + b, nv + b] = scale * priority[r]
+            Gz[i, nv + b] = -1.0
+            b += 1
+        else:
+            i = a
+            a += 1
+        for c in range(nv):
+            Gz[i, c] = G[r, c]
+        hz[i] = h[r]
+    for j in range(k):
+        Gz[mh + ms + j, nv + j] = -1.0
+    return Hz, gz, Gz, hz
 
 
 @njit

@@ -79,32 +79,42 @@ def unit_normal(pa, pb, coal_normal, d, out):
 
 
 @njit
-def candidates(d_lb, rho_a, rho_o, pair_part, part_speed, moving, elapsed, speed, speed_o, extent, pair_params,
-               reach, cand):
+def candidates(d_lb, lever, rho_a, rho_o, pair_part, part_speed, moving, elapsed, qd, alim, lo, hi, extent, speed_o,
+               pair_params, reach, cand):
     """The pairs that may be within reach now, from a lower bound of each pair's distance (temporal coherence).
 
     ``d_lb[k]`` is a lower bound of pair k's distance at the last cycle [m] (``-inf``: unknown);
-    since then, ``elapsed`` seconds ago, its sides have moved by at most ``rho_a[k] * speed *
-    elapsed`` (this arm's side, or both sides of a self pair: a point of lever rho moves at most
-    ``rho sum_i |qd_i|``), ``part_speed[pair_part[k]] * elapsed`` (a moving obstacle part's;
-    ``pair_part[k] < 0``: none) and ``rho_o[k] * speed_o * elapsed`` (another arm's side), so
-    ``d_lb`` is lowered by as much (in place).  ``reach[k]`` receives d_i plus the largest margin
-    the pair may have: its braking travel, at most ``rho (e + c e^2)`` (e the braking ``extent``,
-    c the curvature share) and ``max_brake_margin``, plus ``max_margin`` when the other side moves
-    on its own (``moving[k]``: the catch-up distance); the pairs whose bound is below their reach
-    are written to ``cand``, the others need no distance.  ``pair_params``: (n, 7) each pair's
+    since then, ``elapsed`` seconds ago, this arm's joints have changed it at most at
+    ``sum_i lever[k, i] (|qd_i| + alim_i elapsed)`` (``lever``: :func:`~vfplan_pin.engine.safety.base.pair_levers`,
+    the pair's rate per joint velocity; a joint's speed over the interval is at most its speed now
+    plus what its acceleration limit adds), a moving obstacle part at ``part_speed[pair_part[k]]``
+    (``pair_part[k] < 0``: none) and another arm's side at ``rho_o[k] * speed_o``, so ``d_lb`` is
+    lowered by as much times ``elapsed`` (in place).  ``reach[k]`` receives d_i plus the largest
+    margin the pair may have: its braking travel, at most ``sum_i lever[k, i] max(-lo_i, hi_i)``
+    (the first-order travel of :func:`~vfplan_pin.engine.safety.braking.approach_travel`, each
+    joint at its worst braking extreme) plus its remainder ``c rho e^2`` (e the braking ``extent``,
+    c the curvature share), at most ``max_brake_margin``, plus ``max_margin`` when the other side
+    moves on its own (``moving[k]``: the catch-up distance); the pairs whose bound is below their
+    reach are written to ``cand``, the others need no distance.  ``pair_params``: (n, 7) each pair's
     d_i, d_s, xi, max_margin, brake, curvature, max_brake_margin.  Returns how many.
     """
     n = 0
+    nv = qd.shape[0]
     for k in range(d_lb.shape[0]):
-        dec = rho_a[k] * speed * elapsed + rho_o[k] * speed_o * elapsed
+        dec = rho_o[k] * speed_o
+        travel = 0.0
+        for i in range(nv):
+            li = lever[k, i]
+            if li != 0.0:
+                dec += li * (abs(qd[i]) + alim[i] * elapsed)
+                travel += li * max(-lo[i], hi[i])
         p = pair_part[k]
         if p >= 0:
-            dec += part_speed[p] * elapsed
-        d_lb[k] -= dec
+            dec += part_speed[p]
+        d_lb[k] -= dec * elapsed
         r = pair_params[k, 0]
         if pair_params[k, 4] > 0.5:
-            r += min(rho_a[k] * (extent + pair_params[k, 5] * extent * extent), pair_params[k, 6])
+            r += min(travel + pair_params[k, 5] * rho_a[k] * extent * extent, pair_params[k, 6])
             if moving[k]:
                 r += pair_params[k, 3]
         reach[k] = r
