@@ -194,6 +194,14 @@ class _PairDamper:
         self._d_lb[:] = -np.inf
         self._t_last = None
 
+    def warm_up(self, cycle: SafetyCycle) -> None:
+        """Compile (or load) the sphere filter now: a first cycle with no pair near would leave it to a later one."""
+        sb = cycle.spheres
+        if sb is not None and self._geom_a is not None:
+            sphere_bounds.filter_candidates(self._cand, 0, self._geom_a, self._geom_b, self._box_part, sb.coarse,
+                                            sb.children, sb.centres, sb.radii, self._box_lo, self._box_hi,
+                                            self._reach, self._d_lb)
+
     def _candidates(self, cycle: SafetyCycle, other: SafetyCycle | None = None) -> int:
         """How many pairs need a distance this cycle (their indices in ``self._cand``)."""
         t = cycle.t

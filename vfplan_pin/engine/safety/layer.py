@@ -248,6 +248,9 @@ class SafetyLayer:
         _violation(e, np.zeros(2), zero, 1e-6)
         self._scaled(zero, e, np.zeros(2))
         for m in self.members:
+            warm = getattr(m, "warm_up", None)
+            if warm is not None:
+                warm(self.cycle)
             reset = getattr(m, "reset", None)
             if reset is not None:
                 reset()
