@@ -151,20 +151,18 @@ def geometry_levers(robot: Robot) -> np.ndarray:
     return geometry_reach(robot).max(axis=1, initial=0.0)
 
 
-def pair_levers(robot: Robot, a: int, b: int | None = None) -> np.ndarray:
+def pair_levers(reach: np.ndarray, a: int, b: int | None = None) -> np.ndarray:
     """(nv,) a bound on ``|n^T (J_a - J_b)_i|`` [m/rad] for geometry ``a`` against ``b`` (or a side of its own).
 
-    The rate, per joint velocity, at which joint i can change the distance of a pair: geometry a's
-    :func:`~vfplan_pin.model.collision.geometry_reach` against anything that joint does not carry
-    with it. A joint that carries both geometries of a self pair moves them rigidly, so their
-    distance keeps (0); one that carries only one of them, that one's reach.
+    ``reach`` is the robot's :func:`~vfplan_pin.model.collision.geometry_reach`.  The rate, per joint
+    velocity, at which joint i can change the distance of a pair: geometry a's reach against anything
+    that joint does not carry with it.  A joint that carries both geometries of a self pair moves them
+    rigidly, so their distance keeps (0); one that carries only one of them, that one's reach.
     """
-    R = geometry_reach(robot)
     if b is None:
-        return R[a].copy()
-    ra, rb = R[a], R[b]
-    both = (ra > 0.0) & (rb > 0.0)
-    return np.where(both, 0.0, ra + rb)
+        return reach[a].copy()
+    ra, rb = reach[a], reach[b]
+    return np.where((ra > 0.0) & (rb > 0.0), 0.0, ra + rb)
 
 
 class SafetyCycle:

@@ -333,6 +333,7 @@ class ObstacleDamper(_PairDamper):
         self._moving = [part for part, mv in zip(self._parts, moves) if mv]
         self._moving_index = [k for k, mv in enumerate(moves) if mv]
         levers = geometry_levers(robot)
+        reach = geometry_reach(robot)
         pg, pp, names, body, rho, ob_row, lever = [], [], [], [], [], [], []
         for k, g in enumerate(geoms):
             if int(g.parentJoint) <= 0:
@@ -348,7 +349,7 @@ class ObstacleDamper(_PairDamper):
                 names.append((link, name_ob))
                 body.append(int(g.parentJoint))
                 rho.append(float(levers[k]))
-                lever.append(pair_levers(robot, k))
+                lever.append(pair_levers(reach, k))
                 ob_row.append(oi if moves[pi] else -1)
         self.geometry_model = gm
         self.geometry_data = _signed_model(gm)
@@ -449,6 +450,7 @@ class SelfDamper(_PairDamper):
         self._pi = np.array([i for i, _ in self._pairs], dtype=np.int64)
         self._pj = np.array([j for _, j in self._pairs], dtype=np.int64)
         levers = geometry_levers(robot)
+        reach = geometry_reach(robot)
         joints = [int(g.parentJoint) for g in geoms]
         names = [(robot.geometry_link[i], robot.geometry_link[j]) for i, j in self._pairs]
         #: how many pairs were measured on their meshes, over the run
@@ -456,7 +458,7 @@ class SelfDamper(_PairDamper):
         super().__init__(params or DamperParams(di=0.05, ds=0.0, xi=0.5, max_margin=0.05), names, robot.model.nv,
                          [joints[i] for i, _ in self._pairs], [joints[j] for _, j in self._pairs],
                          [float(levers[i] + levers[j]) for i, j in self._pairs],
-                         lever=np.array([pair_levers(robot, i, j) for i, j in self._pairs]).reshape(
+                         lever=np.array([pair_levers(reach, i, j) for i, j in self._pairs]).reshape(
                              len(self._pairs), robot.model.nv))
         self._bound_pairs([i for i, _ in self._pairs], [j for _, j in self._pairs])
 
