@@ -263,6 +263,41 @@ def test_plate_parts_move_with_the_plate():
         np.testing.assert_allclose(b.translation, _rz(math.pi / 2) @ a.translation, atol=1e-12)
 
 
+
+@pytest.mark.parametrize("motion", [
+    LinearMotion(velocity=(0.3, -0.2, 0.1)),
+    SinusoidMotion(amplitude=(0.2, 0.05, 0.0), period=2.0, phase=0.3),
+    WaypointMotion(times=(0.0, 1.0, 2.5), positions=((0, 0, 0), (0.2, 0.1, 0), (0, 0.3, 0.1))),
+])
+@pytest.mark.parametrize("extrapolate", [0.0, 0.5])
+def test_a_scene_that_never_turns_moves_as_the_general_case_bit_for_bit(motion, extrapolate):
+    """MovingScene's path for obstacles that only translate (rotations written once) equals the general one."""
+    from vfplan_pin.model.scene_motion import MovingScene
+
+    assert motion.translates_only
+    specs = [ObstacleSpec(name="p", type="plate", size=(0.01, 0.9, 0.8), holes=(((0.0, 0.1), (0.2, 0.2)),),
+                          pose=Pose(position=(0.4, 0.1, 0.5), quaternion=_quat_z(0.7)), motion=motion),
+             ObstacleSpec(name="b", type="box", size=(0.1, 0.2, 0.3), pose=Pose(position=(0.2, -0.3, 0.6), quaternion=_quat_z(-0.4)),
+                          motion=motion)]
+    fast_obs = [build_obstacle(s) for s in specs]
+    slow_obs = [build_obstacle(s) for s in specs]
+    fast = MovingScene(fast_obs, extrapolate_s=extrapolate)
+    slow = MovingScene(slow_obs, extrapolate_s=extrapolate)
+    assert set(fast._fixed) == {0, 1}
+    slow._fixed = {}  # the general case: the rotation products made every update
+    for t in (0.0, 0.37, 1.0, 1.9, 3.2):
+        fast.update(t)
+        slow.update(t)
+        np.testing.assert_array_equal(fast.twists, slow.twists)
+        for a, b in zip(fast_obs, slow_obs):
+            np.testing.assert_array_equal(a.aabb_min, b.aabb_min)
+            np.testing.assert_array_equal(a.aabb_max, b.aabb_max)
+            for pa, pb, ta, tb in zip(a.placements, b.placements, a.transforms, b.transforms):
+                np.testing.assert_array_equal(pa.homogeneous, pb.homogeneous)
+                np.testing.assert_array_equal(ta.getRotation(), tb.getRotation())
+                np.testing.assert_array_equal(ta.getTranslation(), tb.getTranslation())
+    assert not LinearMotion(velocity=(0, 0, 0), angular_velocity=(0, 0, 1)).translates_only
+
 BASE = yaml.safe_load((SCENARIOS / "paper_task1.yaml").read_text(encoding="utf-8"))
 
 

@@ -119,6 +119,8 @@ class ObstacleProximity:
         self._obstacle_rows: dict[int, list[int]] = {}
         for r, oi in enumerate(self._part_obstacle):
             self._obstacle_rows.setdefault(oi, []).append(r)
+        #: per moved obstacle: the views and arrays :meth:`obstacles_moved` refreshes (made on first use)
+        self._moved_plans: dict[int, tuple] = {}
         self._part_tf = [tf for _, _, tf in parts]
         #: each obstacle's centre (where eq (13) looks from when P_ob lies on the link segment) [m]
         self.centres = np.array([np.mean([pl.translation for pl in ob.placements], axis=0) if ob.points is None
@@ -160,19 +162,29 @@ class ObstacleProximity:
 
     def _obstacles_moved(self, indices: Sequence[int]) -> None:
         """:meth:`obstacles_moved` without the argument checks (the online loop's call, its own indices)."""
+        plans = self._moved_plans
         for oi in indices:
-            ob = self.obstacles[oi]
-            rows = self._obstacle_rows.get(oi)
-            if rows is None:
-                continue
-            for r, lo_r, hi_r in zip(rows, ob.aabb_min, ob.aabb_max, strict=True):
-                self._centre[r] = 0.5 * (lo_r + hi_r)
-                self._half[r] = 0.5 * (hi_r - lo_r)
-            c = self.centres[oi]
-            c[:] = 0.0
-            for pl in ob.placements:
-                c += pl.translation
-            c /= len(ob.placements)
+            plan = plans.get(oi)
+            if plan is None:
+                rows = self._obstacle_rows.get(oi)
+                if rows is None:
+                    continue
+                ob = self.obstacles[oi]  # its rows are consecutive: one slice of the part boxes
+                sl = slice(rows[0], rows[-1] + 1)
+                plan = plans[oi] = (self._centre[sl], self._half[sl], ob.aabb_min, ob.aabb_max, ob.placements,
+                                    self.centres[oi])
+            centre, half, lo, hi, placements, c = plan
+            np.add(lo, hi, out=centre)  # 0.5 (lo + hi) and 0.5 (hi - lo), in place
+            centre *= 0.5
+            np.subtract(hi, lo, out=half)
+            half *= 0.5
+            if len(placements) == 1:
+                c[:] = placements[0].translation
+            else:
+                c[:] = 0.0
+                for pl in placements:
+                    c += pl.translation
+                c /= len(placements)
 
     def candidates(self, foci: np.ndarray, reaches: np.ndarray, rotations: np.ndarray,
                    centres: np.ndarray) -> Candidates:

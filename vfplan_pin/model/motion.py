@@ -141,6 +141,15 @@ class Motion(ABC):
         at distance ``r`` [m] from the centre moves at most ``|v| + |w| r``.
         """
 
+    @property
+    def translates_only(self) -> bool:
+        """Whether ``dR(t)`` is the identity at every time (the obstacle never turns)."""
+        return False
+
+    def translation(self, t: float) -> np.ndarray:
+        """The translation ``d(t)`` of :meth:`displacement` alone [m], shape (3,)."""
+        return self.displacement(t)[0]
+
     def pose(self, t: float, base_position: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
              base_rotation: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The obstacle's pose at time ``t``: ``(p0 + d(t), dR(t) @ R0)``.
@@ -194,6 +203,15 @@ class LinearMotion(Motion):
         """See :meth:`Motion.peak_speeds`."""
         return float(np.linalg.norm(self.velocity)), float(np.linalg.norm(self.angular_velocity))
 
+    @property
+    def translates_only(self) -> bool:
+        """See :attr:`Motion.translates_only`: no angular velocity."""
+        return self._still
+
+    def translation(self, t: float) -> np.ndarray:
+        """See :meth:`Motion.translation`."""
+        return self._v * _check_time(t)
+
     def displacement(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """See :meth:`Motion.displacement`."""
         t = _check_time(t)
@@ -245,6 +263,11 @@ class SinusoidMotion(Motion):
     def peak_speeds(self) -> tuple[float, float]:
         """See :meth:`Motion.peak_speeds`."""
         return 2.0 * math.pi * float(np.linalg.norm(self.amplitude)) / self.period, 0.0
+
+    @property
+    def translates_only(self) -> bool:
+        """See :attr:`Motion.translates_only`: a sinusoid never turns."""
+        return True
 
     def _angle(self, t: float) -> float:
         return 2.0 * math.pi * (_check_time(t) + self.phase) / self.period
@@ -354,6 +377,11 @@ class WaypointMotion(Motion):
         """See :meth:`Motion.peak_speeds`."""
         lin, ang = self._segment_speeds()
         return float(lin.max()), float(ang.max())
+
+    @property
+    def translates_only(self) -> bool:
+        """See :attr:`Motion.translates_only`: no orientations given."""
+        return self.orientations is None
 
     @property
     def duration(self) -> float:

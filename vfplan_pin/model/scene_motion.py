@@ -116,6 +116,23 @@ class MovingScene:
                            for i in self.moving}
         self._boxes = {i: [(0.5 * (c.min(axis=0) + c.max(axis=0)), 0.5 * (c.max(axis=0) - c.min(axis=0)))
                            for _, _, c in self._parts[i]] for i in self.moving}
+        # an obstacle that never turns keeps its rotation R0: per part, everything but the translation is
+        # fixed, made once here (the same products the general case makes each cycle); its rotations are
+        # written on the first update only
+        self._fixed: dict[int, list[tuple[np.ndarray, np.ndarray | None, np.ndarray, np.ndarray]]] = {}
+        for i in self.moving:
+            motion = self.obstacles[i].spec.motion
+            assert motion is not None
+            if not motion.translates_only:
+                continue
+            R0 = np.asarray(self._base[i][1], dtype=float)
+            fixed = []
+            for k, (lr, lp, _) in enumerate(self._parts[i]):
+                Rk, off = (R0, None) if self._at_origin[i][k] else (R0 @ lr, R0 @ lp)
+                centre, half = self._boxes[i][k]
+                fixed.append((Rk, off, Rk @ centre, np.abs(Rk) @ half))
+            self._fixed[i] = fixed
+        self._rotations_written = False
         self.time = built_at
 
     def point_speed_bounds(self) -> np.ndarray:
@@ -143,11 +160,17 @@ class MovingScene:
         """Move every moving obstacle to its pose at ``t + lookahead_s`` [s] and record its twist."""
         ts = float(t) + self.lookahead_s
         self.time = float(t)
+        first = not self._rotations_written
+        self._rotations_written = True
         for i in self.moving:
             ob = self.obstacles[i]
             motion = ob.spec.motion
             assert motion is not None
             p0, r0 = self._base[i]
+            fixed = self._fixed.get(i)
+            if fixed is not None:
+                self._translate(ob, fixed, p0 + motion.translation(ts), motion.twist(ts)[0], i, first)
+                continue
             p, R = motion.pose(ts, p0, r0)
             v, w = motion.twist(ts)
             if self.extrapolate_s > 0.0:  # a constant-twist guess from the state at ts alone
@@ -180,3 +203,25 @@ class MovingScene:
         if self.moving:
             for c in self._consumers:
                 c.obstacles_moved(self.moving)
+
+    def _translate(self, ob: Obstacle, fixed: list, p: np.ndarray, v: np.ndarray, i: int, first: bool) -> None:
+        """:meth:`update` of obstacle ``i``, which never turns: at ``p`` [m], moving at ``v`` [m/s]."""
+        if self.extrapolate_s > 0.0:
+            p = p + v * self.extrapolate_s
+        tw = self.twists[i]
+        tw[0:3] = v
+        tw[3:6] = 0.0
+        tw[6:9] = p
+        lo, hi = ob.aabb_min, ob.aabb_max
+        for k, (Rk, off, bc, e) in enumerate(fixed):
+            pk = p if off is None else off + p
+            pl = ob.placements[k]
+            tf = ob.transforms[k]
+            if first:
+                pl.rotation = Rk
+                tf.setRotation(Rk)
+            pl.translation = pk
+            tf.setTranslation(pk)
+            c = bc + pk
+            lo[k] = c - e
+            hi[k] = c + e
