@@ -277,8 +277,8 @@ def test_a_scene_that_never_turns_moves_as_the_general_case_bit_for_bit(motion, 
     assert motion.translates_only
     specs = [ObstacleSpec(name="p", type="plate", size=(0.01, 0.9, 0.8), holes=(((0.0, 0.1), (0.2, 0.2)),),
                           pose=Pose(position=(0.4, 0.1, 0.5), quaternion=_quat_z(0.7)), motion=motion),
-             ObstacleSpec(name="b", type="box", size=(0.1, 0.2, 0.3), pose=Pose(position=(0.2, -0.3, 0.6), quaternion=_quat_z(-0.4)),
-                          motion=motion)]
+             ObstacleSpec(name="b", type="box", size=(0.1, 0.2, 0.3),
+                          pose=Pose(position=(0.2, -0.3, 0.6), quaternion=_quat_z(-0.4)), motion=motion)]
     fast_obs = [build_obstacle(s) for s in specs]
     slow_obs = [build_obstacle(s) for s in specs]
     fast = MovingScene(fast_obs, extrapolate_s=extrapolate)
