@@ -304,3 +304,26 @@ def test_stall_replanning_hands_a_plan_over(monkeypatch):
     assert not np.allclose(r.q[-1], alone.q[-1], atol=1e-3)
     with pytest.raises(ConfigError, match="replan_stall_s"):
         OnlineOptions(replan_stall_s=-1.0)
+
+
+def test_the_compiled_command_is_the_scaled_and_braked_step_bit_for_bit():
+    """OnlineStepper's compiled ``_command`` against the same rule in numpy, on random steps near the limits."""
+    from vfplan_pin.engine.online import _command
+
+    rng = np.random.default_rng(3)
+    n = 7
+    lower, upper = -np.linspace(1.5, 2.9, n), np.linspace(1.4, 2.8, n)
+    for _ in range(300):
+        q = rng.uniform(lower - 0.05, upper + 0.05)
+        q1 = q + rng.normal(size=n) * rng.choice([1e-4, 1e-2, 0.1])
+        vlim, alim, period = rng.uniform(0.5, 3.0, n), rng.uniform(2.0, 20.0, n), 0.004
+        ref = (q1 - q) / period
+        peak = np.max(np.abs(ref) / vlim)
+        if peak > 1.0:
+            ref /= peak
+        room = np.where(ref > 0, upper - q, q - lower)
+        cap = np.sqrt(2.0 * alim * np.maximum(room, 0.0))
+        np.clip(ref, -cap, cap, out=ref)
+        out = np.empty(n)
+        _command(q, q1, period, vlim, lower, upper, alim, out)
+        np.testing.assert_array_equal(out, ref)

@@ -27,12 +27,14 @@ while obstacles keep moving).
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from vfplan_pin._jit import njit
 from vfplan_pin.engine.loop import Engine
 from vfplan_pin.engine.references import Command, TargetSequence
 from vfplan_pin.engine.result import Target
@@ -144,6 +146,8 @@ class OnlineStepper:
         self._n = n
         self.vlim = vlim * margin
         self.alim = alim.copy()
+        self._lower = np.ascontiguousarray(self.robot.lower, dtype=float)
+        self._upper = np.ascontiguousarray(self.robot.upper, dtype=float)
         self.dyn = engine.dynamics(start)
         self.reference = TargetSequence(targets, None, self.dyn.stiffness.copy(), self.dyn.inertia.copy())
         self.final_goal = np.asarray(targets[-1].position, float)
@@ -208,14 +212,8 @@ class OnlineStepper:
         dist = (prox.seconds - d0) if prox is not None else 0.0
         v = qd * (self.period / self.dyn.dt)  # the arm's velocity, in eq (15)'s pseudo-time
         q1, _ = self.dyn._step(q, v, step.tau)
-        qd_des = (q1 - q) / self.period
-        peak = np.max(np.abs(qd_des) / self.vlim) if qd_des.size else 0.0
-        if peak > 1.0:
-            qd_des /= peak  # uniform: the direction of the step is kept
-        # brake before a joint limit: |qd_i| <= sqrt(2 a_i d_i), d_i the distance left towards the motion
-        room = np.where(qd_des > 0, self.robot.upper - q, q - self.robot.lower)
-        cap = np.sqrt(2.0 * self.alim * np.maximum(room, 0.0))
-        np.clip(qd_des, -cap, cap, out=qd_des)
+        qd_des = np.empty(self._n)
+        _command(np.ascontiguousarray(q), q1, self.period, self.vlim, self._lower, self._upper, self.alim, qd_des)
         t3 = clock()
         c.kinematics = t1 - t0
         c.distances = dist
@@ -223,3 +221,32 @@ class OnlineStepper:
         c.dynamics = t3 - t2
         return qd_des
 
+
+
+@njit(warm="(f8[::1], f8[::1], f8, f8[::1], f8[::1], f8[::1], f8[::1], f8[::1])")
+def _command(q, q1, period, vlim, lower, upper, alim, out):
+    """The cycle's desired joint velocity from eq (15)'s step ``q -> q1`` [rad], into ``out`` [rad/s].
+
+    ``(q1 - q) / T``, scaled down uniformly (the step's direction kept) so that no joint exceeds
+    ``vlim``; then each joint braked before its limit: ``|qd_i| <= sqrt(2 a_i d_i)``, ``d_i`` [rad]
+    the room left towards its motion (0 beyond the limit).
+    """
+    n = q.shape[0]
+    peak = 0.0
+    for i in range(n):
+        out[i] = (q1[i] - q[i]) / period
+        r = abs(out[i]) / vlim[i]
+        if r > peak:
+            peak = r
+    if peak > 1.0:
+        for i in range(n):
+            out[i] /= peak
+    for i in range(n):
+        room = upper[i] - q[i] if out[i] > 0 else q[i] - lower[i]
+        cap = math.sqrt(2.0 * alim[i] * max(room, 0.0))
+        x = out[i]
+        if x < -cap:
+            x = -cap
+        if x > cap:
+            x = cap
+        out[i] = x

@@ -443,6 +443,7 @@ class SelfDamper(_PairDamper):
         self.geometry_model = gm
         self.geometry_data = _signed_model(gm)
         self._meshes = [(robot.meshes.get(i), robot.meshes.get(j)) for i, j in self._pairs]
+        self._has_mesh = [a is not None or b is not None for a, b in self._meshes]
         self._mesh_functors: dict[int, coal.ComputeDistance] = {}
         self._mesh_tf = (coal.Transform3s(), coal.Transform3s())
         self._mesh_req = coal.DistanceRequest()
@@ -475,13 +476,16 @@ class SelfDamper(_PairDamper):
         reach = self._reach
         compute = pin.computeDistance
         d_lb = self._d_lb
+        has_mesh = self._has_mesh
         for k in self._cand[:n].tolist():
             res = compute(gm, gd, k)
-            mesh = res.min_distance <= 0.0 and (self._meshes[k][0] is not None or self._meshes[k][1] is not None)
+            d = res.min_distance
+            mesh = d <= 0.0 and has_mesh[k]
             if mesh:
                 res = self._mesh_distance(k)
-            d_lb[k] = res.min_distance
-            if res.min_distance < reach[k]:
+                d = res.min_distance
+            d_lb[k] = d
+            if d < reach[k]:
                 self._measure(m, k, res)
                 if mesh and self._d[m] < 0.0:
                     self._d[m] = 0.0  # touching meshes (their depth is not computed)

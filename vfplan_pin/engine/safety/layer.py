@@ -141,6 +141,8 @@ class SafetyLayer:
             raise ConfigError("SafetyLayer.weight", f"one of {', '.join(WEIGHTS)}", weight)
         self.cycle = cycle
         self.members = list(members)
+        #: per member: itself, whether its rows are soft, whether it weighs them (``row_priority``)
+        self._member_kinds = [(m, bool(getattr(m, "soft", False)), hasattr(m, "row_priority")) for m in self.members]
         self.solver = solver
         self.soft_solver = soft_solver
         self.weight = weight
@@ -169,20 +171,30 @@ class SafetyLayer:
         t0 = time.perf_counter()
         cyc = self.cycle
         dt = cyc.period
-        Gs, hs, soft, prio = [], [], [], []
+        Gs, hs, spans = [], [], []
         rows = self.stats.rows
-        for m in self.members:
+        m_rows = 0
+        for m, soft_m, prio_m in self._member_kinds:
             c = m.compute_qp_inequalities(cyc, dt)
-            if len(c.h):
+            k = len(c.h)
+            if k:
                 Gs.append(c.G)
                 hs.append(c.h)
-                soft.append(np.full(len(c.h), bool(getattr(m, "soft", False))))
-                prio.append(m.row_priority() if hasattr(m, "row_priority") else np.ones(len(c.h)))
-                rows[m.name] = rows.get(m.name, 0) + len(c.h)
+                if soft_m or prio_m:
+                    spans.append((m_rows, m_rows + k, soft_m, m.row_priority() if prio_m else None))
+                m_rows += k
+                rows[m.name] = rows.get(m.name, 0) + k
         nv = cyc.model.nv
         self.last = Constraint(np.concatenate(Gs), np.concatenate(hs)) if Gs else Constraint.empty(nv)
-        self.last_soft = np.concatenate(soft) if soft else np.zeros(0, dtype=bool)
-        self.last_priority = np.concatenate(prio) if prio else np.zeros(0)
+        soft = np.zeros(m_rows, dtype=bool)  # each row's member's ``soft``, and its row_priority() (1 without)
+        prio = np.ones(m_rows)
+        for a, b, soft_m, p in spans:
+            if soft_m:
+                soft[a:b] = True
+            if p is not None:
+                prio[a:b] = p
+        self.last_soft = soft
+        self.last_priority = prio
         self.cost.rows = time.perf_counter() - t0
         return self.last
 
