@@ -181,7 +181,7 @@ class SafetyLayer:
                 Gs.append(c.G)
                 hs.append(c.h)
                 if soft_m or prio_m:
-                    spans.append((m_rows, m_rows + k, soft_m, m.row_priority() if prio_m else None))
+                    spans.append((m_rows, m_rows + k, soft_m, m.row_priority() if prio_m else None))  # type: ignore[attr-defined]
                 m_rows += k
                 rows[m.name] = rows.get(m.name, 0) + k
         nv = cyc.model.nv
