@@ -74,9 +74,7 @@ class AccelerationLimit:
         if self._G is None or self._G.shape[1] != nv:
             self._G = np.vstack([np.eye(nv), -np.eye(nv)])
             self._h = np.zeros(2 * nv)
-        step = cycle.alim * self.horizon
-        self._h[:nv] = cycle.qd + step
-        self._h[nv:] = step - cycle.qd
+        _acceleration_rows(cycle.qd, cycle.alim, self.horizon, self._h)
         return Constraint(self._G, self._h.copy())
 
 
@@ -112,6 +110,16 @@ class PositionLimit:
         m = _position_rows(cycle.q, cycle.qd, lower, upper, cycle.vlim, cycle.alim, cycle.jlim, cycle.latency,
                            self.margin, self._G, self._h)
         return Constraint(self._G[:m].copy(), self._h[:m].copy())
+
+
+@njit
+def _acceleration_rows(qd, alim, horizon, h):
+    """The right-hand sides of :class:`AccelerationLimit` into ``h``: ``qd + a tau``, then ``a tau - qd`` [rad/s]."""
+    nv = qd.shape[0]
+    for i in range(nv):
+        step = alim[i] * horizon
+        h[i] = qd[i] + step
+        h[nv + i] = step - qd[i]
 
 
 @njit
