@@ -327,3 +327,65 @@ def test_the_compiled_command_is_the_scaled_and_braked_step_bit_for_bit():
         out = np.empty(n)
         _command(q, q1, period, vlim, lower, upper, alim, out)
         np.testing.assert_array_equal(out, ref)
+
+
+# -- the joint push (OnlineOptions.joint_push_n_m) ---------------------------------------------------
+
+def _push_case(q):
+    import pinocchio as pin
+
+    from vfplan_pin.engine.online import joint_push
+    from vfplan_pin.forces.base import support_matrix
+    from vfplan_pin.io.robot_file import load_robot
+
+    r = load_robot("panda")
+    data = r.model.createData()
+    pin.computeJointJacobians(r.model, data, q)
+    ee = np.asarray(r.ee_position(q, data), float)
+
+    def push(w, band=0.3, k=100.0):
+        tau = np.zeros(r.nq)
+        joint_push(np.ascontiguousarray(q), np.ascontiguousarray(r.lower), np.ascontiguousarray(r.upper), band, k,
+                   data.J, support_matrix(r.model), r.ee_joint, ee, np.ascontiguousarray(w, dtype=float), tau)
+        return tau
+
+    def fd_jacobian(eps=1e-7):  # the end effector's position Jacobian by central differences (independent)
+        cols = []
+        for i in range(r.nq):
+            dq = np.zeros(r.nq)
+            dq[i] = eps
+            cols.append((r.ee_position(q + dq) - r.ee_position(q - dq)) / (2 * eps))
+        return np.array(cols).T
+
+    return r, push, fd_jacobian()
+
+
+def test_the_joint_push_leaves_the_end_effector_alone_and_pushes_off_the_limits():
+    """Near a limit: the push is in the end effector's null space (J_p W tau = 0, by finite differences),
+    it lowers the joint-range cost (t0 . tau > 0) and turns joint 4 off its upper limit; away from every
+    limit it adds nothing."""
+    q = np.array([0.3, 0.4, 2.85, -0.09, -0.5, 3.70, 0.2])  # joints 3, 4 and 6 within 0.3 rad of a limit
+    r, push, Jp = _push_case(q)
+    for w in (np.ones(r.nq), 1.0 / np.array([200, 200, 200, 200, 100, 100, 1.0])):
+        tau = push(w)
+        assert np.linalg.norm(tau) > 10.0
+        assert np.linalg.norm(Jp @ (w * tau)) <= 1e-6 * np.linalg.norm(w * tau)
+        t0 = np.zeros(r.nq)
+        d_lo, d_hi = q - r.lower, r.upper - q
+        t0 += np.where(d_lo < 0.3, 100.0 * (0.3 - d_lo) / 0.3, 0.0) - np.where(d_hi < 0.3, 100.0 * (0.3 - d_hi) / 0.3, 0.0)
+        assert float(t0 @ (w * tau)) > 0.0  # a projection of the push keeps part of it, never the opposite
+    tau = push(np.ones(r.nq))
+    assert tau[3] < 0.0  # joint 4 is 0.02 rad below its upper limit: pushed down
+    mid = 0.5 * (r.lower + r.upper)
+    _, push_mid, _ = _push_case(mid)
+    np.testing.assert_array_equal(push_mid(np.ones(r.nq)), np.zeros(r.nq))
+
+
+def test_the_joint_push_is_the_online_profiles_and_not_the_papers(tmp_path):
+    from vfplan_pin.config import JOINT_PUSH_N_M, PROFILES
+
+    assert OnlineOptions().joint_push_n_m == JOINT_PUSH_N_M == PROFILES["online"]["online"]["joint_push_n_m"] > 0
+    assert OnlineOptions(profile="paper").joint_push_n_m == 0.0
+    assert OnlineOptions(joint_push_n_m=0.0).joint_push_n_m == 0.0
+    with pytest.raises(ConfigError, match="joint_push_band_rad"):
+        OnlineOptions(joint_push_band_rad=0.0)

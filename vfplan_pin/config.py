@@ -317,6 +317,9 @@ class TimingOptions:
 #: The ``online`` profile's ``static_in_field`` (README, "Moving obstacles": measured both ways; off gained 4 UR5
 #: crossings in RUN15 but left dynamic_ur5_swing 572 mm short, the arm folded back along the bench).
 STATIC_IN_FIELD = True
+#: The ``online`` profile's joint-limit push at the limit [N m] (``OnlineOptions.joint_push_n_m``): on the random
+#: moving-obstacle problems the Panda ended 5 of its 17 failures with joints pinned at their limits (README).
+JOINT_PUSH_N_M = 100.0
 #: The online run's profiles (``OnlineOptions.profile``, ``vfplan run --profile``): each gives the value of
 #: every profile field of :class:`OnlineOptions` left unset (``None``) and of every planner constant a
 #: scenario's ``planner:`` block does not set (:func:`profile_planner`; dotted paths of
@@ -325,18 +328,20 @@ STATIC_IN_FIELD = True
 #: before the safety layer (time scale 3, no look-ahead, Er from ``|v_rel|``, HaltGuard).
 PROFILES: dict[str, dict[str, dict[str, object]]] = {
     "online": {"online": {"time_scale": 4.0, "extrapolate_s": 0.5, "safety": True, "er_mode": "approach",
-                          "arms_in_field": False, "static_in_field": STATIC_IN_FIELD, "static_k_f_n": 100.0},
+                          "arms_in_field": False, "static_in_field": STATIC_IN_FIELD, "static_k_f_n": 100.0,
+                          "joint_push_n_m": JOINT_PUSH_N_M},
                "planner": {"field.k_f": 300.0, "attraction.k_att": 100.0, "attraction.capture_radius_m": 0.005,
                            "attraction.capture_damping_n_s_m": 300.0, "attraction.capture_damping_radius_m": 0.025}},
     "paper": {"online": {"time_scale": 3.0, "extrapolate_s": 0.0, "safety": False, "er_mode": "magnitude",
-                         "arms_in_field": True, "static_in_field": True, "static_k_f_n": 0.0},
+                         "arms_in_field": True, "static_in_field": True, "static_k_f_n": 0.0,
+                         "joint_push_n_m": 0.0},
               "planner": {}},
 }
 #: The profile ``vfplan run`` uses when none is named.
 DEFAULT_PROFILE = "online"
 #: The ``online:`` fields a profile sets when they are left unset.
 PROFILE_FIELDS = ("time_scale", "extrapolate_s", "safety", "er_mode", "arms_in_field", "static_in_field",
-                  "static_k_f_n")
+                  "static_k_f_n", "joint_push_n_m")
 #: Er of eq (10) among moving obstacles (:data:`vfplan_pin.forces.ellipsoid_force.ER_MODES`; a test keeps
 #: them equal).
 ER_MODE_NAMES = ("approach", "magnitude", "paper")
@@ -433,6 +438,13 @@ class OnlineOptions:
             planner's ``field.k_f`` (0: that Kf for all).  The ``online`` profile: 100 N, the
             paper's, beside 300 N for the moving obstacles: a bench pushing at 300 N held the UR5's
             upper arm off low targets against Katt 100 N (README, "Moving obstacles").
+        joint_push_n_m: A joint within ``joint_push_band_rad`` of a position limit is pushed away from it
+            by a torque rising linearly to this value [N m] at the limit, projected into the null space
+            of the end effector's position Jacobian (:func:`~vfplan_pin.engine.online.joint_push`): the
+            arm uses its redundancy to leave the limit with little effect on the pull, instead of
+            pinning a joint there while the pull's gradient through the other joints vanishes.  0: none
+            (the paper).
+        joint_push_band_rad: Where the push acts [rad] from each limit.
     """
 
     profile: str = param(DEFAULT_PROFILE, choices=tuple(PROFILES))
@@ -455,6 +467,8 @@ class OnlineOptions:
     arms_in_field: bool = param(None, kind="boolean")
     static_in_field: bool = param(None, kind="boolean")
     static_k_f_n: float = param(None, kind="number", ge=0.0, le=1.0e5, unit="N")
+    joint_push_n_m: float = param(None, kind="number", ge=0.0, le=1.0e5, unit="N m")
+    joint_push_band_rad: float = param(0.3, gt=0.0, le=3.0, unit="rad")
 
     def __post_init__(self) -> None:
         check_params(self)

@@ -35,7 +35,8 @@ RUN_FLAGS = {"rate_hz": ("rate", "--rate"), "duration_s": ("duration", "--durati
              "moving_ds_m": ("damper_ds", "--damper-ds"), "moving_xi_m_s": ("damper_xi", "--damper-xi"),
              "arms_in_field": ("arms_in_field", "--arms-in-field"),
              "static_in_field": ("static_in_field", "--static-in-field"),
-             "static_k_f_n": ("static_kf", "--static-kf")}
+             "static_k_f_n": ("static_kf", "--static-kf"), "joint_push_n_m": ("joint_push", "--joint-push"),
+             "joint_push_band_rad": ("joint_push_band", "--joint-push-band")}
 
 
 def _profile_default(name: str) -> str:
@@ -86,6 +87,11 @@ def add_parser(sub) -> None:
     pr.add_argument("--static-kf", type=float, default=None, metavar="N",
                     help="Kf of eq (12) for the static obstacles [N], the moving ones keeping the field's Kf "
                          f"(0: that Kf for all; {_profile_default('static_k_f_n')})")
+    pr.add_argument("--joint-push", type=float, default=None, metavar="NM",
+                    help="push a joint near a position limit away from it, in the end effector's null space, "
+                         f"with up to NM [N m] at the limit (0: none; {_profile_default('joint_push_n_m')})")
+    pr.add_argument("--joint-push-band", type=float, default=None, metavar="RAD",
+                    help="where the joint push acts, from each limit [rad] (default 0.3)")
     pr.add_argument("--rate", type=float, default=None, help="control rate [Hz] (default 250)")
     pr.add_argument("--duration", type=float, default=None, help="simulated time [s] (default 10)")
     pr.add_argument("--predict", type=float, default=None, metavar="S",

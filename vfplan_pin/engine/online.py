@@ -121,6 +121,8 @@ class OnlineStepper:
         period_s: The control period T [s].
         velocity_limit, acceleration_limit: Per joint [rad/s], [rad/s^2] (the braking rule).
         velocity_margin: The fraction of the velocity limit ``qd*`` may use (the filter's headroom).
+        joint_push_n_m: The joint-limit push at the limit [N m] (:func:`joint_push`; 0: none, the paper).
+        joint_push_band_rad: Where it acts, from each limit [rad].
 
     Raises:
         ConfigError: a period or limit that is not finite and > 0, a margin outside (0, 1], a
@@ -128,8 +130,12 @@ class OnlineStepper:
     """
 
     def __init__(self, engine: Engine, start: np.ndarray, targets: Sequence[Target], period_s: float,
-                 velocity_limit: np.ndarray, acceleration_limit: np.ndarray, velocity_margin: float = 0.95):
+                 velocity_limit: np.ndarray, acceleration_limit: np.ndarray, velocity_margin: float = 0.95, *,
+                 joint_push_n_m: float = 0.0, joint_push_band_rad: float = 0.3):
         key, n = "OnlineStepper", engine.robot.nq
+        self.joint_push_n_m = number(joint_push_n_m, f"{key}.joint_push_n_m", "a torque >= 0 [N m]", low=0.0)
+        self.joint_push_band_rad = number(joint_push_band_rad, f"{key}.joint_push_band_rad", "a band > 0 [rad]",
+                                          low=0.0, low_open=True)
         self.period = number(period_s, f"{key}.period_s", "a finite period > 0 [s]", low=0.0, low_open=True)
         margin = number(velocity_margin, f"{key}.velocity_margin", "a fraction in (0, 1]", low=0.0, high=1.0,
                         low_open=True)
@@ -149,6 +155,7 @@ class OnlineStepper:
         self._lower = np.ascontiguousarray(self.robot.lower, dtype=float)
         self._upper = np.ascontiguousarray(self.robot.upper, dtype=float)
         self.dyn = engine.dynamics(start)
+        self._push_weight = np.ones(n)  # the push's projection: unweighted (see joint_push)
         self.reference = TargetSequence(targets, None, self.dyn.stiffness.copy(), self.dyn.inertia.copy())
         self.final_goal = np.asarray(targets[-1].position, float)
         self.reached = False
@@ -211,7 +218,12 @@ class OnlineStepper:
         t2 = clock()
         dist = (prox.seconds - d0) if prox is not None else 0.0
         v = qd * (self.period / self.dyn.dt)  # the arm's velocity, in eq (15)'s pseudo-time
-        q1, _ = self.dyn._step(q, v, step.tau)
+        tau = step.tau
+        if self.joint_push_n_m > 0.0:
+            joint_push(np.ascontiguousarray(q), self._lower, self._upper, self.joint_push_band_rad,
+                       self.joint_push_n_m, state.J, eng.kinematics.support, self.robot.ee_joint, state.ee,
+                       self._push_weight, tau)
+        q1, _ = self.dyn._step(q, v, tau)
         qd_des = np.empty(self._n)
         _command(np.ascontiguousarray(q), q1, self.period, self.vlim, self._lower, self._upper, self.alim, qd_des)
         t3 = clock()
@@ -250,3 +262,65 @@ def _command(q, q1, period, vlim, lower, upper, alim, out):
         if x > cap:
             x = cap
         out[i] = x
+
+
+@njit(warm="(f8[::1], f8[::1], f8[::1], f8, f8, f8[::1, :], i1[:, ::1], i8, f8[::1], f8[::1], f8[::1])")
+def joint_push(q, lower, upper, band, k, J, support, ee_joint, ee, w, tau):
+    """Add to ``tau`` [N m] a push of the joints near their position limits, in the end effector's null space.
+
+    The push: ``t0_i = k (band - d_i) / band`` [N m] away from a limit ``d_i < band`` [rad] from
+    joint i (both sides when the range is narrower than two bands), 0 elsewhere.  Projected into the
+    null space of the end effector's position Jacobian ``J_p`` (3, nv) under the weight
+    ``W = diag(w)``::
+
+        tau += t0 - J_p^T (J_p W J_p^T + eps I)^{-1} J_p W t0,     so  J_p W (tau_added) = 0 (up to eps)
+
+    (the joint-range criterion of Liegeois 1977, as a torque projected as in Khatib 1987).  With
+    ``W`` eq (15)'s inverse inertia the projection is dynamically consistent (the end effector feels
+    nothing of the push to first order); the stepper passes ``w = 1`` (the plain pseudo-inverse, so
+    the end effector feels a little of it), which freed 4 of 6 pinned Panda runs against 3 with the
+    inertia weight (README, "Moving obstacles").  ``J`` is the world-frame joint Jacobian (6, nv),
+    ``support`` the bodies' support matrix, ``ee`` the end effector's world position [m] carried by
+    joint ``ee_joint``.
+    """
+    n = q.shape[0]
+    t0 = np.zeros(n)
+    any_push = False
+    for i in range(n):
+        dlo = q[i] - lower[i]
+        dhi = upper[i] - q[i]
+        if dlo < band:
+            t0[i] += k * (band - dlo) / band
+            any_push = True
+        if dhi < band:
+            t0[i] -= k * (band - dhi) / band
+            any_push = True
+    if not any_push:
+        return
+    Jp = np.zeros((3, n))
+    px, py, pz = ee[0], ee[1], ee[2]
+    for i in range(n):
+        if support[ee_joint, i] == 0:
+            continue
+        wx, wy, wz = J[3, i], J[4, i], J[5, i]
+        Jp[0, i] = J[0, i] + wy * pz - wz * py
+        Jp[1, i] = J[1, i] + wz * px - wx * pz
+        Jp[2, i] = J[2, i] + wx * py - wy * px
+    A = np.zeros((3, 3))
+    b = np.zeros(3)
+    for r in range(3):
+        for c in range(3):
+            s = 0.0
+            for i in range(n):
+                s += Jp[r, i] * w[i] * Jp[c, i]
+            A[r, c] = s
+        s = 0.0
+        for i in range(n):
+            s += Jp[r, i] * w[i] * t0[i]
+        b[r] = s
+    eps = 1e-9 * (A[0, 0] + A[1, 1] + A[2, 2]) + 1e-12
+    for r in range(3):
+        A[r, r] += eps
+    y = np.linalg.solve(A, b)
+    for i in range(n):
+        tau[i] += t0[i] - (Jp[0, i] * y[0] + Jp[1, i] * y[1] + Jp[2, i] * y[2])

@@ -144,7 +144,8 @@ class ArmLoop:
         self.prox = fieldf.proximity
         lim = self.limits
         self.stepper = OnlineStepper(engine, self.start, self.targets, self.period, np.asarray(lim.velocity),
-                                     np.asarray(lim.acceleration))
+                                     np.asarray(lim.acceleration), joint_push_n_m=self.opt.joint_push_n_m,
+                                     joint_push_band_rad=self.opt.joint_push_band_rad)
         self.filt = OnlineFilter(lim, self.period, self.start, synchronization=self.synchronization)
         self.moved_others = list(range(n_shared, len(obs)))
 
@@ -425,7 +426,8 @@ def warm_up(stepper: OnlineStepper, filt: OnlineFilter, guard: HaltGuard | None,
         scene.update(0.0)
     stepper.warm_up(start)
     spare = OnlineStepper(stepper.engine, start, targets, period, np.asarray(limits.velocity),
-                          np.asarray(limits.acceleration))
+                          np.asarray(limits.acceleration), joint_push_n_m=stepper.joint_push_n_m,
+                          joint_push_band_rad=stepper.joint_push_band_rad)
     zero = np.zeros(len(start))
     qd = spare.step(0, start, zero)
     if guard is not None:
