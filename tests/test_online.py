@@ -370,9 +370,9 @@ def test_the_joint_push_leaves_the_end_effector_alone_and_pushes_off_the_limits(
         tau = push(w)
         assert np.linalg.norm(tau) > 10.0
         assert np.linalg.norm(Jp @ (w * tau)) <= 1e-6 * np.linalg.norm(w * tau)
-        t0 = np.zeros(r.nq)
         d_lo, d_hi = q - r.lower, r.upper - q
-        t0 += np.where(d_lo < 0.3, 100.0 * (0.3 - d_lo) / 0.3, 0.0) - np.where(d_hi < 0.3, 100.0 * (0.3 - d_hi) / 0.3, 0.0)
+        t0 = (np.where(d_lo < 0.3, 100.0 * (0.3 - d_lo) / 0.3, 0.0)
+              - np.where(d_hi < 0.3, 100.0 * (0.3 - d_hi) / 0.3, 0.0))
         assert float(t0 @ (w * tau)) > 0.0  # a projection of the push keeps part of it, never the opposite
     tau = push(np.ones(r.nq))
     assert tau[3] < 0.0  # joint 4 is 0.02 rad below its upper limit: pushed down
