@@ -4,17 +4,18 @@ Run from the repository root, on the folders that ``vfplan bench mbm`` wrote::
 
     .venv/bin/python benchmarks/mbm_table.py benchmarks/results/mbm_full_panda benchmarks/results/mbm_full_ur5
 
-It reads each folder's ``results.json`` (nothing is measured again) and prints one markdown table per
-robot: a row per family (then all families), a column per method with ``solved/valid, median, p95``
-over the successful runs, as the bench itself computes them.
+It reads each folder's ``results.json`` (or its gzipped copy, ``results.json.gz``; nothing is measured
+again) and prints one markdown table per robot: a row per family (then all families), a column per method
+with ``solved/valid, median, p95`` over the successful runs, as the bench itself computes them.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
+
+from vfplan_pin.bench.mbm.report import read_results, results_file
 
 
 def _ms(x) -> str:
@@ -46,11 +47,11 @@ def main(argv=None) -> int:
     ap.add_argument("folders", nargs="+", type=Path, help="bench output folders (with results.json)")
     args = ap.parse_args(argv)
     for folder in args.folders:
-        f = folder / "results.json"
+        f = results_file(folder)
         if not f.is_file():
             print(f"mbm_table: {f}: no results.json (is the run finished?)", file=sys.stderr)
             return 2
-        s = json.loads(f.read_text(encoding="utf-8"))
+        s = read_results(f)
         wall = s.get("wall_time_s")
         print(f"{s['robot']}: {s['valid_problems']} valid of {s['problems']} problems; "
               f"each cell: solved/valid, median, p95 (successful runs); wall time "

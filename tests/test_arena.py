@@ -41,6 +41,20 @@ def test_arena_png_from_results_json(tmp_path, capsys):
     assert "panda: 3 problems, ur5: 3 problems" in capsys.readouterr().out
 
 
+def test_an_archived_gzipped_results_json_is_read_as_the_plain_one(tmp_path):
+    import gzip
+
+    from vfplan_pin.bench.arena import load_results
+
+    data = {"robot": "panda", "records": RECORDS}
+    (tmp_path / "plain").mkdir()
+    (tmp_path / "plain" / "results.json").write_text(json.dumps(data))
+    (tmp_path / "packed").mkdir()
+    (tmp_path / "packed" / "results.json.gz").write_bytes(gzip.compress(json.dumps(data).encode()))
+    assert load_results([tmp_path / "packed"]) == load_results([tmp_path / "plain"])
+    assert len(load_results([tmp_path / "packed" / "results.json.gz"])["panda"]) == 3
+
+
 def test_arena_bad_input_exit_2_nothing_written(tmp_path, capsys):
     assert main(["bench", "arena", str(tmp_path / "none"), "--out", str(tmp_path / "a.png")]) == 2
     assert "RESULTS_DIR: a `vfplan bench mbm` folder" in capsys.readouterr().err

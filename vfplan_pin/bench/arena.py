@@ -18,12 +18,12 @@ Several folders of one robot (e.g. a Panda run split by families) are pooled.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 
+from vfplan_pin.bench.mbm.report import read_results
 from vfplan_pin.errors import InputError
 from vfplan_pin.io.result_dir import atomic_write_text, check_out_file, out_path_arg
 
@@ -31,12 +31,13 @@ __all__ = ["load_results", "solved_curves", "arena_png", "add_parser", "run"]
 
 
 def load_results(dirs: list[Path]) -> dict[str, list[dict]]:
-    """``{robot: [valid problem records, ...]}`` of ``vfplan bench mbm`` folders (or ``results.json`` files)."""
+    """``{robot: [valid problem records, ...]}`` of ``vfplan bench mbm`` folders (or ``results.json`` files;
+    ``results.json.gz`` is read too: :func:`~vfplan_pin.bench.mbm.report.read_results`).
+    """
     by_robot: dict[str, list[dict]] = {}
     for d in dirs:
-        f = d / "results.json" if d.is_dir() else d
         try:
-            res = json.loads(f.read_text(encoding="utf-8"))
+            res = read_results(d)
             robot, records = res["robot"], res["records"]
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise InputError("<command line>", "RESULTS_DIR", "a `vfplan bench mbm` folder with its results.json "

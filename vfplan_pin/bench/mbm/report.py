@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import gzip
 import io
 import json
 import math
@@ -17,7 +18,8 @@ import numpy as np
 from vfplan_pin.bench.mbm.settings import CRASHED, GOAL_TOLERANCE, RESOLUTION, BenchSettings
 from vfplan_pin.engine.result import Status
 
-__all__ = ["summarize", "markdown_table", "ompl_log_text", "log_to_sqlite", "strip_timing", "fmt_time"]
+__all__ = ["summarize", "markdown_table", "ompl_log_text", "log_to_sqlite", "strip_timing", "fmt_time", "results_file",
+           "read_results"]
 
 #: OMPL's planner status enum (``ompl::base::PlannerStatus``), as its benchmark logs write it.
 _STATUS_ENUM = ["Unknown status", "Invalid start", "Invalid goal", "Unrecognized goal type", "Timeout",
@@ -446,3 +448,26 @@ def strip_timing(obj):
         return [strip_timing(v) for v in obj]
     return obj
 
+
+
+def results_file(path: Path) -> Path:
+    """The ``results.json`` of a bench folder, or its gzipped copy ``results.json.gz`` (archived runs).
+
+    ``path`` may be the file itself; a folder with neither gives its ``results.json`` (missing).
+    """
+    path = Path(path)
+    if not path.is_dir():
+        return path
+    plain, packed = path / "results.json", path / "results.json.gz"
+    return packed if not plain.is_file() and packed.is_file() else plain
+
+
+def read_results(path: Path) -> dict:
+    """The ``results.json`` content of a bench folder or file (:func:`results_file`; ``.gz`` read as gzip).
+
+    Raises:
+        OSError, ValueError: the file is missing, unreadable or not JSON (the callers' one line).
+    """
+    f = results_file(path)
+    raw = gzip.decompress(f.read_bytes()) if f.suffix == ".gz" else f.read_bytes()
+    return json.loads(raw.decode("utf-8"))
