@@ -31,8 +31,9 @@ __all__ = ["load_results", "solved_curves", "arena_png", "add_parser", "run"]
 
 
 def load_results(dirs: list[Path]) -> dict[str, list[dict]]:
-    """``{robot: [valid problem records, ...]}`` of ``vfplan bench mbm`` folders (or ``results.json`` files;
-    ``results.json.gz`` is read too: :func:`~vfplan_pin.bench.mbm.report.read_results`).
+    """``{robot: [valid problem records, ...]}`` of ``vfplan bench mbm`` folders or ``results.json`` files.
+
+    An archived ``results.json.gz`` is read too (:func:`~vfplan_pin.bench.mbm.report.read_results`).
     """
     by_robot: dict[str, list[dict]] = {}
     for d in dirs:
