@@ -319,7 +319,7 @@ class TimingOptions:
 STATIC_IN_FIELD = True
 #: The ``online`` profile's joint-limit push at the limit [N m] (``OnlineOptions.joint_push_n_m``): on the random
 #: moving-obstacle problems the Panda ended 5 of its 17 failures with joints pinned at their limits (README).
-JOINT_PUSH_N_M = 100.0
+JOINT_PUSH_N_M = 200.0
 #: The online run's profiles (``OnlineOptions.profile``, ``vfplan run --profile``): each gives the value of
 #: every profile field of :class:`OnlineOptions` left unset (``None``) and of every planner constant a
 #: scenario's ``planner:`` block does not set (:func:`profile_planner`; dotted paths of
