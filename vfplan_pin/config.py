@@ -318,8 +318,9 @@ class TimingOptions:
 #: crossings in RUN15 but left dynamic_ur5_swing 572 mm short, the arm folded back along the bench).
 STATIC_IN_FIELD = True
 #: The ``online`` profile's joint-limit push at the limit [N m] (``OnlineOptions.joint_push_n_m``): on the random
-#: moving-obstacle problems the Panda ended 5 of its 17 failures with joints pinned at their limits (README).
-JOINT_PUSH_N_M = 200.0
+#: moving-obstacle problems the Panda had ended 5 of its 17 failures with joints pinned at their limits; 100 N m
+#: freed 4 of them (RUN20: 37/50), 200 N m 3 (RUN21: 36/50; README, "Moving obstacles").
+JOINT_PUSH_N_M = 100.0
 #: The online run's profiles (``OnlineOptions.profile``, ``vfplan run --profile``): each gives the value of
 #: every profile field of :class:`OnlineOptions` left unset (``None``) and of every planner constant a
 #: scenario's ``planner:`` block does not set (:func:`profile_planner`; dotted paths of
