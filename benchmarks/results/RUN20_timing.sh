@@ -11,3 +11,6 @@ done > $OUT/run_scenes.txt 2>&1
 # 2. Cycle times against NEO in one run: the first 4 ready-crossing problems per robot, 10 s each.
 flock /tmp/vfplan-bench.lock .venv/bin/python -m benchmarks dynamic --families ready-crossing --robots ur5,panda \
     --problems 4 --methods vf-safe,neo,vf-paper --duration 10 --out $OUT/timing > $OUT/timing_log.txt 2>&1
+# 3. Step 2 again, a second quiet sample of the same commit (p99s move between quiet runs): timing_2/.
+flock /tmp/vfplan-bench.lock .venv/bin/python -m benchmarks dynamic --families ready-crossing --robots ur5,panda \
+    --problems 4 --methods vf-safe,neo,vf-paper --duration 10 --out $OUT/timing_2 > $OUT/timing_2_log.txt 2>&1
