@@ -48,6 +48,11 @@ CONFIGS: dict[str, dict] = {
     "safe-app-x05-xi2": {**_SA, "moving_xi_m_s": 2.0},
     "safe-app-x05-xi05": {**_SA, "moving_xi_m_s": 0.5},
     "vf-app-x05": {**_B, "er_mode": "approach", "extrapolate_s": 0.5},
+    # the joint push (stop 29), on top of the online profile (every other field the profile's, i.e. the defaults)
+    "online-push0": {"joint_push_n_m": 0.0},
+    "online-push100": {"joint_push_n_m": 100.0, "joint_push_band_rad": 0.3},
+    "online-push200": {"joint_push_n_m": 200.0, "joint_push_band_rad": 0.3},
+    "online-push100-b05": {"joint_push_n_m": 100.0, "joint_push_band_rad": 0.5},
 }
 FAMILIES = ("random", "ready-crossing")
 
@@ -115,6 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m benchmarks tune``: the configurations on the tuning problems; OUT/runs.jsonl, OUT/summary.md."""
     ap = argparse.ArgumentParser(prog="python -m benchmarks tune", description=main.__doc__)
     ap.add_argument("--robots", default="ur5,panda")
+    ap.add_argument("--families", default=",".join(FAMILIES), help="problem families (default both)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--problems", type=int, default=6, help="problems per robot and family (default 6)")
     ap.add_argument("--configs", default=",".join(CONFIGS))
@@ -135,7 +141,11 @@ def main(argv: list[str] | None = None) -> int:
     runs = args.out / "runs.jsonl"
     records = dyn.resume_records(runs, args.resume)
     done = {(r["family"], r["robot"], r["index"], r["config"], r.get("seed", args.seed)) for r in records}
-    for fam in FAMILIES:
+    families = [f for f in args.families.split(",") if f]
+    unknown = [f for f in families if f not in FAMILIES]
+    if unknown or not families:
+        ap.error(f"--families: some of {', '.join(FAMILIES)} (got {args.families!r})")
+    for fam in families:
         for rb in [r for r in args.robots.split(",") if r]:
             for dp in make_family(fam, rb, args.problems, args.seed):
                 for c in configs:
