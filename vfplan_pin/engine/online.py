@@ -9,7 +9,9 @@ Online, the arm is real and limited; each cycle:
    :class:`~vfplan_pin.model.scene_motion.MovingScene` it is the link's speed
    relative to each obstacle, see
    :meth:`~vfplan_pin.forces.ellipsoid_force.EllipsoidFieldForce.enable_relative_velocity`);
-2. F_att towards the current target, the 3D-F2 field, eq (24), tau (eqs (1)-(24));
+2. F_att towards the current target, the 3D-F2 field, eq (24), tau (eqs (1)-(24)); with a joint push
+   (``joint_push_n_m`` > 0, the ``online`` profile's), a torque off the joints' position limits in the
+   end effector's null space (:func:`joint_push`);
 3. one implicit step of eq (15) from (q, v) to q+, where v is the arm's
    measured velocity in eq (15)'s pseudo-time, ``qd T / dt`` (the virtual arm is
    re-anchored at the real one every cycle, so the forces always act on it);
