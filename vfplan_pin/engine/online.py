@@ -221,13 +221,14 @@ class OnlineStepper:
         dist = (prox.seconds - d0) if prox is not None else 0.0
         v = qd * (self.period / self.dyn.dt)  # the arm's velocity, in eq (15)'s pseudo-time
         tau = step.tau
+        qc = np.ascontiguousarray(q)
         if self.joint_push_n_m > 0.0:
-            joint_push(np.ascontiguousarray(q), self._lower, self._upper, self.joint_push_band_rad,
+            joint_push(qc, self._lower, self._upper, self.joint_push_band_rad,
                        self.joint_push_n_m, state.J, eng.kinematics.support, self.robot.ee_joint, state.ee,
                        self._push_weight, tau)
         q1, _ = self.dyn._step(q, v, tau)
         qd_des = np.empty(self._n)
-        _command(np.ascontiguousarray(q), q1, self.period, self.vlim, self._lower, self._upper, self.alim, qd_des)
+        _command(qc, q1, self.period, self.vlim, self._lower, self._upper, self.alim, qd_des)
         t3 = clock()
         c.kinematics = t1 - t0
         c.distances = dist

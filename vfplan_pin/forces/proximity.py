@@ -115,16 +115,19 @@ class ObstacleProximity:
         self._centre = np.ascontiguousarray(0.5 * (lo_a + hi_a))
         self._half = np.ascontiguousarray(0.5 * (hi_a - lo_a))
         self._part_obstacle = [oi for oi, _, _ in parts]
-        #: per obstacle: its rows in the part boxes (for :meth:`obstacles_moved`)
-        self._obstacle_rows: dict[int, list[int]] = {}
+        obstacle_rows: dict[int, list[int]] = {}  # per obstacle: its rows in the part boxes (consecutive)
         for r, oi in enumerate(self._part_obstacle):
-            self._obstacle_rows.setdefault(oi, []).append(r)
-        #: per moved obstacle: the views and arrays :meth:`obstacles_moved` refreshes (made on first use)
-        self._moved_plans: dict[int, tuple] = {}
+            obstacle_rows.setdefault(oi, []).append(r)
         self._part_tf = [tf for _, _, tf in parts]
         #: each obstacle's centre (where eq (13) looks from when P_ob lies on the link segment) [m]
         self.centres = np.array([np.mean([pl.translation for pl in ob.placements], axis=0) if ob.points is None
                                   else ob.points.mean(axis=0) for ob in self.obstacles]).reshape(-1, 3)
+        #: per obstacle with parts: what :meth:`obstacles_moved` refreshes, in place (views of its rows of the
+        #: part boxes and of its centre) and from what (its world boxes and placements)
+        self._moved_plans = {oi: (self._centre[rows[0]:rows[-1] + 1], self._half[rows[0]:rows[-1] + 1],
+                                  self.obstacles[oi].aabb_min, self.obstacles[oi].aabb_max,
+                                  self.obstacles[oi].placements, self.centres[oi])
+                             for oi, rows in obstacle_rows.items()}
         self.n_ell = n_ell = len(lengths)
         self.lengths = lengths
         # D_min as a Coal ellipsoid, major axis along local z: a = Kp L / 2, b = sqrt(a^2 - (L/2)^2)
@@ -165,14 +168,8 @@ class ObstacleProximity:
         plans = self._moved_plans
         for oi in indices:
             plan = plans.get(oi)
-            if plan is None:
-                rows = self._obstacle_rows.get(oi)
-                if rows is None:
-                    continue
-                ob = self.obstacles[oi]  # its rows are consecutive: one slice of the part boxes
-                sl = slice(rows[0], rows[-1] + 1)
-                plan = plans[oi] = (self._centre[sl], self._half[sl], ob.aabb_min, ob.aabb_max, ob.placements,
-                                    self.centres[oi])
+            if plan is None:  # no parts (skipped, or a point cloud)
+                continue
             centre, half, lo, hi, placements, c = plan
             np.add(lo, hi, out=centre)  # 0.5 (lo + hi) and 0.5 (hi - lo), in place
             centre *= 0.5

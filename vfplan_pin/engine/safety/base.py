@@ -139,8 +139,10 @@ def _bounds(qd, lo, hi):
     return e, s
 
 
-def geometry_levers(robot: Robot) -> np.ndarray:
+def geometry_levers(robot: Robot, reach: np.ndarray | None = None) -> np.ndarray:
     """Per collision geometry: a bound on its distance from any joint origin that moves it [m].
+
+    ``reach``: the robot's :func:`~vfplan_pin.model.collision.geometry_reach`, when the caller has it.
 
     The largest of its :func:`~vfplan_pin.model.collision.geometry_reach` over the joints (the
     chain of joint offsets from that joint down to the geometry's, plus the farthest reach of its
@@ -148,7 +150,7 @@ def geometry_levers(robot: Robot) -> np.ndarray:
     joint (the lever ``rho`` of the braking remainder).  (Until 2026-12-22 the box's offset from
     the geometry's origin was left out: 0.29 m instead of 0.50 m for the UR5's upper arm.)
     """
-    return geometry_reach(robot).max(axis=1, initial=0.0)
+    return (geometry_reach(robot) if reach is None else reach).max(axis=1, initial=0.0)
 
 
 def pair_levers(reach: np.ndarray, a: int, b: int | None = None) -> np.ndarray:

@@ -96,9 +96,9 @@ class _PairDamper:
 
     def __init__(self, params: DamperParams | Sequence[DamperParams], names: list[tuple[str, str]], nv: int,
                  body_a: Sequence[int], body_b: Sequence[int], rho: Sequence[float], ob: Sequence[int] | None = None,
-                 body_o: Sequence[int] | None = None, rho_o: Sequence[float] | None = None,
-                 part: Sequence[int] | None = None, moving: Sequence[bool] | None = None,
-                 lever: np.ndarray | None = None):
+                 *, lever: np.ndarray | Sequence[np.ndarray], body_o: Sequence[int] | None = None,
+                 rho_o: Sequence[float] | None = None, part: Sequence[int] | None = None,
+                 moving: Sequence[bool] | None = None):
         n = len(names)
         per_pair = [params] * n if isinstance(params, DamperParams) else list(params)
         self.params = per_pair[0] if per_pair else (params if isinstance(params, DamperParams) else DamperParams())
@@ -108,12 +108,8 @@ class _PairDamper:
         # its sides can have moved (rows.candidates); -inf: unknown, measure
         self._d_lb = np.full(n, -np.inf)
         self._t_last: float | None = None
-        # each pair's rate per joint velocity, bounded (base.pair_levers; default its rho for every joint)
-        self._lever = np.zeros((n, nv))
-        if lever is not None:
-            self._lever[:] = np.asarray(lever, float).reshape(n, nv)
-        else:
-            self._lever[:] = np.asarray(rho, float).reshape(n, 1)
+        # each pair's rate per joint velocity, bounded (base.pair_levers)
+        self._lever = np.array(lever, dtype=float).reshape(n, nv)
         self._rho_o = np.zeros(n)
         if rho_o is not None:
             self._rho_o[:] = rho_o
@@ -332,8 +328,8 @@ class ObstacleDamper(_PairDamper):
         moves = [twists is not None and self.obstacles[oi].spec.motion is not None for oi, _, _ in self._parts]
         self._moving = [part for part, mv in zip(self._parts, moves) if mv]
         self._moving_index = [k for k, mv in enumerate(moves) if mv]
-        levers = geometry_levers(robot)
         reach = geometry_reach(robot)
+        levers = geometry_levers(robot, reach)
         pg, pp, names, body, rho, ob_row, lever = [], [], [], [], [], [], []
         for k, g in enumerate(geoms):
             if int(g.parentJoint) <= 0:
@@ -367,7 +363,7 @@ class ObstacleDamper(_PairDamper):
         p_moving = moving_params or p_static
         super().__init__([p_moving if moves[q] else p_static for q in pp], names, robot.model.nv, body,
                          [-1] * len(names), rho, ob_row, part=[q if moves[q] else -1 for q in pp],
-                         moving=[moves[q] for q in pp], lever=np.array(lever).reshape(len(names), robot.model.nv))
+                         moving=[moves[q] for q in pp], lever=lever)
         self.moving_params = p_moving
         self._bound_pairs(pg, box_part=pp, n_boxes=len(self._parts))
         for pi, (oi, p, _) in enumerate(self._parts):  # the world boxes (a moving part's again each cycle)
@@ -450,8 +446,8 @@ class SelfDamper(_PairDamper):
         self._mesh_res = coal.DistanceResult()
         self._pi = np.array([i for i, _ in self._pairs], dtype=np.int64)
         self._pj = np.array([j for _, j in self._pairs], dtype=np.int64)
-        levers = geometry_levers(robot)
         reach = geometry_reach(robot)
+        levers = geometry_levers(robot, reach)
         joints = [int(g.parentJoint) for g in geoms]
         names = [(robot.geometry_link[i], robot.geometry_link[j]) for i, j in self._pairs]
         #: how many pairs were measured on their meshes, over the run
@@ -459,8 +455,7 @@ class SelfDamper(_PairDamper):
         super().__init__(params or DamperParams(di=0.05, ds=0.0, xi=0.5, max_margin=0.05), names, robot.model.nv,
                          [joints[i] for i, _ in self._pairs], [joints[j] for _, j in self._pairs],
                          [float(levers[i] + levers[j]) for i, j in self._pairs],
-                         lever=np.array([pair_levers(reach, i, j) for i, j in self._pairs]).reshape(
-                             len(self._pairs), robot.model.nv))
+                         lever=[pair_levers(reach, i, j) for i, j in self._pairs])
         self._bound_pairs([i for i, _ in self._pairs], [j for _, j in self._pairs])
 
     def compute_qp_inequalities(self, cycle: SafetyCycle, dt: float) -> Constraint:
@@ -534,7 +529,8 @@ class ArmDamper(_PairDamper):
         self.other = other
         mine = robot.collision_model.geometryObjects
         theirs = other.robot.collision_model.geometryObjects
-        levers = geometry_levers(robot)
+        reach = geometry_reach(robot)
+        levers = geometry_levers(robot, reach)
         levers_o = geometry_levers(other.robot)
         pa, pb, fun, names, body, body_o, rho, rho_o = [], [], [], [], [], [], [], []
         for i, gi in enumerate(mine):
@@ -555,10 +551,9 @@ class ArmDamper(_PairDamper):
         self._req = coal.DistanceRequest()
         self._req.enable_signed_distance = True
         self._res = coal.DistanceResult()
-        reach = geometry_reach(robot)
         super().__init__(params or DamperParams(), names, robot.model.nv, body, [-1] * len(names), rho,
                          body_o=body_o, rho_o=rho_o, moving=[True] * len(names),
-                         lever=reach[self._ga] if len(names) else np.zeros((0, robot.model.nv)))
+                         lever=reach[self._ga])
 
     def compute_qp_inequalities(self, cycle: SafetyCycle, dt: float) -> Constraint:
         """Velocity-damper rows against the other arm's links, whose witness points move at its ``J qd``."""
