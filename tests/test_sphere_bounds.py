@@ -145,7 +145,7 @@ def test_safety_params_still_build_without_spheres():
             "targets": [{"position": [0.4, 0.0, 0.3]}]}
     pb = build_problem(parse_scenario(spec, source="<test>"))
     lim = TimingLimits.for_robot(pb.robot)
-    rows = []
+    measured = []
     for spheres in (True, False):
         cyc = SafetyCycle(pb.robot, np.array(lim.velocity), np.array(lim.acceleration), np.array(lim.jerk), 0.004,
                           sphere_bounds=spheres)
@@ -155,5 +155,16 @@ def test_safety_params_still_build_without_spheres():
                                    jerk_limit=np.array(lim.jerk), period_s=0.004, params=SafetyParams(), cycle=cyc)
         q = np.array(STARTS["ur5"]) + np.array([0.0, 0.9, -0.5, 0.0, 0.0, 0.0])  # the upper arm near the post's side
         layer.update(q, np.full(6, 0.8), np.zeros(6), 0.0)
-        rows.append(layer.build())
-    assert np.array_equal(rows[0].G, rows[1].G) and np.array_equal(rows[0].h, rows[1].h)
+        c = layer.build()
+        dampers = [m for m in layer.members if isinstance(m, _PairDamper)]
+        pairs = {(m.name, int(m._which[r])): float(m._d[r]) for m in dampers for r in range(m._m)}
+        measured.append((c, pairs, sum(m.convex_queries for m in dampers)))
+    # with the spheres (the compiled kinematics) the convex pairs are measured by GJK (model/gjk.py), without
+    # them by Coal: the same pairs in reach, at the same distances to GJK's tolerance, and as many rows (a
+    # row's witness points, and so its G, may differ where the nearest features are parallel faces)
+    (c0, p0, n_convex), (c1, p1, n_coal_only) = measured
+    assert n_convex > 0 and n_coal_only == 0
+    assert p0.keys() == p1.keys() and len(p0) > 0
+    for k in p0:
+        assert abs(p0[k] - p1[k]) < 1e-6, k
+    assert c0.G.shape == c1.G.shape

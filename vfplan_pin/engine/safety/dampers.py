@@ -26,9 +26,14 @@ as NEO's does.  Three members:
 Collision geometry: the robot's convex hulls (as the exact checker's, whose
 distance bounds the mesh's from below); a self pair whose hulls touch is
 measured on its meshes.  Each member's pairs are those of its own
-``pinocchio.GeometryModel``, measured with ``pinocchio.computeDistance`` on the
-placements of the cycle's kinematics; nothing is allocated per cycle but the
-rows returned.
+``pinocchio.GeometryModel``.  The pairs the cycle's bounds leave to measure are
+measured in one compiled pass where both shapes are convex polytopes, boxes,
+spheres or capsules (:mod:`vfplan_pin.model.gjk`: GJK, warm-started from the
+pair's last cycle, on the arm's placements from the cycle's compiled
+kinematics); the others, and every pair whose shapes touch or overlap, with
+``pinocchio.computeDistance`` (Coal) on the placements of the cycle's
+kinematics, as before (``convex = False``: Coal for every pair).  Nothing is
+allocated per cycle but the rows returned.
 """
 
 from __future__ import annotations
@@ -44,6 +49,7 @@ from vfplan_pin.engine.safety import rows, sphere_bounds
 from vfplan_pin.engine.safety.base import Constraint, DamperParams, SafetyCycle, geometry_levers, pair_levers
 from vfplan_pin.engine.safety.rows import NORMAL_FROM_POINTS
 from vfplan_pin.errors import ConfigError
+from vfplan_pin.model import gjk
 from vfplan_pin.model.collision import geometry_reach
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.robot import Robot
@@ -93,6 +99,8 @@ class _PairDamper:
     soft = True
     #: measure every pair every cycle, no bound (the reference the filters are tested against)
     exhaustive = False
+    #: measure the pairs of convex shapes in one compiled pass (:mod:`vfplan_pin.model.gjk`), Coal the rest
+    convex = True
 
     def __init__(self, params: DamperParams | Sequence[DamperParams], names: list[tuple[str, str]], nv: int,
                  body_a: Sequence[int], body_b: Sequence[int], rho: Sequence[float], ob: Sequence[int] | None = None,
@@ -156,6 +164,7 @@ class _PairDamper:
         self._box_hi = np.zeros((1, 3))
         self._m = 0
         self._kept = 0
+        self._table: gjk.ShapeTable | None = None
         #: counters over the run: rows given; rows whose margin hit ``max_margin``; rows asking for more
         #: than the joints can do (relaxed, or left out when the joints cannot change them at all)
         self.rows = 0
@@ -164,6 +173,57 @@ class _PairDamper:
         #: pairs the temporal bound left to measure, and of those, the pairs the spheres proved out of reach
         self.candidates = 0
         self.sphere_cleared = 0
+        #: pairs measured by the compiled convex distance, and by Coal
+        self.convex_queries = 0
+        self.coal_queries = 0
+
+    def _convex_pairs(self, robot: Robot, shapes: list, shape_a: Sequence[int], shape_b: Sequence[int]) -> None:
+        """Let :mod:`~vfplan_pin.model.gjk` measure the pairs of convex shapes (``shapes``: the arm's first).
+
+        Pair p is shapes ``shape_a[p]`` (the arm's) and ``shape_b[p]``; a shape not the arm's is placed
+        by the caller in ``_R_world``, ``_t_world``.
+        """
+        geoms = robot.collision_model.geometryObjects
+        n_robot = len(geoms)
+        n = len(self._names)
+        cap = max(n, 1)
+        self._table = gjk.shape_table(shapes)
+        self._R_local = np.array([g.placement.rotation for g in geoms], float).reshape(n_robot, 3, 3)
+        self._t_local = np.array([g.placement.translation for g in geoms], float).reshape(n_robot, 3)
+        self._g_joint = np.array([int(g.parentJoint) for g in geoms], dtype=np.int64)
+        self._R_world = np.tile(np.eye(3), (len(shapes), 1, 1))
+        self._t_world = np.zeros((len(shapes), 3))
+        self._shape_a = np.asarray(shape_a, dtype=np.int64).reshape(n)
+        self._shape_b = np.asarray(shape_b, dtype=np.int64).reshape(n)
+        self._warm = np.zeros((cap, 3))
+        self._hint = np.full((cap, 2), -1, dtype=np.int64)
+        self._cd = np.zeros(cap)
+        self._cpa = np.zeros((cap, 3))
+        self._cpb = np.zeros((cap, 3))
+        self._cstatus = np.zeros(cap, dtype=np.int64)
+        self._coal_pairs = np.zeros(cap, dtype=np.int64)
+
+    def _measure_convex(self, cycle: SafetyCycle, n: int) -> tuple[int, int]:
+        """Measure the candidates ``_cand[:n]`` of convex shapes: ``(rows written, pairs left to Coal)``.
+
+        The pairs left to Coal are ``_coal_pairs[:k]``; without the compiled kinematics (no spheres for
+        this robot) or with :attr:`convex` off, every candidate is.
+        """
+        sb = cycle.spheres
+        T = self._table
+        if T is None or sb is None or not self.convex:
+            self._coal_pairs[:n] = self._cand[:n]
+            self.coal_queries += n
+            return 0, n
+        r = rows.convex_measure(self._cand, n, self._shape_a, self._shape_b, T.kind, T.vrange, T.size, T.radius,
+                                T.vertices, T.adjacency, T.neighbours, T.centre, self._R_local, self._t_local,
+                                self._g_joint, sb.joint_rotations, sb.joint_positions, self._R_world, self._t_world,
+                                self._warm, self._hint, self._cd, self._cpa, self._cpb, self._cstatus, self._d_lb,
+                                self._reach, self._d, self._which, self._pa, self._pb, self._coal_pairs)
+        m, k = divmod(int(r), n + 1)
+        self.convex_queries += n - k
+        self.coal_queries += k
+        return m, k
 
     def _bound_pairs(self, geom_a: Sequence[int], geom_b: Sequence[int] | None = None,
                      box_part: Sequence[int] | None = None, n_boxes: int = 0) -> None:
@@ -197,6 +257,9 @@ class _PairDamper:
             sphere_bounds.filter_candidates(self._cand, 0, self._geom_a, self._geom_b, self._box_part, sb.coarse,
                                             sb.children, sb.centres, sb.radii, self._box_lo, self._box_hi,
                                             self._reach, self._d_lb)
+        if self._table is not None:
+            self._measure_convex(cycle, 0)
+            self.coal_queries = 0
 
     def _candidates(self, cycle: SafetyCycle, other: SafetyCycle | None = None) -> int:
         """How many pairs need a distance this cycle (their indices in ``self._cand``)."""
@@ -373,6 +436,12 @@ class ObstacleDamper(_PairDamper):
         self._speed_now = np.zeros(max(len(self._parts), 1))
         if twists is not None:
             self._twists = twists
+        part_geometry = [gi for _, _, gi in self._parts]
+        self._convex_pairs(robot, [go.geometry for go in gm.geometryObjects], pg, [part_geometry[q] for q in pp])
+        for oi, p, gi in self._parts:  # the parts' world placements (a moving part's again each cycle)
+            pl = self.obstacles[oi].placements[p]
+            self._R_world[gi] = pl.rotation
+            self._t_world[gi] = pl.translation
 
     def compute_qp_inequalities(self, cycle: SafetyCycle, dt: float) -> Constraint:
         """Velocity-damper rows against the scene's obstacles (moving ones at their placement and twist now)."""
@@ -384,9 +453,13 @@ class ObstacleDamper(_PairDamper):
             obs = self.obstacles
             tw = self._twists
             lo, hi = self._box_lo, self._box_hi
+            Rw, tw_ = self._R_world, self._t_world
             for (oi, k, gi), pi in zip(self._moving, self._moving_index):  # moved in place by the scene
                 ob = obs[oi]
-                objs[gi].placement = ob.placements[k]
+                pl = ob.placements[k]
+                objs[gi].placement = pl
+                Rw[gi] = pl.rotation
+                tw_[gi] = pl.translation
                 lo[pi] = ob.aabb_min[k]
                 hi[pi] = ob.aabb_max[k]
                 t = tw[oi]
@@ -399,18 +472,19 @@ class ObstacleDamper(_PairDamper):
         n = self._candidates(cycle)
         if n == 0:
             return self._finish(cycle, 0)
-        pin.updateGeometryPlacements(cycle.model, cycle.data, gm, gd)
-        m = 0
-        reach = self._reach
-        compute = pin.computeDistance
-        d_lb = self._d_lb
-        for i in self._cand[:n].tolist():
-            res = compute(gm, gd, i)
-            d = res.min_distance
-            d_lb[i] = d
-            if d < reach[i]:
-                self._measure(m, i, res)
-                m += 1
+        m, k = self._measure_convex(cycle, n)
+        if k:  # the pairs left to Coal
+            pin.updateGeometryPlacements(cycle.model, cycle.data, gm, gd)
+            reach = self._reach
+            compute = pin.computeDistance
+            d_lb = self._d_lb
+            for i in self._coal_pairs[:k].tolist():
+                res = compute(gm, gd, i)
+                d = res.min_distance
+                d_lb[i] = d
+                if d < reach[i]:
+                    self._measure(m, i, res)
+                    m += 1
         return self._finish(cycle, m)
 
 
@@ -457,6 +531,8 @@ class SelfDamper(_PairDamper):
                          [float(levers[i] + levers[j]) for i, j in self._pairs],
                          lever=[pair_levers(reach, i, j) for i, j in self._pairs])
         self._bound_pairs([i for i, _ in self._pairs], [j for _, j in self._pairs])
+        self._convex_pairs(robot, [go.geometry for go in gm.geometryObjects], [i for i, _ in self._pairs],
+                           [j for _, j in self._pairs])
 
     def compute_qp_inequalities(self, cycle: SafetyCycle, dt: float) -> Constraint:
         """Velocity-damper rows between the arm's own links (the pairs near enough to matter this cycle)."""
@@ -465,14 +541,16 @@ class SelfDamper(_PairDamper):
         n = self._candidates(cycle)
         if n == 0:
             return self._finish(cycle, 0)
+        m, left = self._measure_convex(cycle, n)
+        if left == 0:
+            return self._finish(cycle, m)
         gm, gd = self.geometry_model, self.geometry_data
         pin.updateGeometryPlacements(cycle.model, cycle.data, gm, gd)
-        m = 0
         reach = self._reach
         compute = pin.computeDistance
         d_lb = self._d_lb
         has_mesh = self._has_mesh
-        for k in self._cand[:n].tolist():
+        for k in self._coal_pairs[:left].tolist():
             res = compute(gm, gd, k)
             d = res.min_distance
             mesh = d <= 0.0 and has_mesh[k]

@@ -61,6 +61,8 @@ class SphereBounds:
             geometry's coarse spheres, then the fine ones.
         coarse: (n_geometries, 2) each geometry's range of coarse spheres (empty: no bound).
         children: (n, 2) each coarse sphere's range of fine spheres.
+        joint_rotations, joint_positions: (njoints, 3, 3), (njoints, 3): every joint's world placement at
+            the last :meth:`update` (the compiled kinematics, equal to Pinocchio's ``oMi`` to 1e-12).
     """
 
     def __init__(self, robot: Robot, spheres: RobotSpheres | None = None):
@@ -110,6 +112,7 @@ class SphereBounds:
         nj = robot.model.njoints
         self._R = np.zeros((nj, 3, 3))
         self._p = np.zeros((nj, 3))
+        self.joint_rotations, self.joint_positions = self._R, self._p
 
     def update(self, q: np.ndarray) -> None:
         """Place every sphere at configuration ``q`` [rad] (one compiled pass)."""
