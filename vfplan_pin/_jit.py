@@ -19,6 +19,13 @@
   numba's own cache index (an entry for each declared signature, for this numba,
   this source file and this CPU), so an edited kernel or a new numba is noticed.
 
+numba recompiles a kernel when its own source file changes, but not when a kernel
+it calls, in another module, does: its cached machine code would keep the old
+callee.  So each cache folder holds a fingerprint of the sources of every module
+of the package that declares kernels (:data:`FINGERPRINT_FILE`); when it differs
+(an edit, an upgrade over an old cache), the cached kernels of this package in
+that folder are dropped and compiled afresh (``tests/test_jit_cache.py``).
+
 Where the cache lives is numba's choice, left to it: ``$NUMBA_CACHE_DIR`` when
 set, else ``__pycache__`` beside the source, else (a read-only install, e.g. a
 system site-packages) the user's cache folder (``~/.cache/numba``).  We do not
@@ -35,13 +42,16 @@ file named by ``$VFPLAN_PHASE_FILE``; nothing when it is unset.
 from __future__ import annotations
 
 import functools
+import hashlib
 import os
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
-__all__ = ["JIT", "COMPILE_ESTIMATE_S", "COMPILE_NOTICE", "Kernel", "njit", "warm_up", "kernels_cached",
+__all__ = ["JIT", "COMPILE_ESTIMATE_S", "COMPILE_NOTICE", "FINGERPRINT_FILE", "Kernel", "njit", "warm_up",
+           "kernels_cached", "sources_fingerprint",
            "set_notice", "phase", "PHASE_FILE_ENV"]
 
 JIT = os.environ.get("VFPLAN_JIT", "1") != "0"
@@ -53,6 +63,8 @@ COMPILE_ESTIMATE_S = 8
 GROUP_ESTIMATE_S = 35
 #: The line a cold ``vfplan`` run prints on stderr before it compiles.
 COMPILE_NOTICE = f"compiling the kernels once (about {COMPILE_ESTIMATE_S} s)"
+#: The file, in each of numba's cache folders of our kernels, holding the fingerprint of their sources.
+FINGERPRINT_FILE = "vfplan-kernels.sha256"
 #: The environment variable naming the phase file (see :func:`phase`).
 PHASE_FILE_ENV = "VFPLAN_PHASE_FILE"
 
@@ -137,6 +149,55 @@ def _materialize() -> None:
         module = sys.modules.get(k.py_func.__module__)
         if module is not None and getattr(module, k.py_func.__name__, None) is k:
             setattr(module, k.py_func.__name__, k.dispatcher)
+    _drop_stale_caches(pending)
+
+
+#: Per cache folder, whether its cached kernels were found stale in this process (then dropped as materialized).
+_folder_stale: dict[str, bool] = {}
+
+
+@functools.lru_cache(maxsize=1)
+def sources_fingerprint() -> str:
+    """SHA-256 of every module of the package that declares kernels (its path and its bytes), in path order."""
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for f in sorted(root.rglob("*.py")):
+        data = f.read_bytes()
+        if b"njit" in data:
+            h.update(str(f.relative_to(root)).encode())
+            h.update(data)
+    return h.hexdigest()
+
+
+def _drop_stale_caches(kernels: list[Kernel]) -> None:
+    """Drop the cached machine code of ``kernels`` in every cache folder whose fingerprint is not the sources'."""
+    try:
+        folders: dict[str, list[Path]] = {}
+        for k in kernels:
+            cf = k.dispatcher._cache._cache_file  # numba's private layout: nothing done if it moved
+            folders.setdefault(str(cf._cache_path), []).append(Path(cf._index_path))
+    except Exception:  # pragma: no cover - a numba whose cache internals moved
+        return
+    fp = sources_fingerprint()
+    for folder, indices in folders.items():
+        if folder not in _folder_stale:  # looked at once per process: a later batch of kernels is judged alike
+            marker = Path(folder) / FINGERPRINT_FILE
+            try:
+                _folder_stale[folder] = marker.read_text() != fp
+            except OSError:
+                _folder_stale[folder] = True
+            if _folder_stale[folder]:
+                try:
+                    Path(folder).mkdir(parents=True, exist_ok=True)
+                    marker.write_text(fp)
+                except OSError:  # a read-only folder: numba caches elsewhere, or not at all
+                    pass
+        if not _folder_stale[folder]:
+            continue
+        for index in indices:  # the index and its data files: <name>.nbi, <name>.<n>.nbc
+            for f in index.parent.glob(index.stem + ".*"):
+                if f.suffix in (".nbi", ".nbc"):
+                    f.unlink(missing_ok=True)
 
 
 def _argument_types(sig: str) -> tuple:
