@@ -301,6 +301,11 @@ def test_arm_damper_sees_the_other_arm_move():
     eps = 1e-6
     fd = (dist(qb + eps * qdb) - dist(qb - eps * qdb)) / (2 * eps)
     assert -rep.vb_n[k] == pytest.approx(fd, abs=1e-4)
+    # the pairs were measured by the compiled GJK (both arms' shapes convex), at Coal's distances
+    assert damper.convex_queries > 0
+    exact = {(x, y): d for x, y, d in chk.pair_distances([qa, qb])}
+    for nm, d in zip(rep.names, rep.d, strict=True):
+        assert d == pytest.approx(exact[(f"ur5:{nm[0]}", nm[1])], abs=1e-6)
 
 
 # ---------------------------------------------------------------- the projection

@@ -632,6 +632,14 @@ class ArmDamper(_PairDamper):
         super().__init__(params or DamperParams(), names, robot.model.nv, body, [-1] * len(names), rho,
                          body_o=body_o, rho_o=rho_o, moving=[True] * len(names),
                          lever=reach[self._ga])
+        # the other arm's shapes after this arm's in the convex table, placed from its cycle's kinematics
+        ng = len(mine)
+        self._convex_pairs(robot, [g.geometry for g in mine] + [g.geometry for g in theirs], pa,
+                           [ng + j for j in pb])
+        self._theirs = np.arange(ng, ng + len(theirs), dtype=np.int64)
+        self._R_local_o = np.array([g.placement.rotation for g in theirs], float).reshape(len(theirs), 3, 3)
+        self._t_local_o = np.array([g.placement.translation for g in theirs], float).reshape(len(theirs), 3)
+        self._g_joint_o = np.array([int(g.parentJoint) for g in theirs], dtype=np.int64)
 
     def compute_qp_inequalities(self, cycle: SafetyCycle, dt: float) -> Constraint:
         """Velocity-damper rows against the other arm's links, whose witness points move at its ``J qd``."""
@@ -639,10 +647,19 @@ class ArmDamper(_PairDamper):
             return Constraint.empty(cycle.model.nv)
         o = self.other
         n = self._candidates(cycle, o)
-        m = 0
+        if n == 0:
+            return self._finish(cycle, 0, other=o)
+        if o.spheres is not None and cycle.spheres is not None and self.convex:
+            gjk.place_shapes(self._theirs, self._R_local_o, self._t_local_o, self._g_joint_o,
+                             o.spheres.joint_rotations, o.spheres.joint_positions, self._R_world, self._t_world)
+            m, left = self._measure_convex(cycle, n)
+        else:
+            self._coal_pairs[:n] = self._cand[:n]
+            m, left = 0, n
+            self.coal_queries += n
         res, req = self._res, self._req
         reach = self._reach
-        for k in self._cand[:n].tolist():
+        for k in self._coal_pairs[:left].tolist():
             i, j = int(self._ga[k]), int(self._gb[k])
             res.clear()
             d = float(self._functors[k](cycle.transform(i), o.transform(j), req, res))
