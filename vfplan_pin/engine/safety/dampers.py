@@ -453,13 +453,13 @@ class ObstacleDamper(_PairDamper):
             obs = self.obstacles
             tw = self._twists
             lo, hi = self._box_lo, self._box_hi
-            Rw, tw_ = self._R_world, self._t_world
+            R_world, t_world = self._R_world, self._t_world
             for (oi, k, gi), pi in zip(self._moving, self._moving_index):  # moved in place by the scene
                 ob = obs[oi]
                 pl = ob.placements[k]
                 objs[gi].placement = pl
-                Rw[gi] = pl.rotation
-                tw_[gi] = pl.translation
+                R_world[gi] = pl.rotation
+                t_world[gi] = pl.translation
                 lo[pi] = ob.aabb_min[k]
                 hi[pi] = ob.aabb_max[k]
                 t = tw[oi]
