@@ -49,7 +49,7 @@ def test_distances_and_witness_points_are_coals(robot_name):
     links = [g.geometry for g in load_robot(robot_name).collision_model.geometryObjects]
     scene = [coal.Box(0.1, 0.2, 0.05), coal.Sphere(0.07), coal.Capsule(0.05, 0.3), coal.Box(1.2, 1.2, 0.05)]
     shapes = links + scene
-    table = gjk.shape_table(shapes)
+    table = gjk.ShapeTable(shapes)
     assert np.all(table.kind != gjk.K_NONE)
     pairs = [(i, j) for i in range(len(links)) for j in range(i + 1, len(shapes))]
     dot = coal.Sphere(1e-12)
@@ -80,8 +80,8 @@ def test_warm_start_and_climbing_change_no_distance():
     rng = np.random.default_rng(3)
     links = [g.geometry for g in load_robot("ur5").collision_model.geometryObjects]
     shapes = links + [coal.Box(0.3, 0.1, 0.2)]
-    table = gjk.shape_table(shapes)
-    flat = gjk.shape_table(shapes)
+    table = gjk.ShapeTable(shapes)
+    flat = gjk.ShapeTable(shapes)
     flat.adjacency = np.zeros_like(flat.adjacency)  # no graph: every vertex tried
     pairs = [(i, len(links)) for i in range(len(links))] + [(0, 3), (1, 4), (2, 6)]
     n = len(pairs)
@@ -103,7 +103,7 @@ def test_other_shapes_and_overlaps_are_left_to_coal():
     rounded = coal.Box(0.1, 0.1, 0.1)
     rounded.setSweptSphereRadius(0.01)
     shapes = [coal.Box(0.1, 0.1, 0.1), coal.Cylinder(0.05, 0.2), rounded, coal.Box(0.1, 0.1, 0.1)]
-    table = gjk.shape_table(shapes)
+    table = gjk.ShapeTable(shapes)
     assert list(table.kind) == [gjk.K_BOX, gjk.K_NONE, gjk.K_NONE, gjk.K_BOX]
     R = np.tile(np.eye(3), (4, 1, 1))
     t = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.05, 0.0, 0.0]])

@@ -36,7 +36,7 @@ import numpy as np
 
 from vfplan_pin._jit import njit
 
-__all__ = ["ShapeTable", "shape_table", "pair_distances", "place_shapes", "K_NONE", "K_POLYTOPE", "K_BOX",
+__all__ = ["ShapeTable", "pair_distances", "place_shapes", "K_NONE", "K_POLYTOPE", "K_BOX",
            "K_POINT", "K_SEGMENT", "OK", "COAL", "GAP_M", "TOUCH_M", "MAX_ITERATIONS"]
 
 #: Shape kinds: left to Coal, a convex polytope (its vertices), a box (half sides), a point (a sphere's
@@ -53,7 +53,7 @@ MAX_ITERATIONS = 64
 
 
 class ShapeTable:
-    """The shapes of a set of geometries, as the compiled kernels read them.
+    """The shapes of Coal geometries ``shapes`` as the compiled kernels read them (Box, Sphere, Capsule, Convex).
 
     Attributes:
         kind: (n,) :data:`K_POLYTOPE`, :data:`K_BOX`, :data:`K_POINT`, :data:`K_SEGMENT` or :data:`K_NONE`.
@@ -109,11 +109,6 @@ class ShapeTable:
         self.vertices = np.vstack(verts) if verts else np.zeros((0, 3))
         self.adjacency = np.array(adj, dtype=np.int64)
         self.neighbours = np.array(nbs, dtype=np.int64)
-
-
-def shape_table(shapes: list) -> ShapeTable:
-    """The :class:`ShapeTable` of Coal geometries ``shapes`` (Box, Sphere, Capsule, Convex; others for Coal)."""
-    return ShapeTable(shapes)
 
 
 @njit(warm="(i8[::1], f8[:, :, ::1], f8[:, ::1], i8[::1], f8[:, :, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1])")

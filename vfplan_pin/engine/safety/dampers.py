@@ -187,7 +187,8 @@ class _PairDamper:
         n_robot = len(geoms)
         n = len(self._names)
         cap = max(n, 1)
-        self._table = gjk.shape_table(shapes)
+        self._table = gjk.ShapeTable(shapes)
+        self._robot_shapes = np.arange(n_robot, dtype=np.int64)
         self._R_local = np.array([g.placement.rotation for g in geoms], float).reshape(n_robot, 3, 3)
         self._t_local = np.array([g.placement.translation for g in geoms], float).reshape(n_robot, 3)
         self._g_joint = np.array([int(g.parentJoint) for g in geoms], dtype=np.int64)
@@ -203,24 +204,25 @@ class _PairDamper:
         self._cstatus = np.zeros(cap, dtype=np.int64)
         self._coal_pairs = np.zeros(cap, dtype=np.int64)
 
-    def _measure_convex(self, cycle: SafetyCycle, n: int) -> tuple[int, int]:
+    def _measure_convex(self, cycle: SafetyCycle, n: int, other_placed: bool = True) -> tuple[int, int]:
         """Measure the candidates ``_cand[:n]`` of convex shapes: ``(rows written, pairs left to Coal)``.
 
         The pairs left to Coal are ``_coal_pairs[:k]``; without the compiled kinematics (no spheres for
-        this robot) or with :attr:`convex` off, every candidate is.
+        this robot, or ``other_placed`` false: none for the other side's), or with :attr:`convex` off,
+        every candidate is.
         """
         sb = cycle.spheres
         T = self._table
-        if T is None or sb is None or not self.convex:
+        if T is None or sb is None or not other_placed or not self.convex:
             self._coal_pairs[:n] = self._cand[:n]
             self.coal_queries += n
             return 0, n
-        r = rows.convex_measure(self._cand, n, self._shape_a, self._shape_b, T.kind, T.vrange, T.size, T.radius,
-                                T.vertices, T.adjacency, T.neighbours, T.centre, self._R_local, self._t_local,
-                                self._g_joint, sb.joint_rotations, sb.joint_positions, self._R_world, self._t_world,
-                                self._warm, self._hint, self._cd, self._cpa, self._cpb, self._cstatus, self._d_lb,
-                                self._reach, self._d, self._which, self._pa, self._pb, self._coal_pairs)
-        m, k = divmod(int(r), n + 1)
+        m, k = rows.convex_measure(self._cand, n, self._shape_a, self._shape_b, T.kind, T.vrange, T.size, T.radius,
+                                   T.vertices, T.adjacency, T.neighbours, T.centre, self._robot_shapes,
+                                   self._R_local, self._t_local, self._g_joint, sb.joint_rotations,
+                                   sb.joint_positions, self._R_world, self._t_world, self._warm, self._hint,
+                                   self._cd, self._cpa, self._cpb, self._cstatus, self._d_lb, self._reach, self._d,
+                                   self._which, self._pa, self._pb, self._coal_pairs)
         self.convex_queries += n - k
         self.coal_queries += k
         return m, k
@@ -410,6 +412,7 @@ class ObstacleDamper(_PairDamper):
                 rho.append(float(levers[k]))
                 lever.append(pair_levers(reach, k))
                 ob_row.append(oi if moves[pi] else -1)
+        # the pairs' Coal geometry; a moving part is placed in it when a cycle asks Coal (else GJK's tables)
         self.geometry_model = gm
         self.geometry_data = _signed_model(gm)
         # each moving part's lever about its obstacle's twist centre [m] (rigid: the same at any time)
@@ -449,7 +452,6 @@ class ObstacleDamper(_PairDamper):
             return Constraint.empty(cycle.model.nv)
         gm, gd = self.geometry_model, self.geometry_data
         if self._moving:
-            objs = gm.geometryObjects
             obs = self.obstacles
             tw = self._twists
             lo, hi = self._box_lo, self._box_hi
@@ -457,7 +459,6 @@ class ObstacleDamper(_PairDamper):
             for (oi, k, gi), pi in zip(self._moving, self._moving_index):  # moved in place by the scene
                 ob = obs[oi]
                 pl = ob.placements[k]
-                objs[gi].placement = pl
                 R_world[gi] = pl.rotation
                 t_world[gi] = pl.translation
                 lo[pi] = ob.aabb_min[k]
@@ -473,7 +474,10 @@ class ObstacleDamper(_PairDamper):
         if n == 0:
             return self._finish(cycle, 0)
         m, k = self._measure_convex(cycle, n)
-        if k:  # the pairs left to Coal
+        if k:  # the pairs left to Coal, on the moving parts where they are now
+            objs = gm.geometryObjects
+            for oi, p, gi in self._moving:
+                objs[gi].placement = self.obstacles[oi].placements[p]
             pin.updateGeometryPlacements(cycle.model, cycle.data, gm, gd)
             reach = self._reach
             compute = pin.computeDistance
@@ -652,11 +656,7 @@ class ArmDamper(_PairDamper):
         if o.spheres is not None and cycle.spheres is not None and self.convex:
             gjk.place_shapes(self._theirs, self._R_local_o, self._t_local_o, self._g_joint_o,
                              o.spheres.joint_rotations, o.spheres.joint_positions, self._R_world, self._t_world)
-            m, left = self._measure_convex(cycle, n)
-        else:
-            self._coal_pairs[:n] = self._cand[:n]
-            m, left = 0, n
-            self.coal_queries += n
+        m, left = self._measure_convex(cycle, n, other_placed=o.spheres is not None)
         res, req = self._res, self._req
         reach = self._reach
         for k in self._coal_pairs[:left].tolist():

@@ -230,28 +230,21 @@ def damper_rows(J, support, m, which, d, pa, pb, nrm, pair_body_a, pair_body_b, 
 
 @njit
 def convex_measure(cand, n, shape_a, shape_b, kind, vrange, size, radius, vertices, adjacency, neighbours, centre,
-                   R_local, t_local, geometry_joint, R_joint, p_joint, R, t, warm, hint, gd, gpa, gpb, status,
-                   d_lb, reach, d, which, pa, pb, coal_pairs):
+                   robot_shapes, R_local, t_local, geometry_joint, R_joint, p_joint, R, t, warm, hint, gd, gpa, gpb,
+                   status, d_lb, reach, d, which, pa, pb, coal_pairs):
     """The candidate pairs ``cand[:n]`` whose shapes are convex, measured in one pass (:func:`gjk.pair_distances`).
 
-    The arm's shapes (the first ``len(geometry_joint)`` of the table) are placed first, from the
-    joints' world placements ``R_joint``, ``p_joint`` (the cycle's compiled kinematics) and their
-    own ``R_local``, ``t_local``, into ``R``, ``t`` (whose other rows, the obstacle parts', the caller
-    keeps).  Each pair measured here lowers nothing: its distance is its bound ``d_lb``, and when it
-    is within ``reach`` it becomes row ``m`` (``d``, ``which``, ``pa``, ``pb``), as Coal's would.
-    The pairs left to Coal are written to ``coal_pairs``.
+    The arm's shapes (rows ``robot_shapes`` of the table) are placed first
+    (:func:`gjk.place_shapes`, from the joints' world placements ``R_joint``, ``p_joint``: the cycle's
+    compiled kinematics) into ``R``, ``t``, whose other rows the caller keeps.  Each pair measured here
+    has its distance as its bound ``d_lb``, and when it is within ``reach`` it becomes row ``m``
+    (``d``, ``which``, ``pa``, ``pb``), as Coal's would.  The pairs left to Coal are written to
+    ``coal_pairs``.
 
     Returns:
-        ``m * (n + 1) + k``: ``m`` rows written, ``k`` pairs left to Coal.
+        ``(m, k)``: ``m`` rows written, ``k`` pairs left to Coal.
     """
-    for s in range(geometry_joint.shape[0]):
-        j = geometry_joint[s]
-        for r in range(3):
-            for c in range(3):
-                R[s, r, c] = (R_joint[j, r, 0] * R_local[s, 0, c] + R_joint[j, r, 1] * R_local[s, 1, c]
-                              + R_joint[j, r, 2] * R_local[s, 2, c])
-            t[s, r] = (R_joint[j, r, 0] * t_local[s, 0] + R_joint[j, r, 1] * t_local[s, 1]
-                       + R_joint[j, r, 2] * t_local[s, 2] + p_joint[j, r])
+    gjk.place_shapes(robot_shapes, R_local, t_local, geometry_joint, R_joint, p_joint, R, t)
     gjk.pair_distances(cand, n, shape_a, shape_b, kind, vrange, size, radius, vertices, adjacency, neighbours,
                        centre, R, t, warm, hint, gd, gpa, gpb, status)
     m = 0
@@ -270,4 +263,4 @@ def convex_measure(cand, n, shape_a, shape_b, kind, vrange, size, radius, vertic
                 pa[m, r] = gpa[c, r]
                 pb[m, r] = gpb[c, r]
             m += 1
-    return m * (n + 1) + k
+    return m, k
