@@ -156,28 +156,36 @@ def refine_band(engine: Engine, path: np.ndarray, *, iterations: int = 10, spaci
     done = 0
     # the boolean queries through the checker's sphere filter where it has one: the same answers, Coal
     # asked only what the spheres cannot prove (model/fast_validity.py)
-    check = existing_fast_validity(checker) or checker
+    fv = existing_fast_validity(checker)
     for _ in range(iterations):
         done += 1
         tau = np.zeros_like(band)
         close = np.zeros(len(band), dtype=bool)
-        for i in range(1, len(band) - 1):
-            # the field only where something is within NEAR_M (one boolean query); beyond, the springs alone
-            if check.in_collision(band[i], near, scene_only=True):
-                close[i] = True
-                state = kin._state(data, band[i], zero)  # band[i] is finite: the checked input, moved and clipped
-                state.er = er
-                tau[i] = assembly._step(state, None).tau
+        # the field only where something is within NEAR_M (a boolean query, all the band's inner
+        # configurations at once where the spheres serve); beyond, the springs alone
+        if fv is not None:
+            close[1:-1] = fv.in_collision_many(band[1:-1], near, scene_only=True)
+        else:
+            close[1:-1] = [checker.in_collision(x, near, scene_only=True) for x in band[1:-1]]
+        for i in np.flatnonzero(close):
+            state = kin._state(data, band[i], zero)  # band[i] is finite: the checked input, moved and clipped
+            state.er = er
+            tau[i] = assembly._step(state, None).tau
         lap = np.zeros_like(band)
         lap[1:-1] = band[:-2] - 2.0 * band[1:-1] + band[2:]
         move = contraction * lap + gain * tau
         np.clip(move, -step_rad, step_rad, out=move)
         move[fixed] = 0.0
         new = np.clip(band + move, lo, hi)
-        for i in range(1, len(band) - 1):  # a configuration never moves into a collision
-            # (one that had NEAR_M of clearance and moves less than that cannot: no check)
-            if (close[i] or checker.sweep_bound(band[i], new[i]) >= near) and check.in_collision(new[i]):
-                new[i] = band[i]
+        # a configuration never moves into a collision (one that had NEAR_M of clearance and moves less
+        # than that cannot: no check)
+        moved = close.copy()
+        moved[1:-1] |= checker.sweep_bounds(band[1:-1], new[1:-1]) >= near
+        ask = np.flatnonzero(moved)
+        if len(ask):
+            hit = (fv.in_collision_many(new[ask]) if fv is not None
+                   else np.array([checker.in_collision(x) for x in new[ask]], dtype=bool))
+            new[ask[hit]] = band[ask[hit]]
         largest = float(np.max(np.abs(new - band)))
         band = new
         if largest < 1e-4:

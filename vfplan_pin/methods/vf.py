@@ -31,6 +31,7 @@ from vfplan_pin.forces.arguments import real_array, vector
 from vfplan_pin.forces.assemble import StepForces
 from vfplan_pin.forces.ellipsoid_force import EllipsoidFieldForce
 from vfplan_pin.model.collision import CollisionChecker
+from vfplan_pin.model.fast_validity import fast_validity
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.robot import Robot
 
@@ -64,6 +65,9 @@ class VirtualForcePlanner:
         self.method = method or self.config.method
         self.checker = checker if checker is not None else CollisionChecker(robot, self.obstacles, allowed_contacts)
         self.engine = build_engine(robot, self.obstacles, self.config, allowed_contacts, self.checker, field=field)
+        # the in-loop test of every step asks the robot's fitted spheres first (fitted or read from their
+        # cache, and their kernels compiled, now: before any clock); Coal decides what they cannot prove
+        fast_validity(self.checker)
         self.field = self.engine.assembly.field
         self.attraction = self.engine.assembly.attraction
         self.data = robot.model.createData()

@@ -46,6 +46,7 @@ import pinocchio as pin
 
 from vfplan_pin._jit import njit
 from vfplan_pin.model.obstacles import Obstacle
+from vfplan_pin.model.sphere_kernels import VALID as _SPHERES_VALID
 from vfplan_pin.model.robot import Robot
 
 __all__ = ["Clearance", "CollisionChecker", "PathDistances", "geometry_reach", "joint_reach"]
@@ -122,6 +123,13 @@ def _sweep_bound(radii, qa, qb):
     for i in range(qa.shape[0]):
         s += radii[i] * abs(qb[i] - qa[i])
     return s
+
+
+@njit(warm="(f8[::1], f8[:, ::1], f8[:, ::1], f8[::1])")
+def _sweep_bounds(radii, qa, qb, out):
+    """:func:`_sweep_bound` of every row pair, into ``out`` (the same sums in the same order)."""
+    for k in range(qa.shape[0]):
+        out[k] = _sweep_bound(radii, qa[k], qb[k])
 
 
 @dataclass(frozen=True)
@@ -245,6 +253,10 @@ class CollisionChecker:
         #: bumped by :meth:`obstacles_moved` (filters that copy the obstacles' poses re-read them)
         self.scene_version = 0
         self._sweep: tuple[np.ndarray, object] | None = None
+        #: the proven sphere filter of this checker (a :class:`~vfplan_pin.model.fast_validity.FastValidity`,
+        #: set by :func:`~vfplan_pin.model.fast_validity.fast_validity`), which :meth:`segment_in_collision` asks
+        #: first; ``None``: Coal alone
+        self._fast_validity: Any = None
         #: per security margin: (geometry data, broad phase, callback) of the boolean queries
         self._margin_tools: dict[tuple[float, bool], tuple[pin.GeometryData, Any, Any]] = {}
         self.data = robot.model.createData()
@@ -435,6 +447,13 @@ class CollisionChecker:
         (one broad-phase call).  A piece whose inflated end touches something
         is tested exactly at its end and at configurations ``resolution`` [rad]
         apart (Euclidean, as OMPL's motion checks).
+
+        The bound holds for a self pair too: the relative motion of two links comes from the
+        joints between them, each counted once in ``B``.  With the robot's fitted spheres
+        (:attr:`_fast_validity`), a piece whose end has every outer sphere more than the piece's
+        own bound ``B / ceil(B / m)`` (at most ``m``) from everything it is checked against is
+        free without the broad phase (the spheres contain the geometry), and the exact tests
+        go through the same filter (the same answers as Coal's).
         """
         qa = np.asarray(qa, float)
         qb = np.asarray(qb, float)
@@ -444,18 +463,26 @@ class CollisionChecker:
             self._sweep = self._build_sweep()
         radii, bp_margin = self._sweep
         model, data = self.robot.model, self.data
+        fv = self._fast_validity
+        if fv is not None and not fv.supported:
+            fv = None
+        exact = self.in_collision if fv is None else fv.in_collision
         d = qb - qa
-        n_sub = max(1, int(math.ceil(_sweep_bound(radii, qa, qb) / self.SWEEP_MARGIN - 1e-12)))
+        bound = _sweep_bound(radii, qa, qb)
+        n_sub = max(1, int(math.ceil(bound / self.SWEEP_MARGIN - 1e-12)))
+        piece = bound / n_sub  # how far any point moves along one piece, relative to any other link too [m]
         sub = d / n_sub
         m = max(1, int(math.ceil(math.sqrt(float(sub @ sub)) / resolution - 1e-12)))
         for s in range(1, n_sub + 1):
             q_end = qb if s == n_sub else qa + s * sub
+            if fv is not None and fv.classify(q_end, piece) == _SPHERES_VALID:
+                continue  # the whole piece is free (proven by the outer spheres)
             if not pin.computeCollisions(model, data, bp_margin, q_end, True):
                 continue  # the whole piece is free
-            if self.in_collision(q_end):
+            if exact(q_end):
                 return True
             q0 = qa + (s - 1) * sub
-            if any(self.in_collision(q0 + (k / m) * sub) for k in range(1, m)):
+            if any(exact(q0 + (k / m) * sub) for k in range(1, m)):
                 return True
         return False
 
@@ -464,6 +491,16 @@ class CollisionChecker:
         if self._sweep is None:
             self._sweep = self._build_sweep()
         return float(_sweep_bound(self._sweep[0], np.asarray(qa, float), np.asarray(qb, float)))
+
+    def sweep_bounds(self, qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
+        """:meth:`sweep_bound` of every row pair of ``qa`` and ``qb`` (n, nq) [m], in one compiled call."""
+        if self._sweep is None:
+            self._sweep = self._build_sweep()
+        qa = np.ascontiguousarray(qa, dtype=float)
+        qb = np.ascontiguousarray(qb, dtype=float)
+        out = np.empty(len(qa))
+        _sweep_bounds(self._sweep[0], qa, qb, out)
+        return out
 
     def _build_sweep(self) -> tuple[np.ndarray, object]:
         model = self.robot.model

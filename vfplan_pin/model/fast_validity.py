@@ -362,16 +362,57 @@ class FastValidity:
         self.coal_states += 1
         return self.checker.in_collision(q, margin, scene_only)
 
-    def classify_many(self, Q, margin: float = 0.0, stop_at_invalid: bool = False) -> np.ndarray:
+    def classify_many(self, Q, margin: float = 0.0, stop_at_invalid: bool = False,
+                      scene_only: bool = False) -> np.ndarray:
         """The three-way answer of every row of ``Q`` (n, nq), in one compiled call (``UNDECIDED`` past a stop)."""
         Q = np.ascontiguousarray(Q, dtype=float)
         out = np.full(len(Q), sk.UNDECIDED, dtype=np.int64)
         if not self.supported or len(Q) == 0:
             return out
         self._refresh()
-        done = sk.classify_many(Q, float(margin), False, self._F, self._I, out, bool(stop_at_invalid))
+        done = sk.classify_many(Q, float(margin), bool(scene_only), self._F, self._I, out, bool(stop_at_invalid))
         self.states += int(done)
         return out
+
+    def in_collision_many(self, Q, margin: float = 0.0, scene_only: bool = False) -> np.ndarray:
+        """:meth:`in_collision` of every row of ``Q`` (n, nq), as a boolean array: one compiled call for all,
+        then the checker's Coal query for each row the spheres leave undecided (the same answers)."""
+        Q = np.ascontiguousarray(Q, dtype=float)
+        status = self.classify_many(Q, margin, scene_only=scene_only)
+        hit = status == sk.INVALID
+        for k in np.flatnonzero(status == sk.UNDECIDED):
+            self.coal_states += 1
+            hit[k] = self.checker.in_collision(Q[k], margin, scene_only)
+        return hit
+
+    def first_collision(self, Q, margin: float = 0.0, end: int | None = None) -> int:
+        """The first row of ``Q[:end]`` (n, nq) in collision at ``margin`` (the checker's answer), or ``end``.
+
+        The rows are classified in order by one compiled call up to the first one not proven free; a
+        proven collision ends the scan, an undecided row goes to the checker's Coal query and the scan goes
+        on after it: the same rows are asked of Coal, in the same order, as when every row is classified
+        first, and nothing after the first collision is looked at.
+        """
+        Q = np.ascontiguousarray(Q, dtype=float)
+        end = len(Q) if end is None else int(end)
+        if not self.supported:
+            return next((i for i in range(end) if self.checker.in_collision(Q[i], margin)), end)
+        self._refresh()
+        k = 0
+        while k < end:
+            r = int(sk.first_unproven(Q, k, end, float(margin), self._F, self._I))
+            if r < 0:
+                self.states += end - k
+                return end
+            i = r >> 1
+            self.states += i + 1 - k
+            if r & 1:
+                return i
+            self.coal_states += 1
+            if self.checker.in_collision(Q[i], margin):
+                return i
+            k = i + 1
+        return end
 
     def motion_valid(self, q1, q2, nd: int, margin: float = 0.0,
                      decide: Callable[[np.ndarray], bool] | None = None) -> bool:

@@ -222,6 +222,13 @@ def certify_path(checker: CollisionChecker, path, resolution: float = CHECK_RESO
         seg_of.extend([i] * n)
     dense = np.vstack(rows)
     ok = np.all((dense >= r.lower - 1e-9) & (dense <= r.upper + 1e-9), axis=1)
+    if fv is not None and stop_at_first:
+        # the states in order up to the first failure, no further: a configuration outside the limits fails
+        # at once, the ones before it are classified and, where undecided, asked of Coal, in order
+        out_of_limits = np.flatnonzero(~ok)
+        end = int(out_of_limits[0]) if len(out_of_limits) else len(dense)
+        first = fv.first_collision(dense, margin, end)
+        return [seg_of[first]] if first < len(dense) else []
     if fv is not None:
         # one compiled call; with stop_at_first the scan may end at the first proven collision (what
         # follows it is never looked at)

@@ -587,3 +587,19 @@ def classify_edge(q1, q2, nd, order, start, margin, F, Ib):
         if r != VALID:
             return 2 * k + (1 if r == INVALID else 0)
     return -1
+
+
+@njit(group="spheres", warm="(f8[:, ::1], i8, i8, f8, f8[::1], i8[::1])")
+def first_unproven(Q, start, end, margin, F, Ib):
+    """Scan rows ``start .. end - 1`` of ``Q`` (n, nq) in order: the first not proven free.
+
+    Returns ``-1`` when every one is ``VALID``, else ``2 i + 1`` when row i is ``INVALID`` and ``2 i`` when
+    it is ``UNDECIDED`` (the caller asks Coal about it and goes on from ``i + 1``): a path's states are
+    decided in order, up to its first collision, and no further.
+    """
+    U = _unpack(F, Ib)
+    for i in range(start, end):
+        r = _classify(Q[i], margin, False, U)
+        if r != VALID:
+            return 2 * i + (1 if r == INVALID else 0)
+    return -1
