@@ -46,8 +46,8 @@ import pinocchio as pin
 
 from vfplan_pin._jit import njit
 from vfplan_pin.model.obstacles import Obstacle
-from vfplan_pin.model.sphere_kernels import VALID as _SPHERES_VALID
 from vfplan_pin.model.robot import Robot
+from vfplan_pin.model.sphere_kernels import VALID as _SPHERES_VALID
 
 __all__ = ["Clearance", "CollisionChecker", "PathDistances", "geometry_reach", "joint_reach"]
 

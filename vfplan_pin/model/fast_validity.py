@@ -375,8 +375,10 @@ class FastValidity:
         return out
 
     def in_collision_many(self, Q, margin: float = 0.0, scene_only: bool = False) -> np.ndarray:
-        """:meth:`in_collision` of every row of ``Q`` (n, nq), as a boolean array: one compiled call for all,
-        then the checker's Coal query for each row the spheres leave undecided (the same answers)."""
+        """:meth:`in_collision` of every row of ``Q`` (n, nq), as a boolean array (the same answers).
+
+        One compiled call for all, then the checker's Coal query for each row the spheres leave undecided.
+        """
         Q = np.ascontiguousarray(Q, dtype=float)
         status = self.classify_many(Q, margin, scene_only=scene_only)
         hit = status == sk.INVALID
@@ -476,7 +478,7 @@ def fast_validity(checker: CollisionChecker) -> FastValidity:
     fv = getattr(checker, "_fast_validity", None)
     if fv is None:
         fv = FastValidity(checker)
-        checker._fast_validity = fv  # type: ignore[attr-defined]
+        checker._fast_validity = fv
     return fv
 
 
