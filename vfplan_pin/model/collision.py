@@ -467,15 +467,20 @@ class CollisionChecker:
         if fv is not None and not fv.supported:
             fv = None
         exact = self.in_collision if fv is None else fv.in_collision
-        d = qb - qa
         bound = _sweep_bound(radii, qa, qb)
         n_sub = max(1, int(math.ceil(bound / self.SWEEP_MARGIN - 1e-12)))
         piece = bound / n_sub  # how far any point moves along one piece, relative to any other link too [m]
+        first = 1
+        if fv is not None:  # the pieces before the first one whose end the outer spheres do not prove clear
+            first = fv.first_unproven_piece(qa, qb, n_sub, piece)
+            if first == 0:
+                return False
+        d = qb - qa
         sub = d / n_sub
         m = max(1, int(math.ceil(math.sqrt(float(sub @ sub)) / resolution - 1e-12)))
-        for s in range(1, n_sub + 1):
+        for s in range(first, n_sub + 1):
             q_end = qb if s == n_sub else qa + s * sub
-            if fv is not None and fv.classify(q_end, piece) == _SPHERES_VALID:
+            if fv is not None and s > first and fv.classify(q_end, piece) == _SPHERES_VALID:
                 continue  # the whole piece is free (proven by the outer spheres)
             if not pin.computeCollisions(model, data, bp_margin, q_end, True):
                 continue  # the whole piece is free

@@ -374,6 +374,16 @@ class FastValidity:
         self.states += int(done)
         return out
 
+    def first_unproven_piece(self, qa: np.ndarray, qb: np.ndarray, n_sub: int, piece: float) -> int:
+        """:func:`~vfplan_pin.model.sphere_kernels.first_unproven_piece`: the first piece of ``qa -> qb`` not proven free.
+
+        1-based; 0 when all ``n_sub`` are (one compiled call; ``qa``, ``qb`` float arrays of ``nq``).
+        """
+        self._refresh()
+        s = int(sk.first_unproven_piece(qa, qb, int(n_sub), float(piece), self._F, self._I))
+        self.states += n_sub if s == 0 else s
+        return s
+
     def in_collision_many(self, Q, margin: float = 0.0, scene_only: bool = False) -> np.ndarray:
         """:meth:`in_collision` of every row of ``Q`` (n, nq), as a boolean array (the same answers).
 

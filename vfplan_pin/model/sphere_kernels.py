@@ -603,3 +603,25 @@ def first_unproven(Q, start, end, margin, F, Ib):
         if r != VALID:
             return 2 * i + (1 if r == INVALID else 0)
     return -1
+
+
+@njit(group="spheres", warm="(f8[::1], f8[::1], i8, f8, f8[::1], i8[::1])")
+def first_unproven_piece(qa, qb, n_sub, piece, F, Ib):
+    """The first of the ``n_sub`` equal pieces of the motion ``qa -> qb`` whose end is not proven free (1-based).
+
+    A piece's end is ``qa + s ((qb - qa) / n_sub)`` (``qb`` for the last), classified at margin ``piece``
+    [m] (how far any point moves along a piece: its end clear by that much proves the whole piece free,
+    :meth:`~vfplan_pin.model.collision.CollisionChecker.segment_in_collision`).  Returns 0 when every
+    piece is proven free.
+    """
+    q = _fv(F, Ib, F_Q, qa.shape[0])
+    U = _unpack(F, Ib)
+    for s in range(1, n_sub + 1):
+        if s == n_sub:
+            q[:] = qb
+        else:
+            for c in range(qa.shape[0]):
+                q[c] = qa[c] + s * ((qb[c] - qa[c]) / n_sub)
+        if _classify(q, piece, False, U) != VALID:
+            return s
+    return 0
