@@ -375,9 +375,10 @@ class FastValidity:
         return out
 
     def first_unproven_piece(self, qa: np.ndarray, qb: np.ndarray, n_sub: int, piece: float) -> int:
-        """:func:`~vfplan_pin.model.sphere_kernels.first_unproven_piece`: the first piece of ``qa -> qb`` not proven free.
+        """The first of ``n_sub`` equal pieces of ``qa -> qb`` not proven free (1-based; 0: all are).
 
-        1-based; 0 when all ``n_sub`` are (one compiled call; ``qa``, ``qb`` float arrays of ``nq``).
+        One compiled call (:func:`~vfplan_pin.model.sphere_kernels.first_unproven_piece`); ``qa``, ``qb``:
+        float arrays of ``nq``.
         """
         self._refresh()
         s = int(sk.first_unproven_piece(qa, qb, int(n_sub), float(piece), self._F, self._I))
