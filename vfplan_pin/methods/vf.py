@@ -31,7 +31,6 @@ from vfplan_pin.forces.arguments import real_array, vector
 from vfplan_pin.forces.assemble import StepForces
 from vfplan_pin.forces.ellipsoid_force import EllipsoidFieldForce
 from vfplan_pin.model.collision import CollisionChecker
-from vfplan_pin.model.fast_validity import fast_validity
 from vfplan_pin.model.obstacles import Obstacle
 from vfplan_pin.model.robot import Robot
 
@@ -54,6 +53,11 @@ class VirtualForcePlanner:
         field: The repulsive field's class: the paper's ellipsoids (``vf``) by default,
             :class:`~vfplan_pin.forces.exact_field.ExactDistanceForce` for ``vf-exact``.
         method: The method's name, reported in results (default: ``config.method``).
+
+    The in-loop test of each step asks the checker's sphere filter first where the checker has one
+    (a hybrid planner's, or after :func:`~vfplan_pin.model.fast_validity.fast_validity` on it): the same
+    answers, the step test about 3x cheaper.  This planner does not fit the spheres itself: their kernels
+    take some 35 s to compile the first time on a machine, for a 10-15 % faster iteration.
     """
 
     def __init__(self, robot: Robot, obstacles: Sequence[Obstacle], config: PlannerConfig | None = None,
@@ -65,9 +69,6 @@ class VirtualForcePlanner:
         self.method = method or self.config.method
         self.checker = checker if checker is not None else CollisionChecker(robot, self.obstacles, allowed_contacts)
         self.engine = build_engine(robot, self.obstacles, self.config, allowed_contacts, self.checker, field=field)
-        # the in-loop test of every step asks the robot's fitted spheres first (fitted or read from their
-        # cache, and their kernels compiled, now: before any clock); Coal decides what they cannot prove
-        fast_validity(self.checker)
         self.field = self.engine.assembly.field
         self.attraction = self.engine.assembly.attraction
         self.data = robot.model.createData()

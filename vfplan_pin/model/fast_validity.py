@@ -36,6 +36,7 @@ import pinocchio as pin
 from vfplan_pin import _jit
 from vfplan_pin.model import sphere_kernels as sk
 from vfplan_pin.model.collision import CollisionChecker
+from vfplan_pin.model.hull_check import HullCheck
 from vfplan_pin.model.obstacles import POINTS_OCTREE_RESOLUTION
 from vfplan_pin.model.spheres import RobotSpheres, robot_spheres
 
@@ -151,6 +152,10 @@ class FastValidity:
         self.spheres = spheres if spheres is not None else robot_spheres(robot)
         self._build_geometry()
         self._build_pairs()
+        #: the exact tier, inside the same compiled pass: the pairs the spheres leave undecided measured on the
+        #: shapes themselves (:mod:`vfplan_pin.model.hull_check`)
+        self.hulls = HullCheck(checker, len(self._seg_pairs["self_pairs"]))
+        self._HF, self._HI = self.hulls.HF, self.hulls.HI
         self._version = -1
         self._nb = 0
         self._refresh()
@@ -317,6 +322,7 @@ class FastValidity:
         version = getattr(self.checker, "scene_version", 0)
         if version == self._version:
             return
+        self.hulls.refresh()
         self._version = version
         seg = {**self._seg_kin, **self._seg_geo, **self._seg_pairs, **self._parts()}
         nj, ns = self._nj, self._ns
@@ -350,7 +356,8 @@ class FastValidity:
             return sk.UNDECIDED
         self._refresh()
         self.states += 1
-        return int(sk.classify(np.asarray(q, float), float(margin), bool(scene_only), self._F, self._I))
+        return int(sk.classify(np.asarray(q, float), float(margin), bool(scene_only), self._F, self._I, self._HF,
+                               self._HI))
 
     def in_collision(self, q, margin: float = 0.0, scene_only: bool = False) -> bool:
         """The checker's :meth:`~vfplan_pin.model.collision.CollisionChecker.in_collision`, the same answer."""
@@ -359,6 +366,10 @@ class FastValidity:
             return False
         if r == sk.INVALID:
             return True
+        return self.exact_in_collision(q, margin, scene_only)
+
+    def exact_in_collision(self, q, margin: float = 0.0, scene_only: bool = False) -> bool:
+        """Coal's answer for a state the filter left undecided (counted in ``coal_states``)."""
         self.coal_states += 1
         return self.checker.in_collision(q, margin, scene_only)
 
@@ -370,7 +381,8 @@ class FastValidity:
         if not self.supported or len(Q) == 0:
             return out
         self._refresh()
-        done = sk.classify_many(Q, float(margin), bool(scene_only), self._F, self._I, out, bool(stop_at_invalid))
+        done = sk.classify_many(Q, float(margin), bool(scene_only), self._F, self._I, self._HF, self._HI, out,
+                               bool(stop_at_invalid))
         self.states += int(done)
         return out
 
@@ -381,7 +393,7 @@ class FastValidity:
         float arrays of ``nq``.
         """
         self._refresh()
-        s = int(sk.first_unproven_piece(qa, qb, int(n_sub), float(piece), self._F, self._I))
+        s = int(sk.first_unproven_piece(qa, qb, int(n_sub), float(piece), self._F, self._I, self._HF, self._HI))
         self.states += n_sub if s == 0 else s
         return s
 
@@ -394,8 +406,7 @@ class FastValidity:
         status = self.classify_many(Q, margin, scene_only=scene_only)
         hit = status == sk.INVALID
         for k in np.flatnonzero(status == sk.UNDECIDED):
-            self.coal_states += 1
-            hit[k] = self.checker.in_collision(Q[k], margin, scene_only)
+            hit[k] = self.exact_in_collision(Q[k], margin, scene_only)
         return hit
 
     def first_collision(self, Q, margin: float = 0.0, end: int | None = None) -> int:
@@ -413,7 +424,7 @@ class FastValidity:
         self._refresh()
         k = 0
         while k < end:
-            r = int(sk.first_unproven(Q, k, end, float(margin), self._F, self._I))
+            r = int(sk.first_unproven(Q, k, end, float(margin), self._F, self._I, self._HF, self._HI))
             if r < 0:
                 self.states += end - k
                 return end
@@ -421,8 +432,7 @@ class FastValidity:
             self.states += i + 1 - k
             if r & 1:
                 return i
-            self.coal_states += 1
-            if self.checker.in_collision(Q[i], margin):
+            if self.exact_in_collision(Q[i], margin):
                 return i
             k = i + 1
         return end
@@ -451,7 +461,7 @@ class FastValidity:
         self._refresh()
         k = 0
         while True:
-            r = int(sk.classify_edge(q1, q2, nd, order, k, float(margin), self._F, self._I))
+            r = int(sk.classify_edge(q1, q2, nd, order, k, float(margin), self._F, self._I, self._HF, self._HI))
             if r < 0:
                 self.states += nd - k
                 return True

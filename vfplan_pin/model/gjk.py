@@ -379,6 +379,24 @@ def _face_distance(sa, sb, kind, vrange, size, vertices, adjacency, neighbours, 
     return dist
 
 
+@njit(inline="always")
+def core_distance(a, b, kind, vrange, size, vertices, adjacency, neighbours, centre, R, t, warm, hint, p, wa, wb,
+                  W, A, B, lam, pa_, pb_, idx, mu, e, g, b3):
+    """The distance [m] between the cores of shapes ``a`` and ``b`` (a box's face first, else GJK), or -1.
+
+    The nearest points into ``wa``, ``wb``; ``warm``, ``hint`` and the scratch as :func:`_gjk`'s (for the
+    compiled callers: :func:`pair_distances`, :func:`vfplan_pin.model.hull_check.decide_recorded`).
+    """
+    core = -1.0
+    if kind[b] == K_BOX:
+        core = _face_distance(a, b, kind, vrange, size, vertices, adjacency, neighbours, R, t, warm, hint, p,
+                              wa, wb, pa_)
+    if core < 0.0:
+        core = _gjk(a, b, kind, vrange, size, vertices, adjacency, neighbours, centre, R, t, warm, hint, p, wa,
+                    wb, W, A, B, lam, pa_, pb_, idx, mu, e, g, b3)
+    return core
+
+
 @njit(warm="(i8[::1], i8, i8[::1], i8[::1], i8[::1], i8[:, ::1], f8[:, ::1], f8[::1], f8[:, ::1], i8[::1], "
            "i8[::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1], f8[:, ::1], i8[:, ::1], f8[::1], f8[:, ::1], f8[:, ::1], "
            "i8[::1])")
@@ -405,13 +423,8 @@ def pair_distances(cand, n, shape_a, shape_b, kind, vrange, size, radius, vertic
             status[c] = COAL
             left += 1
             continue
-        core = -1.0
-        if kind[b] == K_BOX:
-            core = _face_distance(a, b, kind, vrange, size, vertices, adjacency, neighbours, R, t, warm, hint, p,
-                                  wa, wb, pa_)
-        if core < 0.0:
-            core = _gjk(a, b, kind, vrange, size, vertices, adjacency, neighbours, centre, R, t, warm, hint, p, wa,
-                        wb, W, A, B, lam, pa_, pb_, idx, mu, e, g, b3)
+        core = core_distance(a, b, kind, vrange, size, vertices, adjacency, neighbours, centre, R, t, warm, hint, p,
+                             wa, wb, W, A, B, lam, pa_, pb_, idx, mu, e, g, b3)
         ra, rb = radius[a], radius[b]
         dist = core - ra - rb
         if core < 0.0 or dist <= TOUCH_M:

@@ -249,8 +249,7 @@ def certify_path(checker: CollisionChecker, path, resolution: float = CHECK_RESO
         elif status[k] == INVALID:
             hit = True
         else:
-            fv.coal_states += 1
-            hit = checker.in_collision(dense[k], margin)
+            hit = fv.exact_in_collision(dense[k], margin)
         if hit:
             bad.append(s)
             if stop_at_first:

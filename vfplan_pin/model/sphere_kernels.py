@@ -46,6 +46,7 @@ import math
 import numpy as np
 
 from vfplan_pin._jit import njit
+from vfplan_pin.model import hull_check as hc
 
 __all__ = ["VALID", "INVALID", "UNDECIDED", "EPS", "forward_kinematics", "point_box", "point_sphere",
            "point_cylinder", "point_capsule", "point_part", "classify", "classify_many", "classify_edge",
@@ -442,8 +443,8 @@ def _unpack(F, Ib):
             bc, br, active, body_active, self_pairs, R, p, world, stamp, tick, cand)
 
 
-@njit(group="spheres", warm="(f8[::1], f8, b1, f8[::1], i8[::1])")
-def classify(q, margin, scene_only, F, Ib):
+@njit(group="spheres", warm="(f8[::1], f8, b1, f8[::1], i8[::1], f8[::1], i8[::1])")
+def classify(q, margin, scene_only, F, Ib, HF, HI):
     """The three-way answer (``VALID``, ``INVALID``, ``UNDECIDED``) of configuration ``q`` [rad].
 
     Args:
@@ -454,12 +455,18 @@ def classify(q, margin, scene_only, F, Ib):
             their fine children, ``sph_child``), per geometry its solid and surface trees (coarse ranges)
             and bounding ball, per joint the ball over its geometries, the obstacle parts, the pairs.
     """
-    return _classify(q, margin, scene_only, _unpack(F, Ib))
+    return _classify(q, margin, scene_only, _unpack(F, Ib), hc.unpack(HF, HI))
 
 
 @njit(group="spheres")
-def _classify(q, margin, scene_only, U):  # noqa: C901 (one compiled pass over the pairs: a call per step costs)
-    """:func:`classify` on the unpacked buffers ``U`` (:func:`_unpack`)."""
+def _classify(q, margin, scene_only, U, H):  # noqa: C901 (one compiled pass over the pairs: a call per step costs)
+    """:func:`classify` on the unpacked buffers ``U`` (:func:`_unpack`) and the exact tier's ``H``.
+
+    A pair the spheres leave undecided is noted (:func:`vfplan_pin.model.hull_check.record`) and measured
+    on the shapes at the end (:func:`~vfplan_pin.model.hull_check.decide_recorded`); ``undecided`` is set
+    only by a pair that cannot be measured there (a mesh, a cylinder, an unfitted geometry on a
+    non-convex shape), after which only proofs of contact are looked for, as before.
+    """
     (nj, ns, ng, n_parts, nb, nsp, parent, kind, iq, R0, p0, axis, sph_c, sph_r, sph_i, sph_joint, sph_child,
      g_solid, g_surf, g_ball, body_ball, body_geoms, body_order, pk, pb, pR, pt, pp, pball, bc, br, active,
      body_active, self_pairs, R, p, world, stamp, tick, cand) = U
@@ -470,6 +477,8 @@ def _classify(q, margin, scene_only, U):  # noqa: C901 (one compiled pass over t
     _group(g_ball[0], ns, stamp, t, R, p, sph_joint, sph_c, world)
     gap = margin + EPS
     undecided = False
+    n_rec = 0  # pairs noted for the exact tier
+    n_robot = H[0]
     for j in range(nj):
         bs = body_ball[j]
         if bs < 0:
@@ -497,9 +506,12 @@ def _classify(q, margin, scene_only, U):  # noqa: C901 (one compiled pass over t
                 if _part_sd(world[gs, 0], world[gs, 1], world[gs, 2], o, pk, pR, pt, pp, pb, bc, br, thr) > thr:
                     continue
                 k0, k1 = g_solid[g, 0], g_solid[g, 1]
-                if k1 <= k0:  # not fitted: Coal decides
-                    undecided = True
+                slot = g * n_parts + o
+                if k1 <= k0:  # not fitted: the shape itself, or Coal
+                    n_rec = hc.record(H, n_rec, slot, g, n_robot + o) if n_rec >= 0 else n_rec
+                    undecided = undecided or n_rec < 0
                     continue
+                pending = False
                 _group(k0, k1, stamp, t, R, p, sph_joint, sph_c, world)
                 for k in range(k0, k1):
                     thr = sph_r[k] + gap
@@ -517,9 +529,12 @@ def _classify(q, margin, scene_only, U):  # noqa: C901 (one compiled pass over t
                             continue
                         if inner_ok and e < sph_i[f] - EPS:
                             return INVALID
-                        undecided = True
+                        pending = True
+                if pending:  # the spheres leave (g, o) undecided: the shapes themselves, or Coal
+                    n_rec = hc.record(H, n_rec, slot, g, n_robot + o) if n_rec >= 0 else n_rec
+                    undecided = undecided or n_rec < 0
     if scene_only:
-        return UNDECIDED if undecided else VALID
+        return _settle(H, n_rec, self_pairs, margin, R, p, undecided)
     for k in range(nsp):
         a, b, mesh = self_pairs[k, 0], self_pairs[k, 1], self_pairs[k, 2]
         if undecided and mesh:
@@ -527,8 +542,10 @@ def _classify(q, margin, scene_only, U):  # noqa: C901 (one compiled pass over t
         sa, sb = g_ball[a], g_ball[b]
         if _apart(world, sa, sb, sph_r[sa] + sph_r[sb] + gap):
             continue
+        slot = n_robot * n_parts + k
         if g_solid[a, 1] <= g_solid[a, 0] or g_solid[b, 1] <= g_solid[b, 0]:
-            undecided = True
+            n_rec = hc.record(H, n_rec, slot, a, b) if n_rec >= 0 else n_rec
+            undecided = undecided or n_rec < 0
             continue
         r = _trees(g_solid[a, 0], g_solid[a, 1], g_solid[b, 0], g_solid[b, 1], sa, sb, gap, mesh == 0, stamp, t,
                    R, p, sph_joint, sph_c, sph_r, sph_i, sph_child, world, cand)
@@ -544,26 +561,36 @@ def _classify(q, margin, scene_only, U):  # noqa: C901 (one compiled pass over t
             if _trees(a0, a1, b0, b1, sa, sb, gap, False, stamp, t, R, p, sph_joint, sph_c, sph_r, sph_i, sph_child,
                       world, cand) == VALID:
                 continue
-        undecided = True
-    return UNDECIDED if undecided else VALID
+        n_rec = hc.record(H, n_rec, slot, a, b) if n_rec >= 0 else n_rec
+        undecided = undecided or n_rec < 0
+    return _settle(H, n_rec, self_pairs, margin, R, p, undecided)
 
 
-@njit(group="spheres", warm="(f8[:, ::1], f8, b1, f8[::1], i8[::1], i8[::1], b1)")
-def classify_many(Q, margin, scene_only, F, Ib, out, stop_at_invalid):
+@njit(group="spheres", inline="always")
+def _settle(H, n_rec, self_pairs, margin, R, p, undecided):
+    """The answer once the spheres are done: the noted pairs measured on the shapes (none noted: as it is)."""
+    if n_rec <= 0:
+        return UNDECIDED if undecided else VALID
+    return hc.decide_recorded(H, n_rec, self_pairs, margin, R, p, undecided)
+
+
+@njit(group="spheres", warm="(f8[:, ::1], f8, b1, f8[::1], i8[::1], f8[::1], i8[::1], i8[::1], b1)")
+def classify_many(Q, margin, scene_only, F, Ib, HF, HI, out, stop_at_invalid):
     """:func:`classify` for every row of ``Q`` (n, nq) into ``out`` (n,); returns the rows done.
 
     With ``stop_at_invalid``, stops after the first ``INVALID`` row (the rest of ``out`` is untouched).
     """
     U = _unpack(F, Ib)
+    H = hc.unpack(HF, HI)
     for i in range(Q.shape[0]):
-        out[i] = _classify(Q[i], margin, scene_only, U)
+        out[i] = _classify(Q[i], margin, scene_only, U, H)
         if stop_at_invalid and out[i] == INVALID:
             return i + 1
     return Q.shape[0]
 
 
-@njit(group="spheres", warm="(f8[::1], f8[::1], i8, i8[::1], i8, f8, f8[::1], i8[::1])")
-def classify_edge(q1, q2, nd, order, start, margin, F, Ib):
+@njit(group="spheres", warm="(f8[::1], f8[::1], i8, i8[::1], i8, f8, f8[::1], i8[::1], f8[::1], i8[::1])")
+def classify_edge(q1, q2, nd, order, start, margin, F, Ib, HF, HI):
     """Scan the states OMPL's discrete motion check tests on the edge ``q1 -> q2``: the first not proven free.
 
     The states are ``q1 + (q2 - q1) * (i / nd)`` for ``i = 1 .. nd - 1`` and ``q2`` itself (OMPL's
@@ -575,6 +602,7 @@ def classify_edge(q1, q2, nd, order, start, margin, F, Ib):
     """
     q = _fv(F, Ib, F_Q, q1.shape[0])
     U = _unpack(F, Ib)
+    H = hc.unpack(HF, HI)
     for k in range(start, order.shape[0]):
         i = order[k]
         if i == nd:
@@ -583,30 +611,31 @@ def classify_edge(q1, q2, nd, order, start, margin, F, Ib):
             f = i / nd
             for c in range(q1.shape[0]):
                 q[c] = q1[c] + (q2[c] - q1[c]) * f
-        r = _classify(q, margin, False, U)
+        r = _classify(q, margin, False, U, H)
         if r != VALID:
             return 2 * k + (1 if r == INVALID else 0)
     return -1
 
 
-@njit(group="spheres", warm="(f8[:, ::1], i8, i8, f8, f8[::1], i8[::1])")
-def first_unproven(Q, start, end, margin, F, Ib):
-    """Scan rows ``start .. end - 1`` of ``Q`` (n, nq) in order: the first not proven free.
+@njit(group="spheres", warm="(f8[:, ::1], i8, i8, f8, f8[::1], i8[::1], f8[::1], i8[::1])")
+def first_unproven(Q, start, end, margin, F, Ib, HF, HI):
+    """Scan the rows of ``Q`` (n, nq) from ``start`` up to ``end`` (excluded), in order: the first not proven free.
 
     Returns ``-1`` when every one is ``VALID``, else ``2 i + 1`` when row i is ``INVALID`` and ``2 i`` when
     it is ``UNDECIDED`` (the caller asks Coal about it and goes on from ``i + 1``): a path's states are
     decided in order, up to its first collision, and no further.
     """
     U = _unpack(F, Ib)
+    H = hc.unpack(HF, HI)
     for i in range(start, end):
-        r = _classify(Q[i], margin, False, U)
+        r = _classify(Q[i], margin, False, U, H)
         if r != VALID:
             return 2 * i + (1 if r == INVALID else 0)
     return -1
 
 
-@njit(group="spheres", warm="(f8[::1], f8[::1], i8, f8, f8[::1], i8[::1])")
-def first_unproven_piece(qa, qb, n_sub, piece, F, Ib):
+@njit(group="spheres", warm="(f8[::1], f8[::1], i8, f8, f8[::1], i8[::1], f8[::1], i8[::1])")
+def first_unproven_piece(qa, qb, n_sub, piece, F, Ib, HF, HI):
     """The first of the ``n_sub`` equal pieces of the motion ``qa -> qb`` whose end is not proven free (1-based).
 
     A piece's end is ``qa + s ((qb - qa) / n_sub)`` (``qb`` for the last), classified at margin ``piece``
@@ -616,12 +645,13 @@ def first_unproven_piece(qa, qb, n_sub, piece, F, Ib):
     """
     q = _fv(F, Ib, F_Q, qa.shape[0])
     U = _unpack(F, Ib)
+    H = hc.unpack(HF, HI)
     for s in range(1, n_sub + 1):
         if s == n_sub:
             q[:] = qb
         else:
             for c in range(qa.shape[0]):
                 q[c] = qa[c] + s * ((qb[c] - qa[c]) / n_sub)
-        if _classify(q, piece, False, U) != VALID:
+        if _classify(q, piece, False, U, H) != VALID:
             return s
     return 0
