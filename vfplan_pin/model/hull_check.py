@@ -200,29 +200,51 @@ def decide_recorded(H, n_rec, self_pairs, margin, Rj, pj, hard):
     idx = rec[rec.shape[0] - 4:]
     n_scene = nr * n_parts
     undecided = hard
-    for i in range(n_rec):
-        slot = rec[i]
-        mesh = 0
-        if slot < n_scene:
-            a, b = slot // n_parts, nr + slot % n_parts
-            _place(a, joint, R_local, t_local, Rj, pj, R, t)
-        else:
-            k = slot - n_scene
-            a, b, mesh = self_pairs[k, 0], self_pairs[k, 1], self_pairs[k, 2]
-            _place(a, joint, R_local, t_local, Rj, pj, R, t)
-            _place(b, joint, R_local, t_local, Rj, pj, R, t)
-        if undecided and mesh:
-            continue  # a mesh-backed pair proves no contact: nothing to learn once the state is undecided
-        core = gjk.core_distance(a, b, kind, vrange, size, vertices, adjacency, neighbours, centre, R, t, warm, hint,
-                                 slot, wa, wb, W, A, B, lam, pa_, pb_, idx, mu, e, g3, b3)
-        if core < 0.0:  # touching, overlapping, or GJK did not end: Coal's
-            warm[slot, 0] = warm[slot, 1] = warm[slot, 2] = 0.0
-            undecided = True
-            continue
-        dist = core - radius[a] - radius[b]
-        if dist > margin + TOL_M:
-            continue
-        if dist < margin - TOL_M and mesh == 0:
-            return INVALID
-        undecided = True
+    # the mesh-backed self pairs first (noted last): one whose hulls touch leaves the state undecided, and
+    # then only a pair in contact could still decide it; within TOL_M of a zero margin that is not looked
+    # for (the shapes would have to overlap by more than TOL_M: Coal decides those few)
+    for sweep in range(2):
+        for j in range(n_rec):
+            slot = rec[n_rec - 1 - j] if sweep == 0 else rec[j]
+            mesh = 0
+            if slot >= n_scene:
+                mesh = self_pairs[slot - n_scene, 2]
+            if (mesh == 1) != (sweep == 0):
+                continue
+            if undecided and (mesh or margin <= TOL_M):
+                continue  # nothing to learn: no pair can prove a contact here
+            r = _measure(slot, n_scene, n_parts, nr, self_pairs, margin, Rj, pj, H, W, A, B, lam, pa_, pb_, idx, mu,
+                         e, g3, b3, wa, wb)
+            if r == INVALID:
+                return INVALID
+            if r == UNDECIDED:
+                undecided = True
     return UNDECIDED if undecided else VALID
+
+
+@njit(inline="always")
+def _measure(slot, n_scene, n_parts, nr, self_pairs, margin, Rj, pj, H, W, A, B, lam, pa_, pb_, idx, mu, e, g3, b3,
+             wa, wb):
+    """The answer of one noted pair ``slot`` (:func:`decide_recorded`'s), measured by GJK on its shapes."""
+    (_, _, kind, vrange, joint, adjacency, neighbours, hint, _, size, radius, centre, R_local, t_local, R, t, vertices,
+     warm, _, _) = H
+    mesh = 0
+    if slot < n_scene:
+        a, b = slot // n_parts, nr + slot % n_parts
+        _place(a, joint, R_local, t_local, Rj, pj, R, t)
+    else:
+        k = slot - n_scene
+        a, b, mesh = self_pairs[k, 0], self_pairs[k, 1], self_pairs[k, 2]
+        _place(a, joint, R_local, t_local, Rj, pj, R, t)
+        _place(b, joint, R_local, t_local, Rj, pj, R, t)
+    core = gjk.core_distance(a, b, kind, vrange, size, vertices, adjacency, neighbours, centre, R, t, warm, hint,
+                             slot, wa, wb, W, A, B, lam, pa_, pb_, idx, mu, e, g3, b3)
+    if core < 0.0:  # touching, overlapping, or GJK did not end: Coal's
+        warm[slot, 0] = warm[slot, 1] = warm[slot, 2] = 0.0
+        return UNDECIDED
+    dist = core - radius[a] - radius[b]
+    if dist > margin + TOL_M:
+        return VALID
+    if dist < margin - TOL_M and mesh == 0:
+        return INVALID
+    return UNDECIDED
